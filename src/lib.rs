@@ -13,4 +13,5 @@ pub mod gas;
 pub mod grid;
 pub mod output;
 pub mod particles;
+pub mod run;
 pub mod simulation;

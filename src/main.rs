@@ -1,1 +1,90 @@
-fn main() {}
+//! The `plugflow` command line.
+//!
+//! Exit status: 0 success; 1 the simulation failed (e.g. a solver did not converge);
+//! 2 bad input (case file, `--set`, command-line usage, an occupied run folder).
+
+use clap::{Parser, Subcommand};
+use plugflow::case::Case;
+use plugflow::run::{self, RunError, RunOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "plugflow", version, about = "Hard-sphere CFD-DEM simulation of plug conveying in a vertical pipe")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (no file: the paper's case, Ouyang, Sun & Yu 2003).
+    Run {
+        /// Case file (TOML); absent keys take the paper's values.
+        case: Option<PathBuf>,
+        /// Override a case key, e.g. --set gas.superficial_velocity=2.1 (repeatable).
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Run folder (overrides output.dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the full resolved case as TOML and exit.
+        #[arg(long)]
+        print_case: bool,
+        /// Replace a finished run already in the run folder.
+        #[arg(long)]
+        overwrite: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match cli.command {
+        Command::Run {
+            case,
+            overrides,
+            out,
+            print_case,
+            overwrite,
+            quiet,
+        } => {
+            let case = match Case::load(case.as_deref(), &overrides) {
+                Ok(case) => case,
+                Err(e) => return fail(&RunError::Case(e)),
+            };
+            if print_case {
+                print!("{}", case.to_toml());
+                return ExitCode::SUCCESS;
+            }
+            let options = RunOptions {
+                dir: out.unwrap_or_else(|| PathBuf::from(&case.output.dir)),
+                overwrite,
+                progress: !quiet,
+            };
+            match run::run(&case, &options) {
+                Ok(summary) => {
+                    if !quiet {
+                        println!("{}", summary.brief());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e),
+            }
+        }
+    }
+}
+
+fn fail(error: &RunError) -> ExitCode {
+    eprintln!("plugflow: error: {error}");
+    ExitCode::from(error.exit_status())
+}

@@ -1,1 +1,464 @@
-//! One time step of the coupled model as a short list of named stages.
+//! One time step of the model, as a short list of named stages (SPEC §2-3).
+//!
+//! A coupled step from `t^n` to `t^{n+1}`:
+//! 1. `voidage`: cell voidage from the particle positions `x^n` (area split, 2-D to 3-D
+//!    map, floor) — the gas sees it as its new level, so `d(eps)/dt` follows the
+//!    particles one step behind (displacement per step < 0.1 d_p);
+//! 2. `weights`: each particle's stencils to the x-faces, y-faces and cell centres;
+//! 3. `exchange`: per particle `c_k = V_p beta_k / (1 - eps_k)` from the drag law at the
+//!    slip `|u^n - v_k^n|`; face sums `K_f`, `M_f` for the implicit drag in the gas;
+//! 4. `gas`: one SIMPLER step to `u^{n+1}, p^{n+1}, G^{n+1}`;
+//! 5. `forces`: drag `c_k (u^{n+1}(x_k) - v_k^n)` with the same weights (so the gas
+//!    loses exactly what the particles gain), pressure force `-V_p grad p` (with the
+//!    mean driving gradient `G`), gravity;
+//! 6. `particles`: suspension sub-step with those forces, then the collision sub-step.
+//!
+//! With particles alone (`coupling = "none"`) only stage 6 runs, under gravity; with
+//! gas alone (no particles) only stage 4.
+
+use crate::collisions::{CollisionSettings, Forcing, ParticleStepper, StepStats};
+use crate::coupling::drag::DragLaw;
+use crate::coupling::exchange::{exchange_coefficient, particle_drag, MomentumExchange};
+use crate::coupling::interpolation::{InterpolationWeights, WallTreatment};
+use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
+use crate::gas::{Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
+use crate::grid::Grid;
+use crate::output::timeseries::Row;
+use crate::particles::{initial_particles, Container, InitialLayout, LayoutError, ParticleProperties, Particles};
+
+/// The gas half of a simulation's set-up.
+#[derive(Debug, Clone)]
+pub struct GasSetup {
+    pub properties: GasProperties,
+    pub drive: Drive,
+    pub settings: SolverSettings,
+    /// Superficial velocity U_g the gas starts at [m/s] (SPEC §4).
+    pub initial_superficial_velocity: f64,
+}
+
+/// The particle half of a simulation's set-up.
+#[derive(Debug, Clone)]
+pub struct ParticleSetup {
+    pub properties: ParticleProperties,
+    pub container: Container,
+    pub collisions: CollisionSettings,
+    pub count: usize,
+    pub layout: InitialLayout,
+    /// Initial speed [m/s], random direction.
+    pub initial_speed: f64,
+    pub seed: u64,
+}
+
+/// How the phases see each other.
+#[derive(Debug, Clone, Copy)]
+pub struct CouplingSetup {
+    pub voidage: VoidageSettings,
+    pub drag: DragLaw,
+}
+
+/// Everything a simulation needs, in physical terms (built from a case by `case::build`).
+#[derive(Debug, Clone)]
+pub struct SimulationSetup {
+    pub grid: Grid,
+    /// Time step dt [s].
+    pub time_step: f64,
+    /// Gravity g [m/s^2], acting along -y.
+    pub gravity: f64,
+    pub gas: Option<GasSetup>,
+    pub particles: Option<ParticleSetup>,
+    /// Present when gas and particles exchange momentum.
+    pub coupling: Option<CouplingSetup>,
+}
+
+/// Why a simulation could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulationError {
+    #[error("initial layout: {0}")]
+    Layout(#[from] LayoutError),
+    #[error("coupling: {0}")]
+    Coupling(#[from] crate::coupling::CouplingError),
+    #[error("gas solver at t = {time:.6} s: {source}")]
+    Gas { time: f64, source: GasError },
+}
+
+impl SimulationError {
+    /// Errors that come from the case (the user can fix the input) rather than the run.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, SimulationError::Layout(_) | SimulationError::Coupling(_))
+    }
+}
+
+struct GasPhase {
+    solver: GasSolver,
+    state: GasState,
+    source: ParticleSource,
+    last: Option<GasStepReport>,
+}
+
+struct ParticlePhase {
+    particles: Particles,
+    stepper: ParticleStepper,
+    properties: ParticleProperties,
+    /// Accelerations from the gas and gravity [m/s^2], one per particle.
+    ax: Vec<f64>,
+    ay: Vec<f64>,
+}
+
+/// Workspaces of the coupling, sized at setup.
+struct Coupler {
+    setup: CouplingSetup,
+    voidage: VoidageCalculator,
+    weights: InterpolationWeights,
+    exchange: MomentumExchange,
+    /// Cell voidage eps (3-D, floored) at the current positions.
+    cell_voidage: Vec<f64>,
+    /// Per particle: exchange coefficient c_k [kg/s], gas velocity, voidage there.
+    coefficient: Vec<f64>,
+    gas_u: Vec<f64>,
+    gas_v: Vec<f64>,
+    particle_voidage: Vec<f64>,
+    /// Per particle: drag force [N] and pressure-gradient force [N].
+    drag_x: Vec<f64>,
+    drag_y: Vec<f64>,
+    /// Pressure gradient on the faces [Pa/m] (x-faces: dp/dx; y-faces: dp/dy incl. -G).
+    gradient_x: Vec<f64>,
+    gradient_y: Vec<f64>,
+    grad_px: Vec<f64>,
+    grad_py: Vec<f64>,
+}
+
+/// Tallies between two samples of the time series.
+#[derive(Default)]
+struct Tally {
+    pair_collisions: u64,
+    wall_collisions: u64,
+    max_overlap: f64,
+    gas_steps: u64,
+    gas_iterations: u64,
+    mass_residual: f64,
+}
+
+/// A running simulation: its state, its workspaces and its clock.
+pub struct Simulation {
+    grid: Grid,
+    time_step: f64,
+    gravity: f64,
+    time: f64,
+    steps: u64,
+    gas: Option<GasPhase>,
+    particles: Option<ParticlePhase>,
+    coupler: Option<Coupler>,
+    tally: Tally,
+}
+
+impl Simulation {
+    /// Builds the initial state: particles laid out, gas at U_g through the initial voidage.
+    pub fn new(setup: &SimulationSetup) -> Result<Simulation, SimulationError> {
+        let grid = setup.grid.clone();
+        let particles = match &setup.particles {
+            Some(p) => Some(ParticlePhase::new(p)?),
+            None => None,
+        };
+        let mut coupler = match (&setup.coupling, &particles) {
+            (Some(c), Some(p)) => Some(Coupler::new(&grid, *c, p)?),
+            _ => None,
+        };
+        let gas = setup.gas.as_ref().map(|g| {
+            let voidage = match (&mut coupler, &particles) {
+                (Some(c), Some(p)) => {
+                    c.update_voidage(&grid, &p.particles);
+                    c.cell_voidage.clone()
+                }
+                _ => vec![1.0; grid.cell_count()],
+            };
+            GasPhase::new(&grid, g, &voidage)
+        });
+        Ok(Simulation {
+            grid,
+            time_step: setup.time_step,
+            gravity: setup.gravity,
+            time: 0.0,
+            steps: 0,
+            gas,
+            particles,
+            coupler,
+            tally: Tally::default(),
+        })
+    }
+
+    /// Simulated time t [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    /// The particles, if any.
+    pub fn particles(&self) -> Option<&Particles> {
+        self.particles.as_ref().map(|p| &p.particles)
+    }
+    /// The gas state, if the gas is solved.
+    pub fn gas_state(&self) -> Option<&GasState> {
+        self.gas.as_ref().map(|g| &g.state)
+    }
+    /// Cell voidage the gas sees, if coupled.
+    pub fn cell_voidage(&self) -> Option<&[f64]> {
+        self.coupler.as_ref().map(|c| c.cell_voidage.as_slice())
+    }
+
+    /// Advances one time step dt.
+    pub fn step(&mut self) -> Result<(), SimulationError> {
+        let dt = self.time_step;
+        if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas) {
+            c.update_voidage(&self.grid, &p.particles);
+            c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
+            let report = g.step(&c.cell_voidage, dt, self.time)?;
+            self.tally.add_gas(&report);
+            c.particle_forces(&self.grid, p, &g.state, self.gravity);
+            let stats = p.step_with_own_forcing(dt, self.time);
+            self.tally.add_particles(&stats);
+        } else {
+            if let Some(g) = &mut self.gas {
+                let voidage = vec![1.0; 0];
+                let report = g.step_alone(&voidage, dt, self.time)?;
+                self.tally.add_gas(&report);
+            }
+            if let Some(p) = &mut self.particles {
+                let forcing = Forcing::Uniform {
+                    ax: 0.0,
+                    ay: -self.gravity,
+                };
+                let stats = p.stepper.step(&mut p.particles, forcing, dt, self.time);
+                self.tally.add_particles(&stats);
+            }
+        }
+        self.steps += 1;
+        self.time = self.steps as f64 * dt;
+        Ok(())
+    }
+
+    /// A time-series row for now, with the tallies since the previous sample.
+    pub fn sample(&mut self) -> Row {
+        let nan = f64::NAN;
+        let t = std::mem::take(&mut self.tally);
+        let (vx, vy, ke) = match &self.particles {
+            Some(p) => {
+                let (vx, vy) = p.particles.mean_velocity();
+                (vx, vy, p.particles.kinetic_energy(p.properties.mass()))
+            }
+            None => (nan, nan, nan),
+        };
+        let (g, us) = match &self.gas {
+            Some(g) => (g.state.driving_gradient, g.solver.superficial_velocity(&g.state)),
+            None => (nan, nan),
+        };
+        let has_gas_steps = t.gas_steps > 0;
+        Row {
+            time: self.time,
+            mean_particle_vx: vx,
+            mean_particle_vy: vy,
+            kinetic_energy: ke,
+            collisions: t.pair_collisions + t.wall_collisions,
+            max_overlap: if self.particles.is_some() { t.max_overlap } else { nan },
+            pair_collisions: t.pair_collisions,
+            wall_collisions: t.wall_collisions,
+            pressure_gradient: g,
+            superficial_gas_velocity: us,
+            gas_iterations: if has_gas_steps {
+                t.gas_iterations as f64 / t.gas_steps as f64
+            } else {
+                nan
+            },
+            mass_residual: if has_gas_steps { t.mass_residual } else { nan },
+            plug_count: nan,
+            mean_plug_length: nan,
+        }
+    }
+}
+
+impl Tally {
+    fn add_gas(&mut self, r: &GasStepReport) {
+        self.gas_steps += 1;
+        self.gas_iterations += r.outer_iterations as u64;
+        self.mass_residual = self.mass_residual.max(r.mass_residual);
+    }
+    fn add_particles(&mut self, s: &StepStats) {
+        self.pair_collisions += s.pair_collisions;
+        self.wall_collisions += s.wall_collisions;
+        self.max_overlap = self.max_overlap.max(s.max_overlap);
+    }
+}
+
+impl GasPhase {
+    fn new(grid: &Grid, setup: &GasSetup, voidage: &[f64]) -> GasPhase {
+        let solver = GasSolver::new(grid.clone(), setup.properties, setup.drive, setup.settings);
+        let state = solver.initial_state(voidage, setup.initial_superficial_velocity);
+        GasPhase {
+            solver,
+            state,
+            source: ParticleSource::none(grid),
+            last: None,
+        }
+    }
+
+    fn step(&mut self, voidage: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
+        let report = self
+            .solver
+            .step(&mut self.state, voidage, &self.source, dt)
+            .map_err(|source| SimulationError::Gas { time, source })?;
+        self.last = Some(report);
+        Ok(report)
+    }
+
+    /// Gas alone: the voidage stays what it was (1 everywhere).
+    fn step_alone(&mut self, _unused: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
+        let voidage = std::mem::take(&mut self.state.voidage);
+        let result = self.step(&voidage, dt, time);
+        if self.state.voidage.is_empty() {
+            self.state.voidage = voidage;
+        }
+        result
+    }
+}
+
+impl ParticlePhase {
+    fn new(setup: &ParticleSetup) -> Result<ParticlePhase, SimulationError> {
+        let particles = initial_particles(
+            setup.count,
+            &setup.properties,
+            &setup.container,
+            setup.layout,
+            setup.initial_speed,
+            setup.seed,
+        )?;
+        let stepper = ParticleStepper::new(setup.properties, setup.container, setup.collisions, setup.count);
+        Ok(ParticlePhase {
+            particles,
+            stepper,
+            properties: setup.properties,
+            ax: vec![0.0; setup.count],
+            ay: vec![0.0; setup.count],
+        })
+    }
+
+    fn step_with_own_forcing(&mut self, dt: f64, time: f64) -> StepStats {
+        let forcing = Forcing::PerParticle {
+            ax: &self.ax,
+            ay: &self.ay,
+        };
+        self.stepper.step(&mut self.particles, forcing, dt, time)
+    }
+}
+
+impl Coupler {
+    fn new(grid: &Grid, setup: CouplingSetup, p: &ParticlePhase) -> Result<Coupler, SimulationError> {
+        let n = p.particles.x.len();
+        Ok(Coupler {
+            setup,
+            voidage: VoidageCalculator::new(grid, p.properties.diameter, setup.voidage)?,
+            weights: InterpolationWeights::new(n, WallTreatment::NoSlip),
+            exchange: MomentumExchange::new(grid),
+            cell_voidage: vec![1.0; grid.cell_count()],
+            coefficient: vec![0.0; n],
+            gas_u: vec![0.0; n],
+            gas_v: vec![0.0; n],
+            particle_voidage: vec![0.0; n],
+            drag_x: vec![0.0; n],
+            drag_y: vec![0.0; n],
+            gradient_x: vec![0.0; grid.x_face_count()],
+            gradient_y: vec![0.0; grid.y_face_count()],
+            grad_px: vec![0.0; n],
+            grad_py: vec![0.0; n],
+        })
+    }
+
+    /// Stage 1: cell voidage at the current particle positions.
+    fn update_voidage(&mut self, grid: &Grid, particles: &Particles) {
+        self.voidage
+            .update(grid, &particles.x, &particles.y, &mut self.cell_voidage);
+    }
+
+    /// Stages 2-3: weights, exchange coefficients at the current slip, face sums.
+    fn update_exchange(
+        &mut self,
+        grid: &Grid,
+        particles: &Particles,
+        gas: &GasState,
+        diameter: f64,
+        source: &mut ParticleSource,
+    ) {
+        self.weights.update(grid, &particles.x, &particles.y);
+        self.weights.interpolate_x_face(&gas.u, &mut self.gas_u);
+        self.weights.interpolate_y_face(&gas.v, &mut self.gas_v);
+        self.weights
+            .interpolate_cell(&self.cell_voidage, &mut self.particle_voidage);
+        let volume = std::f64::consts::PI * diameter.powi(3) / 6.0;
+        let law = self.setup.drag;
+        let (rho, mu) = (law.gas_density(), law.gas_viscosity());
+        let _ = (rho, mu);
+        for k in 0..particles.x.len() {
+            let eps = self.particle_voidage[k];
+            let slip = (self.gas_u[k] - particles.vx[k]).hypot(self.gas_v[k] - particles.vy[k]);
+            let beta = law.beta(eps, slip, diameter);
+            self.coefficient[k] = exchange_coefficient(volume, beta, eps);
+        }
+        self.exchange
+            .accumulate(&self.weights, &self.coefficient, &particles.vx, &particles.vy);
+        source
+            .x_face_coefficient
+            .copy_from_slice(self.exchange.x_face_coefficient());
+        source.x_face_momentum.copy_from_slice(self.exchange.x_face_momentum());
+        source
+            .y_face_coefficient
+            .copy_from_slice(self.exchange.y_face_coefficient());
+        source.y_face_momentum.copy_from_slice(self.exchange.y_face_momentum());
+        source.solids_superficial_velocity =
+            particles.vy.iter().sum::<f64>() * volume / grid.volume();
+    }
+
+    /// Stage 5: drag, pressure-gradient force and gravity as accelerations.
+    fn particle_forces(&mut self, grid: &Grid, p: &mut ParticlePhase, gas: &GasState, gravity: f64) {
+        let particles = &p.particles;
+        particle_drag(
+            &self.weights,
+            &self.coefficient,
+            &gas.u,
+            &gas.v,
+            &particles.vx,
+            &particles.vy,
+            &mut self.drag_x,
+            &mut self.drag_y,
+        );
+        face_pressure_gradients(grid, gas, &mut self.gradient_x, &mut self.gradient_y);
+        self.weights.interpolate_x_face(&self.gradient_x, &mut self.grad_px);
+        self.weights.interpolate_y_face(&self.gradient_y, &mut self.grad_py);
+        let volume = p.properties.volume();
+        let mass = p.properties.mass();
+        for k in 0..particles.x.len() {
+            // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
+            p.ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
+            p.ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
+        }
+    }
+}
+
+/// Pressure gradient of `p = p_0 - G y + p'` on the faces [Pa/m]: `dp'/dx` on interior
+/// x-faces (0 on the walls), `dp'/dy - G` on the y-faces (periodic).
+fn face_pressure_gradients(grid: &Grid, gas: &GasState, gx: &mut [f64], gy: &mut [f64]) {
+    let p = &gas.pressure;
+    for j in 0..grid.ny {
+        gx[grid.x_face(0, j)] = 0.0;
+        gx[grid.x_face(grid.nx, j)] = 0.0;
+        for i in 1..grid.nx {
+            gx[grid.x_face(i, j)] = (p[grid.cell(i, j)] - p[grid.cell(i - 1, j)]) / grid.dx;
+        }
+        let s = grid.south(j);
+        for i in 0..grid.nx {
+            gy[grid.y_face(i, j)] = (p[grid.cell(i, j)] - p[grid.cell(i, s)]) / grid.dy - gas.driving_gradient;
+        }
+    }
+}

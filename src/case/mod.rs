@@ -1,1 +1,463 @@
-//! (to be written)
+//! The case file: what a run simulates, in SI units.
+//!
+//! A case is TOML. Every key is optional: an absent key takes the paper's value
+//! (Ouyang, Sun & Yu 2003, Table 1; SPEC §4), so an empty file is the paper's case.
+//! `--set section.key=value` overrides any key before the case is checked
+//! ([`overrides`]); [`validate`] refuses a case that cannot run, naming the key.
+//! This module only reads and checks: it builds no physics objects.
+
+mod overrides;
+mod validate;
+
+pub use overrides::apply_override;
+pub use validate::validate;
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A case that could not be read or does not describe a runnable simulation.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file could not be read.
+    #[error("cannot read case file {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    /// TOML syntax, an unknown key or a value of the wrong type.
+    #[error("{0}")]
+    Parse(String),
+    /// A `--set` argument that is not `section.key=value`.
+    #[error("--set {argument:?}: {reason}")]
+    Override { argument: String, reason: String },
+    /// A value outside what the model allows.
+    #[error("[{section}] {key} = {value}: {allowed}")]
+    Invalid {
+        section: &'static str,
+        key: &'static str,
+        value: String,
+        allowed: String,
+    },
+}
+
+/// The whole case: one struct per TOML section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Case {
+    pub pipe: Pipe,
+    pub grid: GridCase,
+    pub gas: Gas,
+    pub particles: ParticlesCase,
+    pub time: Time,
+    pub collisions: Collisions,
+    pub coupling: Coupling,
+    pub output: Output,
+}
+
+/// `[pipe]`: the 2-D pipe.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Pipe {
+    /// Pipe width W [m].
+    pub width: f64,
+    /// Pipe length H [m] (the periodic length when `axial = "periodic"`).
+    pub height: f64,
+    /// Gravitational acceleration g [m/s^2], acting along -y.
+    pub gravity: f64,
+    /// Axial boundary: periodic, or closed by walls at y = 0 and H.
+    pub axial: AxialBoundary,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AxialBoundary {
+    Periodic,
+    Closed,
+}
+
+/// `[grid]`: the gas grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GridCase {
+    /// Cells across the pipe.
+    pub nx: usize,
+    /// Cells along the pipe.
+    pub ny: usize,
+}
+
+/// `[gas]`: gas properties and how the flow is driven.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gas {
+    /// Gas density rho_g [kg/m^3].
+    pub density: f64,
+    /// Dynamic viscosity mu_g [kg/(m s)].
+    pub viscosity: f64,
+    /// Bulk viscosity lambda_g [kg/(m s)].
+    pub bulk_viscosity: f64,
+    /// Superficial gas velocity U_g [m/s] (the driver's target).
+    pub superficial_velocity: f64,
+    /// Reference (atmospheric) pressure p_0 [Pa].
+    pub pressure: f64,
+    /// Two-way coupling, or particles alone.
+    pub coupling: CouplingMode,
+    /// How the periodic pipe is driven (SPEC §3.3).
+    pub drive: DriveKind,
+    /// Mean driving gradient G [Pa/m] for `drive = "pressure-gradient"`.
+    pub pressure_gradient: f64,
+    /// Relative tolerance of the pressure-velocity iteration in each step.
+    pub tolerance: f64,
+    /// Most pressure-velocity (outer) iterations in one step.
+    pub max_iterations: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CouplingMode {
+    TwoWay,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveKind {
+    SuperficialVelocity,
+    MixtureFlux,
+    PressureGradient,
+}
+
+/// `[particles]`: the particles and how they start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParticlesCase {
+    /// Number of particles N.
+    pub count: usize,
+    /// Particle diameter d_p [m].
+    pub diameter: f64,
+    /// Particle density rho_p [kg/m^3].
+    pub density: f64,
+    /// Particle-particle restitution coefficient e.
+    pub restitution: f64,
+    /// Particle-wall restitution coefficient e_w.
+    pub wall_restitution: f64,
+    /// Minimum (3-D) voidage eps_m, the floor of the voidage map.
+    pub min_voidage: f64,
+    /// Initial layout.
+    pub initial: InitialLayoutKind,
+    /// Initial speed [m/s], in a random direction for each particle.
+    pub initial_speed: f64,
+    /// Seed of the random generator (initial layout, velocities).
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitialLayoutKind {
+    PackedBottom,
+    Random,
+}
+
+/// `[time]`: time stepping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Time {
+    /// Time step dt [s], for gas and particles.
+    pub step: f64,
+    /// Simulated time [s].
+    pub duration: f64,
+}
+
+/// `[collisions]`: how the collision process is resolved (SPEC §2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Collisions {
+    pub scheme: SchemeKind,
+    /// TC model contact duration t_c [s] (Luding & McNamara 1998): a collision
+    /// within t_c of either partner's previous one is elastic. 0 switches it off.
+    pub contact_time: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchemeKind {
+    Simplified,
+    EventDriven,
+}
+
+/// `[coupling]`: how particles and gas see each other (SPEC §3.4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Coupling {
+    /// How particle area is counted in cells.
+    pub voidage: VoidageKind,
+    /// The 2-D to 3-D voidage map.
+    pub voidage_map: VoidageMapKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VoidageKind {
+    AreaSplit,
+    Centre,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VoidageMapKind {
+    Hoomans,
+    AsPrinted,
+}
+
+/// `[output]`: what is written, where and how often.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// Run folder.
+    pub dir: String,
+    /// Interval between output rows [s] of simulated time.
+    pub every: f64,
+}
+
+impl Default for Pipe {
+    fn default() -> Self {
+        Pipe {
+            width: 0.06,
+            height: 0.9,
+            gravity: 9.81,
+            axial: AxialBoundary::Periodic,
+        }
+    }
+}
+
+impl Default for GridCase {
+    fn default() -> Self {
+        GridCase { nx: 6, ny: 45 }
+    }
+}
+
+impl Default for Gas {
+    fn default() -> Self {
+        Gas {
+            density: 1.205,
+            viscosity: 1.8e-5,
+            bulk_viscosity: 0.0,
+            superficial_velocity: 2.9,
+            pressure: 101_325.0,
+            coupling: CouplingMode::TwoWay,
+            drive: DriveKind::SuperficialVelocity,
+            pressure_gradient: 0.0,
+            tolerance: 1e-10,
+            max_iterations: 50,
+        }
+    }
+}
+
+impl Default for ParticlesCase {
+    fn default() -> Self {
+        ParticlesCase {
+            count: 2700,
+            diameter: 0.003,
+            density: 900.0,
+            restitution: 0.9,
+            wall_restitution: 0.9,
+            min_voidage: 0.4,
+            initial: InitialLayoutKind::PackedBottom,
+            initial_speed: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+impl Default for Time {
+    fn default() -> Self {
+        Time {
+            step: 1e-5,
+            duration: 5.0,
+        }
+    }
+}
+
+impl Default for Collisions {
+    fn default() -> Self {
+        Collisions {
+            scheme: SchemeKind::Simplified,
+            contact_time: 1e-5,
+        }
+    }
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Coupling {
+            voidage: VoidageKind::AreaSplit,
+            voidage_map: VoidageMapKind::Hoomans,
+        }
+    }
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            dir: "out".to_string(),
+            every: 0.01,
+        }
+    }
+}
+
+impl Case {
+    /// Reads a case from TOML text with `--set` overrides applied, then checks it.
+    pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Case, CaseError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| CaseError::Parse(format!("case file: {e}")))?;
+        for argument in overrides {
+            apply_override(&mut table, argument)?;
+        }
+        let case: Case = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
+            |e: serde_path_to_error::Error<toml::de::Error>| {
+                let path = e.path().to_string();
+                let message = e.inner().message().to_string();
+                if path == "." {
+                    CaseError::Parse(format!("case: {message}"))
+                } else {
+                    CaseError::Parse(format!("case key `{path}`: {message}"))
+                }
+            },
+        )?;
+        validate(&case)?;
+        Ok(case)
+    }
+
+    /// Reads and checks a case file (or the paper's case when `path` is `None`).
+    pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Case, CaseError> {
+        let text = match path {
+            Some(p) => std::fs::read_to_string(p).map_err(|source| CaseError::Io {
+                path: p.display().to_string(),
+                source,
+            })?,
+            None => String::new(),
+        };
+        Case::from_toml_with_overrides(&text, overrides)
+    }
+
+    /// The full resolved case as TOML (every key, defaults filled in).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a Case always serializes")
+    }
+
+    /// Mass of one particle m = rho_p pi d^3 / 6 [kg].
+    pub fn particle_mass(&self) -> f64 {
+        self.particles.density * self.particle_volume()
+    }
+
+    /// Volume of one particle V_p = pi d^3 / 6 [m^3].
+    pub fn particle_volume(&self) -> f64 {
+        std::f64::consts::PI * self.particles.diameter.powi(3) / 6.0
+    }
+
+    /// Whether the gas is solved: with two-way coupling, or alone when N = 0.
+    /// `coupling = "none"` with particles runs the particles alone (granular DEM).
+    pub fn gas_is_solved(&self) -> bool {
+        self.gas_is_solved_with(self.particles.count)
+    }
+
+    pub(crate) fn gas_is_solved_with(&self, count: usize) -> bool {
+        self.gas.coupling == CouplingMode::TwoWay || count == 0
+    }
+}
+
+impl fmt::Display for Case {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.to_toml())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str, overrides: &[&str]) -> Result<Case, CaseError> {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Case::from_toml_with_overrides(text, &o)
+    }
+
+    #[test]
+    fn no_file_is_the_papers_case() {
+        // SPEC §4 (Table 1 of the paper).
+        let c = load("", &[]).unwrap();
+        assert_eq!((c.grid.nx, c.grid.ny), (6, 45));
+        assert_eq!(c.particles.count, 2700);
+        assert_eq!(c.gas.superficial_velocity, 2.9);
+        assert_eq!(c.time.step, 1e-5);
+        assert_eq!(c.particles.min_voidage, 0.4);
+        // m = rho_p pi d^3 / 6 = 1.27235e-5 kg (PHYSICS-NOTES, derived constants).
+        assert!((c.particle_mass() - 1.27235e-5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn printed_case_reads_back_identically() {
+        let c = load("[gas]\nsuperficial_velocity = 2.1\n", &["particles.count=3600"]).unwrap();
+        let again = load(&c.to_toml(), &[]).unwrap();
+        assert_eq!(c, again);
+        assert_eq!(again.particles.count, 3600);
+        assert_eq!(again.gas.superficial_velocity, 2.1);
+    }
+
+    #[test]
+    fn cases_shipped_in_cases_folder_are_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases");
+        let mut seen = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Case::load(Some(&path), &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                seen += 1;
+            }
+        }
+        assert!(seen >= 1);
+        let paper = Case::load(Some(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper.toml")), &[]);
+        assert_eq!(paper.unwrap(), Case::default());
+    }
+
+    /// Each kind of bad input names its key in the message.
+    #[test]
+    fn bad_input_names_the_key() {
+        let cases: &[(&str, &[&str], &str)] = &[
+            ("[gas]\ndensty = 1.0\n", &[], "densty"),
+            ("[gas]\ndensity = \"air\"\n", &[], "gas.density"),
+            ("[nonsense]\nx = 1\n", &[], "nonsense"),
+            ("", &["gas.viscosity=-1"], "viscosity"),
+            ("", &["gas.density=0"], "density"),
+            ("", &["gas.density=nan"], "density"),
+            ("", &["pipe.width=inf"], "width"),
+            ("", &["particles.restitution=1.5"], "restitution"),
+            ("", &["particles.wall_restitution=0"], "wall_restitution"),
+            ("", &["grid.nx=30"], "nx"),
+            ("", &["grid.ny=400"], "ny"),
+            ("", &["particles.count=200000"], "count"),
+            ("", &["particles.initial=random", "particles.count=6000"], "count"),
+            ("", &["time.step=1e-3"], "step"),
+            ("", &["time.duration=-1"], "duration"),
+            ("", &["particles.diameter=0"], "diameter"),
+            ("", &["collisions.scheme=magic"], "collisions.scheme"),
+            ("", &["pipe.axial=closed"], "axial"),
+            ("", &["output.every=1e-7"], "every"),
+            ("", &["gas"], "--set"),
+            ("[grid]\nnx = -3\n", &[], "grid.nx"),
+            ("[grid\n", &[], "case file"),
+        ];
+        for (text, overrides, key) in cases {
+            let e = load(text, overrides).expect_err(&format!("{text:?} {overrides:?} should be refused"));
+            let message = e.to_string();
+            assert!(message.contains(key), "message {message:?} should name {key:?}");
+        }
+    }
+
+    #[test]
+    fn closed_box_is_allowed_for_particles_alone() {
+        let c = load("", &["pipe.axial=closed", "gas.coupling=none"]).unwrap();
+        assert!(!c.gas_is_solved());
+        let gas_only = load("", &["particles.count=0"]).unwrap();
+        assert!(gas_only.gas_is_solved());
+    }
+}

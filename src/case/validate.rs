@@ -1,0 +1,253 @@
+//! Checks that a case describes a simulation that can run, before any work is done.
+//!
+//! Each refusal names the section, the key, the value and what is allowed.
+
+use super::{AxialBoundary, Case, CaseError, InitialLayoutKind};
+
+/// Largest displacement per step, as a fraction of d_p, that the once-per-step
+/// collision detection tolerates (PHYSICS-NOTES §3d: v_max dt < 0.1 d_p).
+pub const MAX_STEP_DISPLACEMENT: f64 = 0.1;
+/// Densest packing of equal disks, pi / (2 sqrt 3) (hexagonal).
+pub const HEXAGONAL_AREA_FRACTION: f64 = 0.906_899_682_117_108_9;
+/// Largest area fraction offered for `initial = "random"`: random sequential
+/// addition of disks jams at 0.547 (Feder 1980), and gets slow well before.
+pub const RANDOM_AREA_FRACTION: f64 = 0.45;
+
+fn invalid(section: &'static str, key: &'static str, value: impl ToString, allowed: impl Into<String>) -> CaseError {
+    CaseError::Invalid {
+        section,
+        key,
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+/// A finite, strictly positive number.
+fn positive(section: &'static str, key: &'static str, value: f64) -> Result<(), CaseError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(section, key, value, "must be a finite number > 0"))
+    }
+}
+
+/// A finite number >= 0.
+fn non_negative(section: &'static str, key: &'static str, value: f64) -> Result<(), CaseError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(section, key, value, "must be a finite number >= 0"))
+    }
+}
+
+fn finite(section: &'static str, key: &'static str, value: f64) -> Result<(), CaseError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(section, key, value, "must be a finite number"))
+    }
+}
+
+/// A restitution coefficient in (0, 1].
+fn restitution(key: &'static str, value: f64) -> Result<(), CaseError> {
+    if value.is_finite() && value > 0.0 && value <= 1.0 {
+        Ok(())
+    } else {
+        Err(invalid("particles", key, value, "must lie in (0, 1]"))
+    }
+}
+
+/// Refuses a case that cannot run. Checks every section in turn.
+pub fn validate(case: &Case) -> Result<(), CaseError> {
+    check_pipe(case)?;
+    check_gas(case)?;
+    check_particles(case)?;
+    check_grid(case)?;
+    check_time(case)?;
+    check_collisions_and_output(case)
+}
+
+fn check_pipe(case: &Case) -> Result<(), CaseError> {
+    let p = &case.pipe;
+    positive("pipe", "width", p.width)?;
+    positive("pipe", "height", p.height)?;
+    non_negative("pipe", "gravity", p.gravity)?;
+    if p.axial == AxialBoundary::Closed && case.gas_is_solved() {
+        return Err(invalid(
+            "pipe",
+            "axial",
+            "\"closed\"",
+            "the gas solver needs a periodic pipe; a closed box is for particles alone (set gas.coupling = \"none\")",
+        ));
+    }
+    Ok(())
+}
+
+fn check_gas(case: &Case) -> Result<(), CaseError> {
+    let g = &case.gas;
+    positive("gas", "density", g.density)?;
+    positive("gas", "viscosity", g.viscosity)?;
+    non_negative("gas", "bulk_viscosity", g.bulk_viscosity)?;
+    finite("gas", "superficial_velocity", g.superficial_velocity)?;
+    positive("gas", "pressure", g.pressure)?;
+    finite("gas", "pressure_gradient", g.pressure_gradient)?;
+    if !(g.tolerance.is_finite() && g.tolerance > 0.0 && g.tolerance <= 1e-3) {
+        return Err(invalid("gas", "tolerance", g.tolerance, "must lie in (0, 1e-3]"));
+    }
+    if g.max_iterations == 0 {
+        return Err(invalid("gas", "max_iterations", 0, "must be at least 1"));
+    }
+    Ok(())
+}
+
+fn check_particles(case: &Case) -> Result<(), CaseError> {
+    let p = &case.particles;
+    positive("particles", "diameter", p.diameter)?;
+    positive("particles", "density", p.density)?;
+    restitution("restitution", p.restitution)?;
+    restitution("wall_restitution", p.wall_restitution)?;
+    if !(p.min_voidage.is_finite() && (0.0..1.0).contains(&p.min_voidage)) {
+        return Err(invalid("particles", "min_voidage", p.min_voidage, "must lie in [0, 1)"));
+    }
+    non_negative("particles", "initial_speed", p.initial_speed)?;
+    if p.diameter >= case.pipe.width || p.diameter >= case.pipe.height {
+        return Err(invalid(
+            "particles",
+            "diameter",
+            p.diameter,
+            format!(
+                "must be smaller than the pipe ({} m x {} m)",
+                case.pipe.width, case.pipe.height
+            ),
+        ));
+    }
+    check_particles_fit(case)
+}
+
+/// More particles than fit: their disks' area against the densest reachable
+/// fraction of the pipe's area for the chosen layout.
+fn check_particles_fit(case: &Case) -> Result<(), CaseError> {
+    let p = &case.particles;
+    let disk_area = std::f64::consts::PI * p.diameter * p.diameter / 4.0;
+    let pipe_area = case.pipe.width * case.pipe.height;
+    let (limit, layout) = match p.initial {
+        InitialLayoutKind::PackedBottom => (HEXAGONAL_AREA_FRACTION, "packed-bottom (hexagonal packing)"),
+        InitialLayoutKind::Random => (RANDOM_AREA_FRACTION, "random (non-overlapping)"),
+    };
+    let most = (limit * pipe_area / disk_area).floor() as usize;
+    if p.count > most {
+        return Err(invalid(
+            "particles",
+            "count",
+            p.count,
+            format!(
+                "at most {most} particles of {} m fit a {} m x {} m pipe with initial = {layout}",
+                p.diameter, case.pipe.width, case.pipe.height
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn check_grid(case: &Case) -> Result<(), CaseError> {
+    let g = &case.grid;
+    if g.nx == 0 {
+        return Err(invalid("grid", "nx", 0, "must be at least 1"));
+    }
+    if g.ny < 3 {
+        return Err(invalid("grid", "ny", g.ny, "must be at least 3 (periodic lines)"));
+    }
+    let d = case.particles.diameter;
+    let dx = case.pipe.width / g.nx as f64;
+    let dy = case.pipe.height / g.ny as f64;
+    if dx < d {
+        return Err(invalid(
+            "grid",
+            "nx",
+            g.nx,
+            format!(
+                "cells would be {dx:.3e} m wide, smaller than a particle (d_p = {d} m): nx <= {}",
+                (case.pipe.width / d).floor()
+            ),
+        ));
+    }
+    if dy < d {
+        return Err(invalid(
+            "grid",
+            "ny",
+            g.ny,
+            format!(
+                "cells would be {dy:.3e} m tall, smaller than a particle (d_p = {d} m): ny <= {}",
+                (case.pipe.height / d).floor()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The fastest speed a particle is expected to reach [m/s]: its initial speed, the
+/// interstitial gas speed in the densest bed, or a free fall over the pipe.
+fn reference_speed(case: &Case) -> f64 {
+    let gas = if case.gas.coupling == super::CouplingMode::TwoWay {
+        case.gas.superficial_velocity.abs() / case.particles.min_voidage.max(0.1)
+    } else {
+        0.0
+    };
+    let fall = (2.0 * case.pipe.gravity * case.pipe.height).sqrt();
+    case.particles.initial_speed.max(gas).max(fall)
+}
+
+fn check_time(case: &Case) -> Result<(), CaseError> {
+    let t = &case.time;
+    positive("time", "step", t.step)?;
+    positive("time", "duration", t.duration)?;
+    if t.step > t.duration {
+        return Err(invalid("time", "step", t.step, format!("must not exceed time.duration = {}", t.duration)));
+    }
+    let speed = reference_speed(case);
+    let d = case.particles.diameter;
+    let largest = MAX_STEP_DISPLACEMENT * d / speed;
+    if case.particles.count > 0 && t.step > largest {
+        return Err(invalid(
+            "time",
+            "step",
+            t.step,
+            format!(
+                "too large for the particles: at {speed:.3} m/s a particle would move more than \
+                 {MAX_STEP_DISPLACEMENT} d_p per step; use step <= {largest:.3e} s"
+            ),
+        ));
+    }
+    // Gas: the interstitial speed must not cross a cell per step (Courant number <= 1).
+    let dx = case.pipe.width / case.grid.nx as f64;
+    let dy = case.pipe.height / case.grid.ny as f64;
+    let gas_speed = case.gas.superficial_velocity.abs() / case.particles.min_voidage.max(0.1);
+    let courant_step = dx.min(dy) / gas_speed.max(f64::MIN_POSITIVE);
+    if case.gas_is_solved_with(case.particles.count) && t.step > courant_step {
+        return Err(invalid(
+            "time",
+            "step",
+            t.step,
+            format!("too large for the gas: Courant number above 1; use step <= {courant_step:.3e} s"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
+    non_negative("collisions", "contact_time", case.collisions.contact_time)?;
+    let o = &case.output;
+    positive("output", "every", o.every)?;
+    if o.every < case.time.step {
+        return Err(invalid(
+            "output",
+            "every",
+            o.every,
+            format!("must be at least one time step ({} s)", case.time.step),
+        ));
+    }
+    if o.dir.trim().is_empty() {
+        return Err(invalid("output", "dir", "\"\"", "must name a folder"));
+    }
+    Ok(())
+}

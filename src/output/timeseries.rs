@@ -1,0 +1,105 @@
+//! `timeseries.csv`: one row per output interval, appended in whole lines.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// Columns other scripts rely on (issue 3 and 4); more may follow them.
+pub const COLUMNS: &[&str] = &[
+    "time",
+    "mean_particle_vx",
+    "mean_particle_vy",
+    "kinetic_energy",
+    "collisions",
+    "max_overlap",
+    "pair_collisions",
+    "wall_collisions",
+    "pressure_gradient",
+    "superficial_gas_velocity",
+    "gas_iterations",
+    "mass_residual",
+    "plug_count",
+    "mean_plug_length",
+];
+
+/// One row of the time series. Quantities of a phase that is not simulated are NaN
+/// (written as empty fields).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    /// Simulated time t [s].
+    pub time: f64,
+    /// Mean particle horizontal velocity [m/s].
+    pub mean_particle_vx: f64,
+    /// Mean particle axial velocity [m/s].
+    pub mean_particle_vy: f64,
+    /// Total particle translational kinetic energy [J].
+    pub kinetic_energy: f64,
+    /// Collisions (pairs + walls) since the previous row.
+    pub collisions: u64,
+    /// Largest particle overlap since the previous row, as a fraction of d_p.
+    pub max_overlap: f64,
+    pub pair_collisions: u64,
+    pub wall_collisions: u64,
+    /// Mean driving pressure gradient G [Pa/m].
+    pub pressure_gradient: f64,
+    /// Domain-averaged superficial gas velocity <eps v> [m/s].
+    pub superficial_gas_velocity: f64,
+    /// Mean pressure-velocity iterations per step since the previous row.
+    pub gas_iterations: f64,
+    /// Largest continuity residual since the previous row (relative).
+    pub mass_residual: f64,
+    pub plug_count: f64,
+    /// Mean plug length [m].
+    pub mean_plug_length: f64,
+}
+
+impl Row {
+    fn fields(&self) -> [String; 14] {
+        let f = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.10e}") };
+        [
+            format!("{:.8}", self.time),
+            f(self.mean_particle_vx),
+            f(self.mean_particle_vy),
+            f(self.kinetic_energy),
+            self.collisions.to_string(),
+            f(self.max_overlap),
+            self.pair_collisions.to_string(),
+            self.wall_collisions.to_string(),
+            f(self.pressure_gradient),
+            f(self.superficial_gas_velocity),
+            f(self.gas_iterations),
+            f(self.mass_residual),
+            f(self.plug_count),
+            f(self.mean_plug_length),
+        ]
+    }
+}
+
+/// Appends rows to `timeseries.csv`; each row is written and flushed whole.
+pub struct TimeSeriesWriter {
+    file: BufWriter<File>,
+}
+
+impl TimeSeriesWriter {
+    /// Creates the file with its header (replacing any old one).
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut file = BufWriter::new(File::create(path)?);
+        writeln!(file, "{}", COLUMNS.join(","))?;
+        file.flush()?;
+        Ok(TimeSeriesWriter { file })
+    }
+
+    /// Opens an existing file to append to.
+    pub fn append(path: &Path) -> std::io::Result<Self> {
+        let file = OpenOptions::new().append(true).open(path)?;
+        Ok(TimeSeriesWriter {
+            file: BufWriter::new(file),
+        })
+    }
+
+    pub fn write(&mut self, row: &Row) -> std::io::Result<()> {
+        let line = row.fields().join(",");
+        writeln!(self.file, "{line}")?;
+        self.file.flush()
+    }
+}
