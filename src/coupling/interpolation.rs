@@ -1,0 +1,248 @@
+//! Weights between each particle and the staggered grid.
+//!
+//! Each particle gets three bilinear (cloud-in-cell) stencils of four nodes each:
+//! - x-faces (gas `u`, at `(i dx, (j + 1/2) dy)`),
+//! - y-faces (gas `v`, at `((i + 1/2) dx, j dy)`),
+//! - cell centres (voidage, pressure, at `((i + 1/2) dx, (j + 1/2) dy)`).
+//!
+//! Bilinear weights are the area-weighted share of a particle-centred box of one cell
+//! size over the face-centred (or cell-centred) control volumes; they reproduce any field
+//! linear in `x` and `y` exactly and sum to 1 per particle and per component. The same
+//! weights interpolate gas values to a particle and spread its reaction back onto the
+//! gas (see [`super::exchange`]), which is what makes the exchange conservative.
+//!
+//! Periodic in `y`: the nodes below the first row are the top row's.
+//!
+//! Next to the walls (`x < dx/2` or `x > W - dx/2`):
+//! - `v` and cell-centred values have no node closer to the wall: the stencil takes the
+//!   nearest column only (constant extrapolation across the half cell). So every `v`
+//!   weight falls on a solved face and the axial exchange is exactly conservative.
+//! - `u` has its wall faces `i = 0, nx` (where `u = 0`, no-slip). With
+//!   [`WallTreatment::NoSlip`] (default) the stencil includes them, so the interpolated
+//!   `u` falls linearly to 0 at the wall; the share of the reaction that lands on a wall
+//!   face is momentum passed to the wall through the no-slip gas film (the gas solver
+//!   does not solve those faces; [`super::exchange::MomentumExchange`] reports it).
+//!   With [`WallTreatment::Extrapolate`] the wall-face weight moves to the adjacent
+//!   interior face, so the gas takes all the reaction (requires `nx >= 2`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::grid::Grid;
+
+/// How the `u` stencil treats the wall faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallTreatment {
+    /// Wall faces (u = 0) are nodes of the stencil.
+    #[default]
+    NoSlip,
+    /// Wall-face weight moved to the nearest interior face.
+    Extrapolate,
+}
+
+/// Four nodes and their weights (summing to 1). Repeated indices are allowed.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Stencil {
+    /// Node indices (face or cell index of the grid).
+    pub index: [usize; 4],
+    /// Weights w_kf [-].
+    pub weight: [f64; 4],
+}
+
+impl Stencil {
+    /// `sum_f w_f phi_f`.
+    #[inline]
+    pub fn apply(&self, field: &[f64]) -> f64 {
+        self.weight
+            .iter()
+            .zip(&self.index)
+            .map(|(w, &f)| w * field[f])
+            .sum()
+    }
+}
+
+/// Two neighbouring nodes along one axis and the fraction `f` towards the second.
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    first: usize,
+    second: usize,
+    fraction: f64,
+}
+
+/// Nodes at `(n + offset) h`, `n = 0..count`, periodic with period `count h`.
+fn periodic_pair(position: f64, spacing: f64, offset: f64, count: usize) -> Pair {
+    let s = position / spacing - offset;
+    let n = s.floor();
+    let fraction = s - n;
+    let n = n as isize;
+    let count = count as isize;
+    Pair {
+        first: n.rem_euclid(count) as usize,
+        second: (n + 1).rem_euclid(count) as usize,
+        fraction,
+    }
+}
+
+/// Nodes at `(n + 1/2) h`, `n = 0..count`, bounded by walls at `0` and `count h`:
+/// constant extrapolation in the half cells next to the walls.
+fn centred_bounded_pair(position: f64, spacing: f64, count: usize) -> Pair {
+    let s = position / spacing - 0.5;
+    let last = (count - 1) as f64;
+    if s <= 0.0 {
+        return Pair {
+            first: 0,
+            second: 0,
+            fraction: 0.0,
+        };
+    }
+    if s >= last {
+        return Pair {
+            first: count - 1,
+            second: count - 1,
+            fraction: 0.0,
+        };
+    }
+    let n = s.floor();
+    Pair {
+        first: n as usize,
+        second: n as usize + 1,
+        fraction: s - n,
+    }
+}
+
+/// Nodes at `n h`, `n = 0..=count` (the x-faces, walls included).
+fn face_bounded_pair(position: f64, spacing: f64, count: usize, wall: WallTreatment) -> Pair {
+    let s = (position / spacing).clamp(0.0, count as f64);
+    let n = s.floor().min((count - 1) as f64);
+    let mut pair = Pair {
+        first: n as usize,
+        second: n as usize + 1,
+        fraction: s - n,
+    };
+    if wall == WallTreatment::Extrapolate && count >= 2 {
+        pair.first = pair.first.max(1);
+        pair.second = pair.second.min(count - 1);
+    }
+    pair
+}
+
+/// Bilinear weights of the tensor product of two pairs; `node(i, j)` gives the index.
+fn bilinear(px: Pair, py: Pair, node: impl Fn(usize, usize) -> usize) -> Stencil {
+    let (fx, fy) = (px.fraction, py.fraction);
+    Stencil {
+        index: [
+            node(px.first, py.first),
+            node(px.second, py.first),
+            node(px.first, py.second),
+            node(px.second, py.second),
+        ],
+        weight: [
+            (1.0 - fx) * (1.0 - fy),
+            fx * (1.0 - fy),
+            (1.0 - fx) * fy,
+            fx * fy,
+        ],
+    }
+}
+
+/// Stencil from a particle at `(x, y)` to the x-faces (gas `u`).
+pub fn x_face_stencil(grid: &Grid, x: f64, y: f64, wall: WallTreatment) -> Stencil {
+    let px = face_bounded_pair(x, grid.dx, grid.nx, wall);
+    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.5, grid.ny);
+    bilinear(px, py, |i, j| grid.x_face(i, j))
+}
+
+/// Stencil from a particle at `(x, y)` to the y-faces (gas `v`).
+pub fn y_face_stencil(grid: &Grid, x: f64, y: f64) -> Stencil {
+    let px = centred_bounded_pair(x, grid.dx, grid.nx);
+    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.0, grid.ny);
+    bilinear(px, py, |i, j| grid.y_face(i, j))
+}
+
+/// Stencil from a particle at `(x, y)` to the cell centres (voidage, pressure).
+pub fn cell_stencil(grid: &Grid, x: f64, y: f64) -> Stencil {
+    let px = centred_bounded_pair(x, grid.dx, grid.nx);
+    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.5, grid.ny);
+    bilinear(px, py, |i, j| grid.cell(i, j))
+}
+
+/// The three stencils of every particle, recomputed each step in place.
+#[derive(Debug, Clone, Default)]
+pub struct InterpolationWeights {
+    wall: WallTreatment,
+    x_face: Vec<Stencil>,
+    y_face: Vec<Stencil>,
+    cell: Vec<Stencil>,
+}
+
+impl InterpolationWeights {
+    /// Workspace for up to `particle_capacity` particles.
+    pub fn new(particle_capacity: usize, wall: WallTreatment) -> Self {
+        InterpolationWeights {
+            wall,
+            x_face: Vec::with_capacity(particle_capacity),
+            y_face: Vec::with_capacity(particle_capacity),
+            cell: Vec::with_capacity(particle_capacity),
+        }
+    }
+
+    /// Recomputes the stencils for particles at `(x[k], y[k])` (allocates only if the
+    /// particle count exceeds the capacity given at setup).
+    pub fn update(&mut self, grid: &Grid, x: &[f64], y: &[f64]) {
+        assert_eq!(x.len(), y.len(), "x and y must have one entry per particle");
+        let n = x.len();
+        self.x_face.resize(n, Stencil::default());
+        self.y_face.resize(n, Stencil::default());
+        self.cell.resize(n, Stencil::default());
+        for k in 0..n {
+            self.x_face[k] = x_face_stencil(grid, x[k], y[k], self.wall);
+            self.y_face[k] = y_face_stencil(grid, x[k], y[k]);
+            self.cell[k] = cell_stencil(grid, x[k], y[k]);
+        }
+    }
+
+    /// Number of particles of the last update.
+    pub fn len(&self) -> usize {
+        self.x_face.len()
+    }
+    /// True before the first update or with no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x_face.is_empty()
+    }
+    /// The wall treatment of the `u` stencils.
+    pub fn wall_treatment(&self) -> WallTreatment {
+        self.wall
+    }
+    /// Stencils to the x-faces, one per particle.
+    pub fn x_face(&self) -> &[Stencil] {
+        &self.x_face
+    }
+    /// Stencils to the y-faces, one per particle.
+    pub fn y_face(&self) -> &[Stencil] {
+        &self.y_face
+    }
+    /// Stencils to the cell centres, one per particle.
+    pub fn cell(&self) -> &[Stencil] {
+        &self.cell
+    }
+
+    /// Gas `u` (x-face field) at each particle.
+    pub fn interpolate_x_face(&self, field: &[f64], out: &mut [f64]) {
+        interpolate(&self.x_face, field, out);
+    }
+    /// Gas `v` (y-face field) at each particle.
+    pub fn interpolate_y_face(&self, field: &[f64], out: &mut [f64]) {
+        interpolate(&self.y_face, field, out);
+    }
+    /// A cell-centred field (voidage, pressure) at each particle.
+    pub fn interpolate_cell(&self, field: &[f64], out: &mut [f64]) {
+        interpolate(&self.cell, field, out);
+    }
+}
+
+fn interpolate(stencils: &[Stencil], field: &[f64], out: &mut [f64]) {
+    assert_eq!(stencils.len(), out.len(), "one output per particle");
+    for (value, stencil) in out.iter_mut().zip(stencils) {
+        *value = stencil.apply(field);
+    }
+}
