@@ -187,10 +187,20 @@ pub fn disk_area_quadrant(radius: f64, a: f64, b: f64) -> f64 {
 }
 
 /// `S(x) = (x sqrt(r^2 - x^2) + r^2 asin(x / r)) / 2`, the primitive of `sqrt(r^2 - x^2)`.
+///
+/// Evaluated as `sqrt((r - x)(r + x))` and `atan2(x, s)`: near `|x| = r` the textbook
+/// `sqrt(r^2 - x^2)` and `asin(x / r)` turn a rounding of `x` into an error of order
+/// `r^2 sqrt(machine epsilon)` (1e-8 of the disk area) in a barely cut segment.
 #[inline]
 fn chord_primitive(radius: f64, x: f64) -> f64 {
-    let s = (radius * radius - x * x).max(0.0).sqrt();
-    0.5 * (x * s + radius * radius * (x / radius).clamp(-1.0, 1.0).asin())
+    let s = half_chord(radius, x);
+    0.5 * (x * s + radius * radius * x.atan2(s))
+}
+
+/// `sqrt(r^2 - x^2)` as `sqrt((r - x)(r + x))`, 0 outside `[-r, r]`.
+#[inline]
+fn half_chord(radius: f64, x: f64) -> f64 {
+    ((radius - x) * (radius + x)).max(0.0).sqrt()
 }
 
 /// A continuous primitive of `clamp(c, -s(x), s(x))` on `[-r, r]`: equal to `c` where
@@ -200,7 +210,7 @@ fn clamp_primitive(radius: f64, c: f64, x: f64) -> f64 {
     if c.abs() >= radius {
         return sign * chord_primitive(radius, x);
     }
-    let xc = (radius * radius - c * c).sqrt();
+    let xc = half_chord(radius, c);
     let base = sign * chord_primitive(radius, -xc);
     if x <= -xc {
         sign * chord_primitive(radius, x)
