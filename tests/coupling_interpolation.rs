@@ -21,9 +21,13 @@ impl Random {
     }
 }
 
-/// `f(x, y) = a + b x + c y` sampled on the x-faces, y-faces and cell centres.
-fn linear_fields(grid: &Grid) -> (Vec<f64>, Vec<f64>, Vec<f64>, impl Fn(f64, f64) -> f64) {
-    let f = |x: f64, y: f64| 1.7 - 23.0 * x + 4.5 * y;
+/// The linear test field `f(x, y) = a + b x + c y`.
+fn f(x: f64, y: f64) -> f64 {
+    1.7 - 23.0 * x + 4.5 * y
+}
+
+/// `f` sampled on the x-faces, y-faces and cell centres.
+fn linear_fields(grid: &Grid) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let mut u = vec![0.0; grid.x_face_count()];
     let mut v = vec![0.0; grid.y_face_count()];
     let mut c = vec![0.0; grid.cell_count()];
@@ -36,13 +40,13 @@ fn linear_fields(grid: &Grid) -> (Vec<f64>, Vec<f64>, Vec<f64>, impl Fn(f64, f64
             c[grid.cell(i, j)] = f((i as f64 + 0.5) * grid.dx, (j as f64 + 0.5) * grid.dy);
         }
     }
-    (u, v, c, f)
+    (u, v, c)
 }
 
 #[test]
 fn linear_fields_are_reproduced_exactly_away_from_walls_and_seam() {
     let grid = paper_grid();
-    let (u, v, c, f) = linear_fields(&grid);
+    let (u, v, c) = linear_fields(&grid);
     let mut rng = Random(0x1234_5678);
     let mut worst: f64 = 0.0;
     for _ in 0..2000 {
@@ -65,7 +69,7 @@ fn linear_fields_are_reproduced_exactly_away_from_walls_and_seam() {
 fn u_stencil_is_linear_up_to_the_walls() {
     // x-faces include the walls, so a linear u is exact for any x in [0, W].
     let grid = paper_grid();
-    let (u, _, _, f) = linear_fields(&grid);
+    let (u, _, _) = linear_fields(&grid);
     for x in [0.0, 0.0015, 0.004, 0.0585, 0.06] {
         let value = x_face_stencil(&grid, x, 0.33, WallTreatment::NoSlip).apply(&u);
         assert!((value - f(x, 0.33)).abs() < 1e-13, "x = {x}");
@@ -157,7 +161,7 @@ fn wall_treatment_next_to_the_walls() {
     // u, no-slip: the wall face takes weight (1 - x/dx), u = 0 there.
     let s = x_face_stencil(&grid, 0.0025, 0.31, WallTreatment::NoSlip);
     let on_wall: f64 = (0..4)
-        .filter(|&q| s.index[q] % (grid.nx + 1) == 0)
+        .filter(|&q| s.index[q].is_multiple_of(grid.nx + 1))
         .map(|q| s.weight[q])
         .sum();
     assert!((on_wall - 0.75).abs() < 1e-14);
@@ -173,7 +177,7 @@ fn wall_treatment_next_to_the_walls() {
 #[test]
 fn workspace_interpolates_all_particles() {
     let grid = paper_grid();
-    let (u, v, c, f) = linear_fields(&grid);
+    let (u, v, c) = linear_fields(&grid);
     let x = [0.013, 0.027, 0.041];
     let y = [0.2, 0.55, 0.71];
     let mut weights = InterpolationWeights::new(3, WallTreatment::NoSlip);

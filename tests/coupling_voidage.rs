@@ -280,3 +280,43 @@ fn setup_rejects_particles_larger_than_cells_and_unknown_names() {
     assert!(err.to_string().contains("hoomans, as-printed, slab"));
     assert_eq!("centre-count".parse(), Ok(VoidageScheme::CentreCount));
 }
+
+#[test]
+fn barely_cut_disk_gives_neighbour_only_its_tiny_cap() {
+    // Regression: with sqrt(r^2 - x^2) and asin(x/r), a disk crossing a face by
+    // h = 1e-12 m gave the neighbour ~1e-14 m^2 (r^2 sqrt(eps)) instead of its cap,
+    // (4/3) sqrt(2 r) h^(3/2) = 7.3e-20 m^2.
+    let grid = paper_grid();
+    let h = 1e-12;
+    let x = 0.02 + R - h;
+    let a = areas_in(&grid, x, 0.31, &[grid.cell(1, 15), grid.cell(2, 15)]);
+    let cap = 4.0 / 3.0 * (2.0 * R).sqrt() * h.powf(1.5);
+    assert!(a[0] < 10.0 * cap, "neighbour got {} m^2, cap {cap}", a[0]);
+    assert!((a[0] + a[1] - PI * R * R).abs() <= 1e-15 * PI * R * R);
+}
+
+#[test]
+fn slab_map_keeps_solid_volume_exact() {
+    // With eps_3d = 1 - (2/3)(1 - eps_2d) and no floor, sum (1 - eps) V_cell equals
+    // N V_p = N pi d^3 / 6 (PHYSICS-NOTES §1f, the exactly conservative coupling).
+    let grid = paper_grid();
+    let settings = VoidageSettings {
+        map: VoidageMap::Slab,
+        minimum_voidage: 0.0,
+        ..VoidageSettings::default()
+    };
+    let n = 2700;
+    let x: Vec<f64> = (0..n).map(|k| R + (k % 19) as f64 * 0.00311).collect();
+    let y: Vec<f64> = (0..n)
+        .map(|k| (k as f64 * 0.000_337).rem_euclid(0.9))
+        .collect();
+    let mut calc = VoidageCalculator::new(&grid, D, settings).unwrap();
+    let mut eps = vec![0.0; grid.cell_count()];
+    calc.update(&grid, &x, &y, &mut eps);
+    let solid: f64 = eps.iter().map(|e| (1.0 - e) * grid.cell_volume()).sum();
+    let expected = n as f64 * PI * D * D * D / 6.0;
+    assert!(
+        (solid - expected).abs() < 1e-12 * expected,
+        "{solid} vs {expected}"
+    );
+}

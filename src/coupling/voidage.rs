@@ -308,7 +308,7 @@ impl VoidageCalculator {
         particle_diameter: f64,
         settings: VoidageSettings,
     ) -> Result<Self, CouplingError> {
-        if !(particle_diameter > 0.0) {
+        if particle_diameter.is_nan() || particle_diameter <= 0.0 {
             return Err(CouplingError::OutOfRange {
                 name: "particle diameter",
                 value: particle_diameter,
@@ -322,7 +322,7 @@ impl VoidageCalculator {
                 dy: grid.dy,
             });
         }
-        if !(settings.minimum_voidage >= 0.0 && settings.minimum_voidage < 1.0) {
+        if !(0.0..1.0).contains(&settings.minimum_voidage) {
             return Err(CouplingError::OutOfRange {
                 name: "minimum voidage",
                 value: settings.minimum_voidage,
