@@ -2,7 +2,8 @@
 //! that reproduce linear fields exactly, sum to one, and wrap across the periodic seam.
 
 use plugflow::coupling::interpolation::{
-    cell_stencil, x_face_stencil, y_face_stencil, InterpolationWeights, Stencil, WallTreatment,
+    cell_stencil, pressure_gradient_at_cells, x_face_stencil, y_face_stencil, InterpolationWeights,
+    Stencil, WallTreatment,
 };
 use plugflow::grid::Grid;
 
@@ -195,5 +196,35 @@ fn workspace_interpolates_all_particles() {
         for k in 0..3 {
             assert!((out[k] - f(x[k], y[k])).abs() < 1e-13);
         }
+    }
+}
+
+#[test]
+fn pressure_gradient_is_exact_for_linear_and_periodic_for_seam() {
+    let grid = paper_grid();
+    // p = 3 + 120 x (linear across, uniform along): exact gradient in every column.
+    let mut p = vec![0.0; grid.cell_count()];
+    for j in 0..grid.ny {
+        for i in 0..grid.nx {
+            p[grid.cell(i, j)] = 3.0 + 120.0 * (i as f64 + 0.5) * grid.dx;
+        }
+    }
+    let (mut gx, mut gy) = (vec![0.0; p.len()], vec![0.0; p.len()]);
+    pressure_gradient_at_cells(&grid, &p, &mut gx, &mut gy);
+    assert!(gx.iter().all(|g| (g - 120.0).abs() < 1e-9));
+    assert!(gy.iter().all(|g| g.abs() < 1e-12));
+    // p' = cos(2 pi y / H): central difference across the seam equals the formula
+    // -sin(2 pi y/H) sin(2 pi dy/H) / dy at every row, the seam rows included.
+    let k = 2.0 * std::f64::consts::PI / grid.height;
+    for j in 0..grid.ny {
+        for i in 0..grid.nx {
+            p[grid.cell(i, j)] = (k * (j as f64 + 0.5) * grid.dy).cos();
+        }
+    }
+    pressure_gradient_at_cells(&grid, &p, &mut gx, &mut gy);
+    for j in [0, 1, 22, 44] {
+        let y = (j as f64 + 0.5) * grid.dy;
+        let expected = -(k * y).sin() * (k * grid.dy).sin() / grid.dy;
+        assert!((gy[grid.cell(3, j)] - expected).abs() < 1e-12, "row {j}");
     }
 }

@@ -13,6 +13,9 @@
 //!
 //! Periodic in `y`: the nodes below the first row are the top row's.
 //!
+//! The pressure gradient at a particle is the cell-centred gradient of
+//! [`pressure_gradient_at_cells`] interpolated with the cell stencil.
+//!
 //! Next to the walls (`x < dx/2` or `x > W - dx/2`):
 //! - `v` and cell-centred values have no node closer to the wall: the stencil takes the
 //!   nearest column only (constant extrapolation across the half cell). So every `v`
@@ -244,5 +247,35 @@ fn interpolate(stencils: &[Stencil], field: &[f64], out: &mut [f64]) {
     assert_eq!(stencils.len(), out.len(), "one output per particle");
     for (value, stencil) in out.iter_mut().zip(stencils) {
         *value = stencil.apply(field);
+    }
+}
+
+/// Gradient of a cell-centred pressure (or any cell field) at the cell centres
+/// [Pa/m]: central differences, periodic in `y`; in the wall columns the one-sided
+/// difference to the neighbouring column (both exact for linear fields). For the
+/// periodic pipe pass the periodic part `p'`; the mean driving gradient `-G` is added by
+/// the caller (SPEC §3.3). With `nx = 1` the x-gradient is 0.
+pub fn pressure_gradient_at_cells(
+    grid: &Grid,
+    pressure: &[f64],
+    gradient_x: &mut [f64],
+    gradient_y: &mut [f64],
+) {
+    let n = grid.cell_count();
+    assert!(pressure.len() == n && gradient_x.len() == n && gradient_y.len() == n);
+    for j in 0..grid.ny {
+        let (south, north) = (grid.south(j), grid.north(j));
+        for i in 0..grid.nx {
+            let (west, east) = (i.saturating_sub(1), (i + 1).min(grid.nx - 1));
+            let span = (east - west) as f64 * grid.dx;
+            let c = grid.cell(i, j);
+            gradient_x[c] = if east > west {
+                (pressure[grid.cell(east, j)] - pressure[grid.cell(west, j)]) / span
+            } else {
+                0.0
+            };
+            gradient_y[c] =
+                (pressure[grid.cell(i, north)] - pressure[grid.cell(i, south)]) / (2.0 * grid.dy);
+        }
     }
 }
