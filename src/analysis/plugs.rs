@@ -10,7 +10,7 @@
 //! 3. **Members.** A particle belongs to a plug if its centre lies in the run extended
 //!    by one bin at each end (a plug's end bins may be only partly filled and so fall
 //!    below the threshold; the margin keeps the membership of a rigidly moving plug
-//!    fixed). A particle matches at most one plug, the first in order of `y`.
+//!    fixed). A particle matches at most one plug, the one with the lowest start.
 //! 4. **Plug values.** Length `n_run h`; centre = mean of the members' centres,
 //!    unwrapped across the seam from the run's start and wrapped back into `[0, H)`;
 //!    mean axial particle velocity of the members; mean `phi_b` over the run.
@@ -235,6 +235,7 @@ impl PlugDetector {
         self.merge_close_runs();
         let min_bins = self.bins_for(self.settings.minimum_length);
         self.runs.retain(|r| r.bins >= min_bins);
+        self.runs.sort_by_key(|r| r.first);
     }
 
     /// Number of bins a length needs, rounding up (lengths within 1e-9 of a whole number
@@ -305,7 +306,6 @@ impl PlugDetector {
                 solids_fraction: self.run_mean_fraction(*run),
             });
         }
-        plugs.sort_by(|a, b| a.start.total_cmp(&b.start));
         plugs
     }
 

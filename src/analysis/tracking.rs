@@ -26,7 +26,8 @@ use super::{check_range, AnalysisError};
 /// Settings of the tracker.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrackerSettings {
-    /// Largest centre displacement between two snapshots for a match [m].
+    /// Largest centre displacement between two snapshots for a match [m]: above
+    /// `U_p` times the output interval, below half the spacing of neighbouring plugs.
     pub maximum_displacement: f64,
     /// Fewest snapshots of a track in the window for its velocity to count.
     pub minimum_track_points: usize,
