@@ -1,0 +1,399 @@
+//! Line solvers for the five-point systems of the staggered grid.
+//!
+//! Every system has the Patankar form (Patankar 1980, §4.2)
+//!
+//! ```text
+//!   a_P x_P = a_E x_E + a_W x_W + a_N x_N + a_S x_S + b
+//! ```
+//!
+//! on `columns x rows` unknowns, bounded across x (`a_W = 0` in the first column,
+//! `a_E = 0` in the last: the walls) and periodic along y (row `rows - 1` is the south
+//! neighbour of row `0`). Index `row * columns + column`, as in [`crate::grid`].
+//!
+//! One iteration = an additive block correction of the row sums (Patankar 1980,
+//! §7.2-1: it removes the long axial waves that line sweeps damp slowly), a sweep of
+//! x-lines (TDMA) and a sweep of y-lines (cyclic TDMA, Sherman-Morrison as in Numerical
+//! Recipes §2.7 `cyclic`). The factors of every line are computed once per solve, so
+//! one iteration costs about 20 flops per unknown.
+
+/// Thomas (LU) factors of a tridiagonal matrix
+/// `lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1]` (`lower[0]`, `upper[n-1]` unused).
+#[derive(Debug, Clone)]
+pub struct Tridiagonal {
+    lower: Vec<f64>,
+    ratio: Vec<f64>,
+    inverse_pivot: Vec<f64>,
+}
+
+impl Tridiagonal {
+    /// Workspace for systems of size `n`.
+    pub fn new(n: usize) -> Self {
+        Tridiagonal {
+            lower: vec![0.0; n],
+            ratio: vec![0.0; n],
+            inverse_pivot: vec![0.0; n],
+        }
+    }
+
+    /// Factors the matrix (needs non-zero pivots, e.g. diagonal dominance).
+    pub fn factor(&mut self, lower: &[f64], diagonal: &[f64], upper: &[f64]) {
+        let n = diagonal.len();
+        self.lower[..n].copy_from_slice(lower);
+        let mut previous_ratio = 0.0;
+        for i in 0..n {
+            let l = if i == 0 { 0.0 } else { lower[i] };
+            let inverse = 1.0 / (diagonal[i] - l * previous_ratio);
+            self.inverse_pivot[i] = inverse;
+            previous_ratio = upper[i] * inverse;
+            self.ratio[i] = previous_ratio;
+        }
+    }
+
+    /// Overwrites `x` (the right-hand side on entry) with the solution.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        let n = x.len();
+        x[0] *= self.inverse_pivot[0];
+        for i in 1..n {
+            x[i] = (x[i] - self.lower[i] * x[i - 1]) * self.inverse_pivot[i];
+        }
+        for i in (0..n - 1).rev() {
+            x[i] -= self.ratio[i] * x[i + 1];
+        }
+    }
+}
+
+/// Factors of a cyclic tridiagonal matrix, `n >= 3`: indices modulo `n`, so `lower[0]`
+/// multiplies `x[n-1]` and `upper[n-1]` multiplies `x[0]`. Sherman-Morrison
+/// (Numerical Recipes §2.7): with `gamma = -b_0`, solve the tridiagonal `T` whose corner
+/// diagonals are `b_0 - gamma` and `b_{n-1} - alpha beta / gamma`, and correct with
+/// `z = T^-1 (gamma, 0, .., 0, alpha)`.
+#[derive(Debug, Clone)]
+pub struct CyclicTridiagonal {
+    inner: Tridiagonal,
+    modified_diagonal: Vec<f64>,
+    z: Vec<f64>,
+    beta_over_gamma: f64,
+    inverse_denominator: f64,
+}
+
+impl CyclicTridiagonal {
+    /// Workspace for systems of size `n >= 3`.
+    pub fn new(n: usize) -> Self {
+        CyclicTridiagonal {
+            inner: Tridiagonal::new(n),
+            modified_diagonal: vec![0.0; n],
+            z: vec![0.0; n],
+            beta_over_gamma: 0.0,
+            inverse_denominator: 0.0,
+        }
+    }
+
+    /// Factors the matrix.
+    pub fn factor(&mut self, lower: &[f64], diagonal: &[f64], upper: &[f64]) {
+        let n = diagonal.len();
+        let alpha = upper[n - 1];
+        let beta = lower[0];
+        let gamma = -diagonal[0];
+        let modified = &mut self.modified_diagonal[..n];
+        modified.copy_from_slice(diagonal);
+        modified[0] -= gamma;
+        modified[n - 1] -= alpha * beta / gamma;
+        self.inner.factor(lower, modified, upper);
+        let z = &mut self.z[..n];
+        z.fill(0.0);
+        z[0] = gamma;
+        z[n - 1] = alpha;
+        self.inner.solve_in_place(z);
+        self.beta_over_gamma = beta / gamma;
+        self.inverse_denominator = 1.0 / (1.0 + z[0] + self.beta_over_gamma * z[n - 1]);
+    }
+
+    /// Overwrites `x` (the right-hand side on entry) with the solution.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        let n = x.len();
+        self.inner.solve_in_place(x);
+        let fact = (x[0] + self.beta_over_gamma * x[n - 1]) * self.inverse_denominator;
+        for (xi, zi) in x.iter_mut().zip(&self.z[..n]) {
+            *xi -= fact * zi;
+        }
+    }
+}
+
+/// How a [`FivePointSystem::solve`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearSolveOutcome {
+    /// Iterations (block correction + two line sweeps) taken.
+    pub iterations: usize,
+    /// Final max-norm residual `max |b + sum a_nb x_nb - a_P x|`.
+    pub residual: f64,
+    /// Whether `residual <= tolerance` was reached.
+    pub converged: bool,
+}
+
+/// A five-point system on `columns x rows` unknowns with its solver workspace.
+#[derive(Debug, Clone)]
+pub struct FivePointSystem {
+    /// Unknowns across x.
+    pub columns: usize,
+    /// Unknowns along y (periodic).
+    pub rows: usize,
+    /// Whether the system is singular up to a constant (periodic-Neumann pressure):
+    /// the block correction then pins the first row.
+    pub singular: bool,
+    pub a_p: Vec<f64>,
+    pub a_e: Vec<f64>,
+    pub a_w: Vec<f64>,
+    pub a_n: Vec<f64>,
+    pub a_s: Vec<f64>,
+    pub b: Vec<f64>,
+    residual: Vec<f64>,
+    row_lines: Vec<Tridiagonal>,
+    column_lines: Vec<CyclicTridiagonal>,
+    block_line: Tridiagonal,
+    block_cyclic: CyclicTridiagonal,
+    line_lower: Vec<f64>,
+    line_diagonal: Vec<f64>,
+    line_upper: Vec<f64>,
+    line_values: Vec<f64>,
+}
+
+impl FivePointSystem {
+    /// Allocates a system and its workspace (`rows >= 3`).
+    pub fn new(columns: usize, rows: usize, singular: bool) -> Self {
+        let n = columns * rows;
+        let longest = columns.max(rows);
+        FivePointSystem {
+            columns,
+            rows,
+            singular,
+            a_p: vec![1.0; n],
+            a_e: vec![0.0; n],
+            a_w: vec![0.0; n],
+            a_n: vec![0.0; n],
+            a_s: vec![0.0; n],
+            b: vec![0.0; n],
+            residual: vec![0.0; n],
+            row_lines: (0..rows).map(|_| Tridiagonal::new(columns)).collect(),
+            column_lines: (0..columns).map(|_| CyclicTridiagonal::new(rows)).collect(),
+            block_line: Tridiagonal::new(rows),
+            block_cyclic: CyclicTridiagonal::new(rows),
+            line_lower: vec![0.0; longest],
+            line_diagonal: vec![0.0; longest],
+            line_upper: vec![0.0; longest],
+            line_values: vec![0.0; longest],
+        }
+    }
+
+    /// Solves to `max |residual| <= tolerance` or `max_iterations`, starting from `x`.
+    /// `refactor = false` reuses the line factors of the previous solve (same matrix).
+    pub fn solve(
+        &mut self,
+        x: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+        refactor: bool,
+    ) -> LinearSolveOutcome {
+        if refactor {
+            self.factor_lines();
+        }
+        let mut residual = self.update_residual(x);
+        let mut iterations = 0;
+        while residual > tolerance && iterations < max_iterations {
+            self.block_correct(x);
+            self.sweep_rows(x);
+            self.sweep_columns(x);
+            iterations += 1;
+            residual = self.update_residual(x);
+        }
+        LinearSolveOutcome {
+            iterations,
+            residual,
+            converged: residual <= tolerance,
+        }
+    }
+
+    /// Max-norm residual of `x`, also kept in the residual workspace.
+    pub fn update_residual(&mut self, x: &[f64]) -> f64 {
+        let (nc, nr) = (self.columns, self.rows);
+        let mut largest: f64 = 0.0;
+        for j in 0..nr {
+            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
+            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
+            let row = j * nc;
+            for i in 0..nc {
+                let k = row + i;
+                let mut r = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i]
+                    - self.a_p[k] * x[k];
+                if i + 1 < nc {
+                    r += self.a_e[k] * x[k + 1];
+                }
+                if i > 0 {
+                    r += self.a_w[k] * x[k - 1];
+                }
+                self.residual[k] = r;
+                largest = largest.max(r.abs());
+            }
+        }
+        largest
+    }
+
+    fn factor_lines(&mut self) {
+        let (nc, nr) = (self.columns, self.rows);
+        for j in 0..nr {
+            let row = j * nc;
+            for i in 0..nc {
+                self.line_lower[i] = -self.a_w[row + i];
+                self.line_diagonal[i] = self.a_p[row + i];
+                self.line_upper[i] = -self.a_e[row + i];
+            }
+            self.row_lines[j].factor(
+                &self.line_lower[..nc],
+                &self.line_diagonal[..nc],
+                &self.line_upper[..nc],
+            );
+        }
+        for i in 0..nc {
+            for j in 0..nr {
+                let k = j * nc + i;
+                self.line_lower[j] = -self.a_s[k];
+                self.line_diagonal[j] = self.a_p[k];
+                self.line_upper[j] = -self.a_n[k];
+            }
+            self.column_lines[i].factor(
+                &self.line_lower[..nr],
+                &self.line_diagonal[..nr],
+                &self.line_upper[..nr],
+            );
+        }
+    }
+
+    /// Adds to each row the uniform correction `c_j` that zeroes the row sums of the
+    /// residual: `(sum a_P - a_E - a_W) c_j - (sum a_N) c_{j+1} - (sum a_S) c_{j-1} = sum r`.
+    fn block_correct(&mut self, x: &mut [f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        for j in 0..nr {
+            let row = j * nc..(j + 1) * nc;
+            let mut diagonal = 0.0;
+            let mut north = 0.0;
+            let mut south = 0.0;
+            let mut rhs = 0.0;
+            for k in row {
+                diagonal += self.a_p[k] - self.a_e[k] - self.a_w[k];
+                north += self.a_n[k];
+                south += self.a_s[k];
+                rhs += self.residual[k];
+            }
+            self.line_lower[j] = -south;
+            self.line_diagonal[j] = diagonal;
+            self.line_upper[j] = -north;
+            self.line_values[j] = rhs;
+        }
+        if self.singular {
+            // Pin c_0 = 0; rows 1..nr form an ordinary tridiagonal system.
+            self.block_line.factor(
+                &self.line_lower[1..nr],
+                &self.line_diagonal[1..nr],
+                &self.line_upper[1..nr],
+            );
+            self.block_line.solve_in_place(&mut self.line_values[1..nr]);
+            self.line_values[0] = 0.0;
+        } else {
+            self.block_cyclic.factor(
+                &self.line_lower[..nr],
+                &self.line_diagonal[..nr],
+                &self.line_upper[..nr],
+            );
+            self.block_cyclic
+                .solve_in_place(&mut self.line_values[..nr]);
+        }
+        for j in 0..nr {
+            let c = self.line_values[j];
+            for value in &mut x[j * nc..(j + 1) * nc] {
+                *value += c;
+            }
+        }
+    }
+
+    fn sweep_rows(&mut self, x: &mut [f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        for j in 0..nr {
+            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
+            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
+            let row = j * nc;
+            for i in 0..nc {
+                let k = row + i;
+                x[k] = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
+            }
+            self.row_lines[j].solve_in_place(&mut x[row..row + nc]);
+        }
+    }
+
+    fn sweep_columns(&mut self, x: &mut [f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        for i in 0..nc {
+            for j in 0..nr {
+                let k = j * nc + i;
+                let mut rhs = self.b[k];
+                if i + 1 < nc {
+                    rhs += self.a_e[k] * x[k + 1];
+                }
+                if i > 0 {
+                    rhs += self.a_w[k] * x[k - 1];
+                }
+                self.line_values[j] = rhs;
+            }
+            self.column_lines[i].solve_in_place(&mut self.line_values[..nr]);
+            for j in 0..nr {
+                x[j * nc + i] = self.line_values[j];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tridiagonal_solves_a_known_system() {
+        // [2 -1 0; -1 2 -1; 0 -1 2] x = [1 0 1] has x = [1 1 1].
+        let mut t = Tridiagonal::new(3);
+        t.factor(&[0.0, -1.0, -1.0], &[2.0, 2.0, 2.0], &[-1.0, -1.0, 0.0]);
+        let mut x = [1.0, 0.0, 1.0];
+        t.solve_in_place(&mut x);
+        for v in x {
+            assert!((v - 1.0).abs() < 1e-15);
+        }
+    }
+
+    /// Small deterministic generator (xorshift) for test matrices.
+    fn next(state: &mut u64) -> f64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn five_point_solver_matches_the_residual_definition() {
+        // A non-singular periodic system: the converged x must satisfy it to the tolerance.
+        let (nc, nr) = (5, 7);
+        let mut s = FivePointSystem::new(nc, nr, false);
+        let mut seed = 7u64;
+        for k in 0..nc * nr {
+            s.a_e[k] = if k % nc + 1 < nc {
+                next(&mut seed)
+            } else {
+                0.0
+            };
+            s.a_w[k] = if k % nc > 0 { next(&mut seed) } else { 0.0 };
+            s.a_n[k] = next(&mut seed);
+            s.a_s[k] = next(&mut seed);
+            s.a_p[k] = s.a_e[k] + s.a_w[k] + s.a_n[k] + s.a_s[k] + 1e-3;
+            s.b[k] = next(&mut seed) - 0.5;
+        }
+        let mut x = vec![0.0; nc * nr];
+        let outcome = s.solve(&mut x, 1e-12, 500, true);
+        assert!(outcome.converged, "{outcome:?}");
+    }
+}

@@ -1,0 +1,777 @@
+//! The SIMPLER gas step (Patankar 1980, §6.7) with the periodic drive of SPEC §3.3.
+
+use super::assembly::{self, Constants, Fields};
+use super::linear::{FivePointSystem, LinearSolveOutcome};
+use super::state::{
+    Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
+};
+use crate::grid::Grid;
+
+/// Axial forces on the gas [N] over the whole pipe at one state (PHYSICS-NOTES §1f).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxialForces {
+    /// Driving gradient, `G sum eps_f V`.
+    pub driving: f64,
+    /// Gas weight, `-rho_g g sum eps_f V`.
+    pub gravity: f64,
+    /// Wall shear, `-sum mu eps_f v A / (dx / 2)` over the wall-adjacent faces.
+    pub wall_shear: f64,
+    /// Particle source, `sum (K_f w_f - K_f v_f)`.
+    pub particles: f64,
+    /// `sum eps_f A (p'_S - p'_N)`: the periodic pressure acting through voidage
+    /// gradients (`-eps grad p = -grad(eps p) + p grad eps`); zero for uniform voidage.
+    pub pressure_voidage: f64,
+}
+
+impl AxialForces {
+    /// Sum of all parts [N].
+    pub fn total(&self) -> f64 {
+        self.driving + self.gravity + self.wall_shear + self.particles + self.pressure_voidage
+    }
+}
+
+/// The gas solver: grid, properties, drive, settings and every workspace of a step.
+#[derive(Debug, Clone)]
+pub struct GasSolver {
+    grid: Grid,
+    properties: GasProperties,
+    drive: Drive,
+    settings: SolverSettings,
+    u_system: FivePointSystem,
+    v_system: FivePointSystem,
+    pressure_system: FivePointSystem,
+    voidage_new: Vec<f64>,
+    x_voidage: Vec<f64>,
+    x_voidage_old: Vec<f64>,
+    y_voidage: Vec<f64>,
+    y_voidage_old: Vec<f64>,
+    u_old: Vec<f64>,
+    v_old: Vec<f64>,
+    divergence: Vec<f64>,
+    u_unknowns: Vec<f64>,
+    u_hat: Vec<f64>,
+    v_hat: Vec<f64>,
+    u_d: Vec<f64>,
+    v_d: Vec<f64>,
+    imbalance: Vec<f64>,
+    correction: Vec<f64>,
+    gradient_response: Vec<f64>,
+    velocity_response: Vec<f64>,
+}
+
+struct IterationOutcome {
+    linear_iterations: usize,
+    velocity_change: f64,
+    removed_imbalance: f64,
+}
+
+impl GasSolver {
+    /// Builds a solver and allocates all workspaces (needs `nx >= 2`).
+    pub fn new(
+        grid: Grid,
+        properties: GasProperties,
+        drive: Drive,
+        settings: SolverSettings,
+    ) -> Self {
+        let (nx, ny) = (grid.nx, grid.ny);
+        let cells = grid.cell_count();
+        let x_faces = grid.x_face_count();
+        let y_faces = grid.y_face_count();
+        GasSolver {
+            u_system: FivePointSystem::new(nx.saturating_sub(1).max(1), ny, false),
+            v_system: FivePointSystem::new(nx, ny, false),
+            pressure_system: FivePointSystem::new(nx, ny, true),
+            voidage_new: vec![1.0; cells],
+            x_voidage: vec![1.0; x_faces],
+            x_voidage_old: vec![1.0; x_faces],
+            y_voidage: vec![1.0; y_faces],
+            y_voidage_old: vec![1.0; y_faces],
+            u_old: vec![0.0; x_faces],
+            v_old: vec![0.0; y_faces],
+            divergence: vec![0.0; cells],
+            u_unknowns: vec![0.0; nx.saturating_sub(1).max(1) * ny],
+            u_hat: vec![0.0; x_faces],
+            v_hat: vec![0.0; y_faces],
+            u_d: vec![0.0; x_faces],
+            v_d: vec![0.0; y_faces],
+            imbalance: vec![0.0; cells],
+            correction: vec![0.0; cells],
+            gradient_response: vec![0.0; cells],
+            velocity_response: vec![0.0; y_faces],
+            grid,
+            properties,
+            drive,
+            settings,
+        }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    /// The gas properties.
+    pub fn properties(&self) -> &GasProperties {
+        &self.properties
+    }
+    /// The drive.
+    pub fn drive(&self) -> Drive {
+        self.drive
+    }
+    /// Changes the drive (takes effect at the next step).
+    pub fn set_drive(&mut self, drive: Drive) {
+        self.drive = drive;
+    }
+
+    /// Gas at superficial velocity `superficial_velocity` [m/s] everywhere (SPEC §4):
+    /// `v_f = U_g / eps_f`, `u = 0`, `p' = 0`, `G` = the drive's gradient or the gas weight
+    /// `rho_g g <eps>` as a first guess.
+    pub fn initial_state(&self, voidage: &[f64], superficial_velocity: f64) -> GasState {
+        let g = &self.grid;
+        let mut x_faces = vec![0.0; g.x_face_count()];
+        let mut y_faces = vec![0.0; g.y_face_count()];
+        assembly::face_voidage(g, voidage, &mut x_faces, &mut y_faces);
+        let mean_voidage = voidage.iter().sum::<f64>() / voidage.len() as f64;
+        let driving_gradient = match self.drive {
+            Drive::PressureGradient(gradient) => gradient,
+            _ => self.properties.density * self.properties.gravity * mean_voidage,
+        };
+        GasState {
+            u: vec![0.0; g.x_face_count()],
+            v: y_faces.iter().map(|e| superficial_velocity / e).collect(),
+            pressure: vec![0.0; g.cell_count()],
+            voidage: voidage.to_vec(),
+            driving_gradient,
+            time: 0.0,
+        }
+    }
+
+    /// Advances the gas by `dt` [s] to the voidage `new_voidage` under the particle
+    /// source `source`. Allocates nothing.
+    pub fn step(
+        &mut self,
+        state: &mut GasState,
+        new_voidage: &[f64],
+        source: &ParticleSource,
+        dt: f64,
+    ) -> Result<GasStepReport, GasError> {
+        self.validate(state, new_voidage, source, dt)?;
+        self.begin_step(state, new_voidage);
+        if let Drive::PressureGradient(gradient) = self.drive {
+            state.driving_gradient = gradient;
+        }
+        let mut linear_iterations = 0;
+        let mut outer = 0;
+        let removed_imbalance = loop {
+            outer += 1;
+            let outcome = self.iterate(state, source, dt)?;
+            linear_iterations += outcome.linear_iterations;
+            if outcome.velocity_change <= self.settings.tolerance {
+                break outcome.removed_imbalance;
+            }
+            if outer >= self.settings.max_outer_iterations {
+                return Err(GasError::NotConverged {
+                    iterations: outer,
+                    residual: outcome.velocity_change,
+                });
+            }
+        };
+        let mass_residual = self.relative_mass_residual(state, dt);
+        state.voidage.copy_from_slice(new_voidage);
+        state.time += dt;
+        Ok(GasStepReport {
+            outer_iterations: outer,
+            linear_iterations,
+            mass_residual,
+            superficial_velocity: self.superficial_velocity(state),
+            driving_gradient: state.driving_gradient,
+            removed_imbalance,
+        })
+    }
+
+    fn validate(
+        &self,
+        state: &GasState,
+        new_voidage: &[f64],
+        source: &ParticleSource,
+        dt: f64,
+    ) -> Result<(), GasError> {
+        let g = &self.grid;
+        let lengths = [
+            ("state.u", g.x_face_count(), state.u.len()),
+            ("state.v", g.y_face_count(), state.v.len()),
+            ("state.pressure", g.cell_count(), state.pressure.len()),
+            ("state.voidage", g.cell_count(), state.voidage.len()),
+            ("new_voidage", g.cell_count(), new_voidage.len()),
+            (
+                "x_face_coefficient",
+                g.x_face_count(),
+                source.x_face_coefficient.len(),
+            ),
+            (
+                "x_face_momentum",
+                g.x_face_count(),
+                source.x_face_momentum.len(),
+            ),
+            (
+                "y_face_coefficient",
+                g.y_face_count(),
+                source.y_face_coefficient.len(),
+            ),
+            (
+                "y_face_momentum",
+                g.y_face_count(),
+                source.y_face_momentum.len(),
+            ),
+        ];
+        for (field, expected, found) in lengths {
+            if expected != found {
+                return Err(GasError::WrongLength {
+                    field,
+                    expected,
+                    found,
+                });
+            }
+        }
+        if g.nx < 2 {
+            return Err(GasError::InvalidInput(format!(
+                "the gas solver needs nx >= 2 cells across, got {}",
+                g.nx
+            )));
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(GasError::InvalidInput(format!(
+                "time step must be positive, got {dt}"
+            )));
+        }
+        let p = &self.properties;
+        if !(p.density > 0.0 && p.viscosity > 0.0 && p.bulk_viscosity >= 0.0) {
+            return Err(GasError::InvalidInput(format!(
+                "gas properties out of range: {p:?}"
+            )));
+        }
+        if let Some(bad) = new_voidage.iter().find(|e| !(**e > 0.0 && **e <= 1.0)) {
+            return Err(GasError::InvalidInput(format!(
+                "voidage must lie in (0, 1], got {bad}"
+            )));
+        }
+        if source
+            .x_face_coefficient
+            .iter()
+            .chain(&source.y_face_coefficient)
+            .any(|k| !(*k >= 0.0))
+        {
+            return Err(GasError::InvalidInput(
+                "particle coefficients K_f must be >= 0".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64]) {
+        self.voidage_new.copy_from_slice(new_voidage);
+        assembly::face_voidage(
+            &self.grid,
+            new_voidage,
+            &mut self.x_voidage,
+            &mut self.y_voidage,
+        );
+        assembly::face_voidage(
+            &self.grid,
+            &state.voidage,
+            &mut self.x_voidage_old,
+            &mut self.y_voidage_old,
+        );
+        self.u_old.copy_from_slice(&state.u);
+        self.velocity_response.fill(0.0);
+        self.v_old.copy_from_slice(&state.v);
+    }
+
+    fn constants(&self, dt: f64) -> Constants {
+        let p = &self.properties;
+        Constants {
+            density: p.density,
+            viscosity: p.viscosity,
+            dilatational_viscosity: p.bulk_viscosity - 2.0 / 3.0 * p.viscosity,
+            gravity: p.gravity,
+            dt,
+        }
+    }
+
+    /// One SIMPLER iteration (NOTES §3b steps 2-6): coefficients, pressure from the
+    /// pseudo-velocities, momentum, pressure correction (velocities only) with the drive's
+    /// G correction (G as an extra unknown, solved by superposition: `p' = p_1 + dG p_2`).
+    fn iterate(
+        &mut self,
+        state: &mut GasState,
+        source: &ParticleSource,
+        dt: f64,
+    ) -> Result<IterationOutcome, GasError> {
+        let constants = self.constants(dt);
+        assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
+        self.assemble_momentum(state, source, &constants);
+        self.pseudo_velocities(state);
+        assembly::assemble_pressure(
+            &self.grid,
+            &self.x_voidage,
+            &self.y_voidage,
+            &self.u_d,
+            &self.v_d,
+            &mut self.pressure_system,
+        );
+        let scale = velocity_scale(state, self.flux_target(source));
+        let pressure_tolerance =
+            0.1 * self.settings.tolerance * scale * self.grid.dx * self.grid.depth;
+        let max_linear = self.settings.max_linear_iterations;
+
+        // Pressure equation from the pseudo-velocities (SIMPLER step 3).
+        let removed_imbalance = self.set_mass_source(state, dt, VelocityField::Pseudo);
+        let outcome =
+            self.pressure_system
+                .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
+        let mut linear = check(outcome, "pressure")?;
+        remove_mean(&mut state.pressure);
+
+        // Momentum with that pressure (step 4).
+        linear += self.solve_momentum(state, scale)?;
+
+        // Pressure correction and drive (steps 5-6).
+        self.set_mass_source(state, dt, VelocityField::Current);
+        self.correction.fill(0.0);
+        let outcome =
+            self.pressure_system
+                .solve(&mut self.correction, pressure_tolerance, max_linear, false);
+        linear += check(outcome, "pressure correction")?;
+        let gradient_change = match self.flux_target(source) {
+            Some(target) => {
+                linear += self.solve_velocity_response()?;
+                linear += self.solve_gradient_response(pressure_tolerance)?;
+                self.gradient_change(state, target)
+            }
+            None => 0.0,
+        };
+        state.driving_gradient += gradient_change;
+        let change = self.correct_velocities(state, gradient_change);
+        Ok(IterationOutcome {
+            linear_iterations: linear,
+            velocity_change: change / scale,
+            removed_imbalance,
+        })
+    }
+
+    fn flux_target(&self, source: &ParticleSource) -> Option<f64> {
+        match self.drive {
+            Drive::SuperficialVelocity(u) => Some(u),
+            Drive::MixtureFlux(u) => Some(u - source.solids_superficial_velocity),
+            Drive::PressureGradient(_) => None,
+        }
+    }
+
+    fn assemble_momentum(
+        &mut self,
+        state: &GasState,
+        source: &ParticleSource,
+        constants: &Constants,
+    ) {
+        let fields = Fields {
+            grid: &self.grid,
+            voidage: &self.voidage_new,
+            x_voidage: &self.x_voidage,
+            x_voidage_old: &self.x_voidage_old,
+            y_voidage: &self.y_voidage,
+            y_voidage_old: &self.y_voidage_old,
+            u: &state.u,
+            v: &state.v,
+            u_old: &self.u_old,
+            v_old: &self.v_old,
+            divergence: &self.divergence,
+        };
+        assembly::assemble_v(
+            &fields,
+            constants,
+            state.driving_gradient,
+            &source.y_face_coefficient,
+            &source.y_face_momentum,
+            &mut self.v_system,
+        );
+        assembly::assemble_u(
+            &fields,
+            constants,
+            &source.x_face_coefficient,
+            &source.x_face_momentum,
+            &mut self.u_system,
+        );
+    }
+
+    /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.
+    fn pseudo_velocities(&mut self, state: &GasState) {
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let ax = g.dy * g.depth;
+        let ay = g.dx * g.depth;
+        let s = &self.v_system;
+        for j in 0..ny {
+            let (js, jn) = (g.south(j), g.north(j));
+            for i in 0..nx {
+                let k = g.y_face(i, j);
+                let mut sum = s.b[k]
+                    + s.a_n[k] * state.v[g.y_face(i, jn)]
+                    + s.a_s[k] * state.v[g.y_face(i, js)];
+                if i + 1 < nx {
+                    sum += s.a_e[k] * state.v[k + 1];
+                }
+                if i > 0 {
+                    sum += s.a_w[k] * state.v[k - 1];
+                }
+                self.v_hat[k] = sum / s.a_p[k];
+                self.v_d[k] = self.y_voidage[k] * ay / s.a_p[k];
+            }
+        }
+        let s = &self.u_system;
+        let columns = nx - 1;
+        for j in 0..ny {
+            let (js, jn) = (g.south(j), g.north(j));
+            for i in 1..nx {
+                let k = g.x_face(i, j);
+                let row = j * columns + i - 1;
+                let sum = s.b[row]
+                    + s.a_e[row] * state.u[k + 1]
+                    + s.a_w[row] * state.u[k - 1]
+                    + s.a_n[row] * state.u[g.x_face(i, jn)]
+                    + s.a_s[row] * state.u[g.x_face(i, js)];
+                self.u_hat[k] = sum / s.a_p[row];
+                self.u_d[k] = self.x_voidage[k] * ax / s.a_p[row];
+            }
+        }
+    }
+
+    /// Sets the pressure system's source to minus the mean-free continuity imbalance of
+    /// the chosen velocities; returns the removed sum [m^3/s].
+    fn set_mass_source(&mut self, state: &GasState, dt: f64, field: VelocityField) -> f64 {
+        let (u, v) = match field {
+            VelocityField::Pseudo => (&self.u_hat, &self.v_hat),
+            VelocityField::Current => (&state.u, &state.v),
+        };
+        let sum = assembly::continuity_imbalance(
+            &self.grid,
+            &self.voidage_new,
+            &state.voidage,
+            &self.x_voidage,
+            &self.y_voidage,
+            u,
+            v,
+            dt,
+            &mut self.imbalance,
+        );
+        let mean = sum / self.imbalance.len() as f64;
+        for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
+            *b = mean - r;
+        }
+        sum
+    }
+
+    /// Adds the pressure terms to the momentum sources and solves u and v.
+    fn solve_momentum(&mut self, state: &mut GasState, scale: f64) -> Result<usize, GasError> {
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let ax = g.dy * g.depth;
+        let ay = g.dx * g.depth;
+        let p = &state.pressure;
+        for j in 0..ny {
+            let js = g.south(j);
+            for i in 0..nx {
+                let k = g.y_face(i, j);
+                self.v_system.b[k] += self.y_voidage[k] * ay * (p[g.cell(i, js)] - p[g.cell(i, j)]);
+            }
+        }
+        let columns = nx - 1;
+        for j in 0..ny {
+            for i in 1..nx {
+                let k = g.x_face(i, j);
+                self.u_system.b[j * columns + i - 1] +=
+                    self.x_voidage[k] * ax * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
+            }
+        }
+        let tolerance = 0.1 * self.settings.tolerance * scale;
+        let max_linear = self.settings.max_linear_iterations;
+        let v_tolerance = tolerance * mean(&self.v_system.a_p);
+        let mut linear = check(
+            self.v_system
+                .solve(&mut state.v, v_tolerance, max_linear, true),
+            "v momentum",
+        )?;
+        for j in 0..ny {
+            for i in 1..nx {
+                self.u_unknowns[j * columns + i - 1] = state.u[g.x_face(i, j)];
+            }
+        }
+        let u_tolerance = tolerance * mean(&self.u_system.a_p);
+        linear += check(
+            self.u_system
+                .solve(&mut self.u_unknowns, u_tolerance, max_linear, true),
+            "u momentum",
+        )?;
+        for j in 0..ny {
+            for i in 1..nx {
+                state.u[g.x_face(i, j)] = self.u_unknowns[j * columns + i - 1];
+            }
+        }
+        Ok(linear)
+    }
+
+    /// Solves the v equations for the response to a unit G, `A v_G = eps_f V` (same
+    /// factored matrix as v): dG then changes v by exactly `v_G dG` in the momentum system,
+    /// so the flux constraint is met in one step even when `a_P >> a_P - sum a_nb`
+    /// (long dt), where the local estimate `eps_f V / a_P` overshoots and diverges.
+    fn solve_velocity_response(&mut self) -> Result<usize, GasError> {
+        let volume = self.grid.cell_volume();
+        let mut largest: f64 = 0.0;
+        for (b, e) in self.v_system.b.iter_mut().zip(&self.y_voidage) {
+            *b = e * volume;
+            largest = largest.max(*b);
+        }
+        if self.velocity_response.iter().all(|x| *x == 0.0) {
+            for (x, (b, a)) in self
+                .velocity_response
+                .iter_mut()
+                .zip(self.v_system.b.iter().zip(&self.v_system.a_p))
+            {
+                *x = b / a;
+            }
+        }
+        let tolerance = 0.1 * self.settings.tolerance * largest;
+        let outcome = self.v_system.solve(
+            &mut self.velocity_response,
+            tolerance,
+            self.settings.max_linear_iterations,
+            false,
+        );
+        check(outcome, "drive velocity response")
+    }
+
+    /// Solves `L p_2 = -c`, `c` = the cell outflow of the unit-G response `v_G`.
+    fn solve_gradient_response(&mut self, tolerance: f64) -> Result<usize, GasError> {
+        let g = &self.grid;
+        let ay = g.dx * g.depth;
+        let mut sum = 0.0;
+        for j in 0..g.ny {
+            let jn = g.north(j);
+            for i in 0..g.nx {
+                let (north, south) = (g.y_face(i, jn), g.y_face(i, j));
+                let outflow = ay
+                    * (self.y_voidage[north] * self.velocity_response[north]
+                        - self.y_voidage[south] * self.velocity_response[south]);
+                self.imbalance[g.cell(i, j)] = outflow;
+                sum += outflow;
+            }
+        }
+        let mean = sum / self.imbalance.len() as f64;
+        for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
+            *b = mean - r;
+        }
+        self.gradient_response.fill(0.0);
+        let outcome = self.pressure_system.solve(
+            &mut self.gradient_response,
+            tolerance,
+            self.settings.max_linear_iterations,
+            false,
+        );
+        check(outcome, "drive response")
+    }
+
+    /// dG from the flux constraint `<eps_f v_f> = target` after the correction
+    /// `v_f += d_f (p'_S - p'_N) + v_G dG`, `p' = p_1 + dG p_2` (exact, linear in dG).
+    fn gradient_change(&self, state: &GasState, target: f64) -> f64 {
+        let g = &self.grid;
+        let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in 0..g.nx {
+                let k = g.y_face(i, j);
+                let (below, above) = (g.cell(i, js), g.cell(i, j));
+                let e = self.y_voidage[k];
+                flux += e * state.v[k];
+                first += e * self.v_d[k] * (self.correction[below] - self.correction[above]);
+                second += e
+                    * (self.v_d[k]
+                        * (self.gradient_response[below] - self.gradient_response[above])
+                        + self.velocity_response[k]);
+            }
+        }
+        let n = g.y_face_count() as f64;
+        (target * n - flux - first) / second
+    }
+
+    /// Applies `p' = p_1 + dG p_2` and dG to the velocities; returns the largest change.
+    fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
+        let g = &self.grid;
+        let mut largest: f64 = 0.0;
+        for (p1, p2) in self.correction.iter_mut().zip(&self.gradient_response) {
+            *p1 += gradient_change * p2;
+        }
+        let p = &self.correction;
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in 0..g.nx {
+                let k = g.y_face(i, j);
+                let delta = self.v_d[k] * (p[g.cell(i, js)] - p[g.cell(i, j)])
+                    + self.velocity_response[k] * gradient_change;
+                state.v[k] += delta;
+                largest = largest.max(delta.abs());
+            }
+            for i in 1..g.nx {
+                let k = g.x_face(i, j);
+                let delta = self.u_d[k] * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
+                state.u[k] += delta;
+                largest = largest.max(delta.abs());
+            }
+        }
+        largest
+    }
+
+    /// Largest mean-free cell continuity imbalance of `state` against the step's voidage,
+    /// relative to `dx d_p` times the velocity scale.
+    fn relative_mass_residual(&mut self, state: &GasState, dt: f64) -> f64 {
+        let sum = assembly::continuity_imbalance(
+            &self.grid,
+            &self.voidage_new,
+            &state.voidage,
+            &self.x_voidage,
+            &self.y_voidage,
+            &state.u,
+            &state.v,
+            dt,
+            &mut self.imbalance,
+        );
+        let mean = sum / self.imbalance.len() as f64;
+        let largest = self
+            .imbalance
+            .iter()
+            .fold(0.0_f64, |m, r| m.max((r - mean).abs()));
+        largest / (velocity_scale(state, None) * self.grid.dx * self.grid.depth)
+    }
+
+    /// Domain superficial velocity `<eps_f v_f>` [m/s] (SPEC §3.3), voidage of `state`.
+    pub fn superficial_velocity(&self, state: &GasState) -> f64 {
+        let g = &self.grid;
+        let mut sum = 0.0;
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in 0..g.nx {
+                let e = 0.5 * (state.voidage[g.cell(i, js)] + state.voidage[g.cell(i, j)]);
+                sum += e * state.v[g.y_face(i, j)];
+            }
+        }
+        sum / g.y_face_count() as f64
+    }
+
+    /// Total axial gas momentum `sum rho_g eps_f v_f V` [kg m/s].
+    pub fn axial_momentum(&self, state: &GasState) -> f64 {
+        self.properties.density * self.superficial_velocity(state) * self.grid.volume()
+    }
+
+    /// Axial force of the walls on the gas [N] (no-slip, half-cell wall distance).
+    pub fn wall_shear_force(&self, state: &GasState) -> f64 {
+        let g = &self.grid;
+        let conductance = self.properties.viscosity * g.dy * g.depth / (0.5 * g.dx);
+        let mut force = 0.0;
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in [0, g.nx - 1] {
+                let e = 0.5 * (state.voidage[g.cell(i, js)] + state.voidage[g.cell(i, j)]);
+                force -= conductance * e * state.v[g.y_face(i, j)];
+            }
+        }
+        force
+    }
+
+    /// The axial forces on the gas at `state` under `source` (see [`AxialForces`]).
+    pub fn axial_forces(&self, state: &GasState, source: &ParticleSource) -> AxialForces {
+        let g = &self.grid;
+        let volume = g.cell_volume();
+        let ay = g.dx * g.depth;
+        let (mut eps_sum, mut particles, mut pressure_voidage) = (0.0, 0.0, 0.0);
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in 0..g.nx {
+                let k = g.y_face(i, j);
+                let (below, above) = (g.cell(i, js), g.cell(i, j));
+                let e = 0.5 * (state.voidage[below] + state.voidage[above]);
+                eps_sum += e;
+                particles += source.y_face_momentum[k] - source.y_face_coefficient[k] * state.v[k];
+                pressure_voidage += e * ay * (state.pressure[below] - state.pressure[above]);
+            }
+        }
+        AxialForces {
+            driving: state.driving_gradient * eps_sum * volume,
+            gravity: -self.properties.density * self.properties.gravity * eps_sum * volume,
+            wall_shear: self.wall_shear_force(state),
+            particles,
+            pressure_voidage,
+        }
+    }
+
+    /// Axial pressure gradient dp/dy at the y-faces [Pa/m], including `-G`.
+    pub fn axial_pressure_gradient(&self, state: &GasState, out: &mut [f64]) {
+        let g = &self.grid;
+        for j in 0..g.ny {
+            let js = g.south(j);
+            for i in 0..g.nx {
+                out[g.y_face(i, j)] =
+                    (state.pressure[g.cell(i, j)] - state.pressure[g.cell(i, js)]) / g.dy
+                        - state.driving_gradient;
+            }
+        }
+    }
+
+    /// Horizontal pressure gradient dp/dx at the x-faces [Pa/m] (zero at the walls).
+    pub fn horizontal_pressure_gradient(&self, state: &GasState, out: &mut [f64]) {
+        let g = &self.grid;
+        for j in 0..g.ny {
+            out[g.x_face(0, j)] = 0.0;
+            out[g.x_face(g.nx, j)] = 0.0;
+            for i in 1..g.nx {
+                out[g.x_face(i, j)] =
+                    (state.pressure[g.cell(i, j)] - state.pressure[g.cell(i - 1, j)]) / g.dx;
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum VelocityField {
+    Pseudo,
+    Current,
+}
+
+fn check(outcome: LinearSolveOutcome, system: &'static str) -> Result<usize, GasError> {
+    if outcome.converged {
+        Ok(outcome.iterations)
+    } else {
+        Err(GasError::LinearNotConverged {
+            system,
+            iterations: outcome.iterations,
+            residual: outcome.residual,
+        })
+    }
+}
+
+fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+fn remove_mean(values: &mut [f64]) {
+    let m = mean(values);
+    for v in values {
+        *v -= m;
+    }
+}
+
+/// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
+fn velocity_scale(state: &GasState, target: Option<f64>) -> f64 {
+    let largest = state
+        .v
+        .iter()
+        .chain(&state.u)
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    largest.max(target.map_or(0.0, f64::abs)).max(1e-12)
+}
