@@ -1,0 +1,160 @@
+//! Interphase momentum exchange coefficient beta (SPEC §2; Hoomans et al. 1996, Gidaspow).
+//!
+//! The force of the gas on one particle is `F = V_p beta / (1 - eps) (u - v)`, and
+//! `beta (u - v)` is the force per unit mixture volume.
+
+/// A drag law: the interphase exchange coefficient as a function of the local state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DragLaw {
+    /// Ergun below eps = 0.8, Wen-Yu at and above (discontinuous switch, as the paper):
+    ///
+    /// ```text
+    /// eps < 0.8:  beta = 150 (1 - eps)^2 / eps mu_g / d_p^2 + 1.75 (1 - eps) rho_g |u - v| / d_p
+    /// eps >= 0.8: beta = 3/4 C_d eps (1 - eps) / d_p rho_g |u - v| eps^-2.65
+    /// C_d = 24/Re (1 + 0.15 Re^0.687) for Re < 1000, 0.44 for Re >= 1000
+    /// Re  = eps rho_g |u - v| d_p / mu_g
+    /// ```
+    ///
+    /// Valid for spheres of one size, 0 < eps <= 1.
+    #[default]
+    ErgunWenYu,
+}
+
+impl DragLaw {
+    /// beta [kg/(m^3 s)] at voidage `voidage` eps [-], interstitial slip speed
+    /// `slip_speed` |u - v| [m/s], particle diameter `diameter` d_p [m], gas density
+    /// `gas_density` rho_g [kg/m^3] and gas viscosity `gas_viscosity` mu_g [kg/(m s)].
+    ///
+    /// ```
+    /// use plugflow::coupling::drag::DragLaw;
+    /// // Ergun at eps = 0.4, slip 1 m/s, the paper's gas and particles (PHYSICS-NOTES §1f):
+    /// // 150 * 0.36 / 0.4 * 1.8e-5 / 9e-6 + 1.75 * 0.6 * 1.205 / 0.003 = 270 + 421.75
+    /// let beta = DragLaw::ErgunWenYu.beta(0.4, 1.0, 0.003, 1.205, 1.8e-5);
+    /// assert!((beta - 691.75).abs() < 1e-9);
+    /// ```
+    pub fn beta(
+        self,
+        voidage: f64,
+        slip_speed: f64,
+        diameter: f64,
+        gas_density: f64,
+        gas_viscosity: f64,
+    ) -> f64 {
+        match self {
+            DragLaw::ErgunWenYu => {
+                if voidage < 0.8 {
+                    ergun(voidage, slip_speed, diameter, gas_density, gas_viscosity)
+                } else {
+                    wen_yu(voidage, slip_speed, diameter, gas_density, gas_viscosity)
+                }
+            }
+        }
+    }
+}
+
+/// beta with the default law, [`DragLaw::ErgunWenYu`] (arguments as [`DragLaw::beta`]).
+pub fn beta(
+    voidage: f64,
+    slip_speed: f64,
+    diameter: f64,
+    gas_density: f64,
+    gas_viscosity: f64,
+) -> f64 {
+    DragLaw::ErgunWenYu.beta(voidage, slip_speed, diameter, gas_density, gas_viscosity)
+}
+
+/// Ergun (1952) in exchange-coefficient form (model A: `eps dp/dz = beta U / eps`).
+fn ergun(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
+    let solids = 1.0 - eps;
+    150.0 * solids * solids / eps * mu / (d * d) + 1.75 * solids * rho * slip.abs() / d
+}
+
+/// Wen & Yu (1966) with the Schiller-Naumann drag coefficient.
+fn wen_yu(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
+    let slip = slip.abs();
+    let reynolds = eps * rho * slip * d / mu;
+    0.75 * drag_coefficient(reynolds) * eps * (1.0 - eps) / d * rho * slip * eps.powf(-2.65)
+}
+
+/// Schiller-Naumann sphere drag coefficient, capped at 0.44 for Re >= 1000. Finite at
+/// Re = 0 only through the product `C_d Re`; the callers multiply by the slip.
+pub fn drag_coefficient(reynolds: f64) -> f64 {
+    if reynolds >= 1000.0 {
+        0.44
+    } else if reynolds <= 0.0 {
+        f64::INFINITY
+    } else {
+        24.0 / reynolds * (1.0 + 0.15 * reynolds.powf(0.687))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const D: f64 = 0.003;
+    const RHO: f64 = 1.205;
+    const MU: f64 = 1.8e-5;
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn beta_matches_the_table_of_physics_notes_1f() {
+        // (eps, slip, beta, decimals printed): the table is rounded, so the test allows
+        // half a unit in the last printed digit and no more.
+        let table = [
+            (0.8, 0.5, 52.72, 2),
+            (0.8, 1.0, 76.94, 2),
+            (0.8, 2.0, 115.93, 2),
+            (0.8, 5.0, 206.16, 2),
+            (0.4, 1.0, 691.75, 2),
+            (0.4, 2.0, 1113.5, 1),
+            (0.5, 2.0, 852.92, 2),
+            (0.9, 2.0, 45.60, 2),
+        ];
+        for (eps, slip, expected, decimals) in table {
+            let b = beta(eps, slip, D, RHO, MU);
+            let half_unit = 0.5 * 10f64.powi(-decimals);
+            assert!(
+                (b - expected).abs() <= half_unit,
+                "eps {eps} slip {slip}: {b} vs {expected}"
+            );
+        }
+        // Ergun side of the switch at eps = 0.8 (the table's left column).
+        for (slip, expected) in [(0.5, 85.29), (1.0, 155.58), (2.0, 296.17), (5.0, 717.92)] {
+            let b = ergun(0.8, slip, D, RHO, MU);
+            assert!((b - expected).abs() <= 0.005, "Ergun slip {slip}: {b}");
+        }
+    }
+
+    #[test]
+    fn beta_matches_closed_forms_to_1e_12() {
+        // Ergun at eps 0.4, slip 1: 270 + 421.75 (exact in decimal arithmetic).
+        assert!(relative(beta(0.4, 1.0, D, RHO, MU), 691.75) < 1e-12);
+        // Wen-Yu at Re >= 1000 uses C_d = 0.44: eps 0.9, slip 10 m/s gives Re = 1807.5.
+        let (eps, s): (f64, f64) = (0.9, 10.0);
+        let expected = 0.75 * 0.44 * eps * (1.0 - eps) / D * RHO * s * eps.powf(-2.65);
+        assert!(relative(beta(eps, s, D, RHO, MU), expected) < 1e-12);
+    }
+
+    #[test]
+    fn single_particle_terminal_velocity_is_8_156_m_per_s() {
+        // eps -> 1: F = V_p beta/(1 - eps) s -> 3/4 C_d rho_g s^2 V_p / d_p, which balances
+        // (rho_p - rho_g) g V_p at u_t = 8.156 m/s (NOTES §1a; 9.058 without the 0.44 cap).
+        let eps = 1.0 - 1e-12;
+        let excess_weight = (900.0 - RHO) * 9.81;
+        let force_per_volume = |s: f64| beta(eps, s, D, RHO, MU) / (1.0 - eps) * s;
+        let (mut low, mut high) = (1.0, 20.0);
+        for _ in 0..100 {
+            let mid = 0.5 * (low + high);
+            if force_per_volume(mid) < excess_weight {
+                low = mid;
+            } else {
+                high = mid;
+            }
+        }
+        assert!(relative(low, 8.156) < 1e-4, "terminal velocity {low}");
+    }
+}
