@@ -73,7 +73,13 @@ fn ergun(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
 fn wen_yu(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
     let slip = slip.abs();
     let reynolds = eps * rho * slip * d / mu;
-    0.75 * drag_coefficient(reynolds) * eps * (1.0 - eps) / d * rho * slip * eps.powf(-2.65)
+    // C_d |u - v| written so that it stays finite at zero slip (Stokes limit).
+    let drag_times_slip = if reynolds >= 1000.0 {
+        0.44 * slip
+    } else {
+        24.0 * mu / (eps * rho * d) * (1.0 + 0.15 * reynolds.powf(0.687))
+    };
+    0.75 * drag_times_slip * eps * (1.0 - eps) / d * rho * eps.powf(-2.65)
 }
 
 /// Schiller-Naumann sphere drag coefficient, capped at 0.44 for Re >= 1000. Finite at
@@ -137,6 +143,14 @@ mod tests {
         let (eps, s): (f64, f64) = (0.9, 10.0);
         let expected = 0.75 * 0.44 * eps * (1.0 - eps) / D * RHO * s * eps.powf(-2.65);
         assert!(relative(beta(eps, s, D, RHO, MU), expected) < 1e-12);
+    }
+
+    #[test]
+    fn wen_yu_is_finite_at_zero_slip() {
+        // Stokes limit: C_d s -> 24 mu/(eps rho d), beta -> 18 mu (1 - eps) eps^-2.65 / d^2.
+        let eps: f64 = 0.9;
+        let expected = 18.0 * MU * (1.0 - eps) * eps.powf(-2.65) / (D * D);
+        assert!(relative(beta(eps, 0.0, D, RHO, MU), expected) < 1e-12);
     }
 
     #[test]
