@@ -32,7 +32,14 @@ fn source(grid: &Grid, voidage: &[f64], state: &GasState, gas: &GasProperties) -
             let k = grid.y_face(i, j);
             let eps = 0.5 * (voidage[grid.cell(i, grid.south(j))] + voidage[grid.cell(i, j)]);
             if eps < 0.999 {
-                let kf = volume * beta(eps, (state.v[k] - BAND_SPEED).abs(), DIAMETER, gas.density, gas.viscosity);
+                let kf = volume
+                    * beta(
+                        eps,
+                        (state.v[k] - BAND_SPEED).abs(),
+                        DIAMETER,
+                        gas.density,
+                        gas.viscosity,
+                    );
                 s.y_face_coefficient[k] = kf;
                 s.y_face_momentum[k] = kf * BAND_SPEED;
             }
@@ -44,16 +51,25 @@ fn source(grid: &Grid, voidage: &[f64], state: &GasState, gas: &GasProperties) -
 fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize, positions: usize) {
     let grid = Grid::new(nx, ny, 0.06, 0.9, DIAMETER);
     let gas = GasProperties::paper_air();
-    let settings = SolverSettings { tolerance: 1e-8, max_outer_iterations: 50, max_linear_iterations: 500 };
+    let settings = SolverSettings {
+        tolerance: 1e-8,
+        max_outer_iterations: 50,
+        max_linear_iterations: 500,
+    };
     let mut solver = GasSolver::new(grid.clone(), gas, Drive::SuperficialVelocity(2.9), settings);
     // Band positions one step apart, visited back and forth so every step is a small move.
-    let fields: Vec<Vec<f64>> = (0..positions).map(|k| band(&grid, 0.3 + BAND_SPEED * DT * k as f64)).collect();
+    let fields: Vec<Vec<f64>> = (0..positions)
+        .map(|k| band(&grid, 0.3 + BAND_SPEED * DT * k as f64))
+        .collect();
     let mut state = solver.initial_state(&fields[0], 2.9);
     for k in 1..positions {
         let s = source(&grid, &fields[k], &state, &gas);
         solver.step(&mut state, &fields[k], &s, DT).unwrap();
     }
-    let sources: Vec<ParticleSource> = fields.iter().map(|f| source(&grid, f, &state, &gas)).collect();
+    let sources: Vec<ParticleSource> = fields
+        .iter()
+        .map(|f| source(&grid, f, &state, &gas))
+        .collect();
     let order: Vec<usize> = (0..positions).rev().chain(1..positions - 1).collect();
     let mut cursor = 0;
     let mut outer = 0usize;
@@ -63,7 +79,9 @@ fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize, positions: us
         b.iter(|| {
             let k = order[cursor];
             cursor = (cursor + 1) % order.len();
-            let report = solver.step(&mut state, &fields[k], &sources[k], DT).unwrap();
+            let report = solver
+                .step(&mut state, &fields[k], &sources[k], DT)
+                .unwrap();
             outer += report.outer_iterations;
             linear += report.linear_iterations;
             steps += 1;

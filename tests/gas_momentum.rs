@@ -15,9 +15,16 @@ use support::{band_voidage, moving_bed_source, DIAMETER};
 
 fn check_budget(drive: Drive) {
     let grid = Grid::new(6, 45, 0.06, 0.9, DIAMETER);
-    let gas = GasProperties { viscosity: 1.8e-4, ..GasProperties::paper_air() };
+    let gas = GasProperties {
+        viscosity: 1.8e-4,
+        ..GasProperties::paper_air()
+    };
     let tolerance = 1e-10;
-    let settings = SolverSettings { tolerance, max_outer_iterations: 50, max_linear_iterations: 300 };
+    let settings = SolverSettings {
+        tolerance,
+        max_outer_iterations: 50,
+        max_linear_iterations: 300,
+    };
     let mut solver = GasSolver::new(grid.clone(), gas, drive, settings);
     let dt = 1e-4;
     let mut voidage = vec![0.0; grid.cell_count()];
@@ -29,7 +36,9 @@ fn check_budget(drive: Drive) {
         band_voidage(&grid, 0.4 + 2.0 * dt * step as f64, &mut voidage);
         moving_bed_source(&grid, &voidage, &state, &gas, 2.0, &mut source);
         let before = solver.axial_momentum(&state);
-        solver.step(&mut state, &voidage, &source, dt).expect("gas step");
+        solver
+            .step(&mut state, &voidage, &source, dt)
+            .expect("gas step");
         let rate = (solver.axial_momentum(&state) - before) / dt;
         let forces = solver.axial_forces(&state, &source);
         let imbalance = (rate - forces.total()).abs() / forces.driving.abs();
@@ -40,7 +49,10 @@ fn check_budget(drive: Drive) {
     }
     // Bound from sum v_P R_P with |R_P| <~ rho tol U A per control volume:
     // N rho tol U^2 A / F_driving ~ 270 * 1.2 * 1e-10 * 8.4 * 3e-5 / 0.2 ~ 4e-11 (measured ~1e-13).
-    assert!(worst < 1e-9, "{drive:?}: worst relative imbalance {worst:e}");
+    assert!(
+        worst < 1e-9,
+        "{drive:?}: worst relative imbalance {worst:e}"
+    );
 }
 
 #[test]

@@ -13,8 +13,13 @@
 //! One iteration = an additive block correction of the row sums (Patankar 1980,
 //! §7.2-1: it removes the long axial waves that line sweeps damp slowly), a sweep of
 //! x-lines (TDMA) and a sweep of y-lines (cyclic TDMA, Sherman-Morrison as in Numerical
-//! Recipes §2.7 `cyclic`). The factors of every line are computed once per solve, so
-//! one iteration costs about 20 flops per unknown.
+//! Recipes §2.7 `cyclic`). The factors of every line are computed once per matrix, so
+//! one iteration costs about 20 flops per unknown. Strongly diagonally dominant systems
+//! (the momentum equations at small dt) are solved by point Gauss-Seidel instead.
+
+/// Systems with `sum a_nb / a_P` below this everywhere are solved by point
+/// Gauss-Seidel (each sweep cuts the error by about that ratio) instead of line sweeps.
+const POINT_ITERATION_RATIO: f64 = 0.1;
 
 /// Thomas (LU) factors of a tridiagonal matrix
 /// `lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1]` (`lower[0]`, `upper[n-1]` unused).
@@ -151,6 +156,7 @@ pub struct FivePointSystem {
     column_lines: Vec<CyclicTridiagonal>,
     block_line: Tridiagonal,
     block_cyclic: CyclicTridiagonal,
+    point_iteration: bool,
     line_lower: Vec<f64>,
     line_diagonal: Vec<f64>,
     line_upper: Vec<f64>,
@@ -177,6 +183,7 @@ impl FivePointSystem {
             column_lines: (0..columns).map(|_| CyclicTridiagonal::new(rows)).collect(),
             block_line: Tridiagonal::new(rows),
             block_cyclic: CyclicTridiagonal::new(rows),
+            point_iteration: false,
             line_lower: vec![0.0; longest],
             line_diagonal: vec![0.0; longest],
             line_upper: vec![0.0; longest],
@@ -194,22 +201,72 @@ impl FivePointSystem {
         refactor: bool,
     ) -> LinearSolveOutcome {
         if refactor {
-            self.factor_lines();
+            self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
+            if !self.point_iteration {
+                self.factor_lines();
+                self.factor_block();
+            }
         }
-        let mut residual = self.update_residual(x);
         let mut iterations = 0;
-        while residual > tolerance && iterations < max_iterations {
-            self.block_correct(x);
-            self.sweep_rows(x);
-            self.sweep_columns(x);
-            iterations += 1;
+        let mut residual;
+        if self.point_iteration {
+            residual = f64::INFINITY;
+            while residual > tolerance && iterations < max_iterations {
+                residual = self.gauss_seidel_sweep(x);
+                iterations += 1;
+            }
+        } else {
             residual = self.update_residual(x);
+            while residual > tolerance && iterations < max_iterations {
+                self.block_correct(x);
+                self.sweep_rows(x);
+                self.sweep_columns(x);
+                iterations += 1;
+                residual = self.update_residual(x);
+            }
         }
         LinearSolveOutcome {
             iterations,
             residual,
             converged: residual <= tolerance,
         }
+    }
+
+    /// Largest `sum a_nb / a_P` (below 1 for a diagonally dominant system).
+    fn dominance_ratio(&self) -> f64 {
+        let mut largest: f64 = 0.0;
+        for k in 0..self.a_p.len() {
+            let off = self.a_e[k] + self.a_w[k] + self.a_n[k] + self.a_s[k];
+            largest = largest.max(off / self.a_p[k]);
+        }
+        largest
+    }
+
+    /// One Gauss-Seidel sweep; returns the largest `|a_P dx|`, the residual of each
+    /// point just before its update (the true residual after the sweep is smaller by
+    /// about the dominance ratio).
+    fn gauss_seidel_sweep(&mut self, x: &mut [f64]) -> f64 {
+        let (nc, nr) = (self.columns, self.rows);
+        let mut largest: f64 = 0.0;
+        for j in 0..nr {
+            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
+            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
+            let row = j * nc;
+            for i in 0..nc {
+                let k = row + i;
+                let mut sum = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
+                if i + 1 < nc {
+                    sum += self.a_e[k] * x[k + 1];
+                }
+                if i > 0 {
+                    sum += self.a_w[k] * x[k - 1];
+                }
+                let change = sum - self.a_p[k] * x[k];
+                x[k] = sum / self.a_p[k];
+                largest = largest.max(change.abs());
+            }
+        }
+        largest
     }
 
     /// Max-norm residual of `x`, also kept in the residual workspace.
@@ -267,26 +324,22 @@ impl FivePointSystem {
         }
     }
 
-    /// Adds to each row the uniform correction `c_j` that zeroes the row sums of the
-    /// residual: `(sum a_P - a_E - a_W) c_j - (sum a_N) c_{j+1} - (sum a_S) c_{j-1} = sum r`.
-    fn block_correct(&mut self, x: &mut [f64]) {
+    /// Factors the row-sum system of the block correction:
+    /// `(sum a_P - a_E - a_W) c_j - (sum a_N) c_{j+1} - (sum a_S) c_{j-1} = sum r`.
+    fn factor_block(&mut self) {
         let (nc, nr) = (self.columns, self.rows);
         for j in 0..nr {
-            let row = j * nc..(j + 1) * nc;
             let mut diagonal = 0.0;
             let mut north = 0.0;
             let mut south = 0.0;
-            let mut rhs = 0.0;
-            for k in row {
+            for k in j * nc..(j + 1) * nc {
                 diagonal += self.a_p[k] - self.a_e[k] - self.a_w[k];
                 north += self.a_n[k];
                 south += self.a_s[k];
-                rhs += self.residual[k];
             }
             self.line_lower[j] = -south;
             self.line_diagonal[j] = diagonal;
             self.line_upper[j] = -north;
-            self.line_values[j] = rhs;
         }
         if self.singular {
             // Pin c_0 = 0; rows 1..nr form an ordinary tridiagonal system.
@@ -295,14 +348,26 @@ impl FivePointSystem {
                 &self.line_diagonal[1..nr],
                 &self.line_upper[1..nr],
             );
-            self.block_line.solve_in_place(&mut self.line_values[1..nr]);
-            self.line_values[0] = 0.0;
         } else {
             self.block_cyclic.factor(
                 &self.line_lower[..nr],
                 &self.line_diagonal[..nr],
                 &self.line_upper[..nr],
             );
+        }
+    }
+
+    /// Adds to each row the uniform correction `c_j` that zeroes the row sums of the
+    /// residual (Patankar 1980, §7.2-1).
+    fn block_correct(&mut self, x: &mut [f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        for j in 0..nr {
+            self.line_values[j] = self.residual[j * nc..(j + 1) * nc].iter().sum();
+        }
+        if self.singular {
+            self.block_line.solve_in_place(&mut self.line_values[1..nr]);
+            self.line_values[0] = 0.0;
+        } else {
             self.block_cyclic
                 .solve_in_place(&mut self.line_values[..nr]);
         }

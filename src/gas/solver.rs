@@ -163,7 +163,7 @@ impl GasSolver {
         let mut outer = 0;
         let removed_imbalance = loop {
             outer += 1;
-            let outcome = self.iterate(state, source, dt)?;
+            let outcome = self.iterate(state, source, dt, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
                 break outcome.removed_imbalance;
@@ -305,6 +305,7 @@ impl GasSolver {
         state: &mut GasState,
         source: &ParticleSource,
         dt: f64,
+        first: bool,
     ) -> Result<IterationOutcome, GasError> {
         let constants = self.constants(dt);
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
@@ -343,8 +344,12 @@ impl GasSolver {
         linear += check(outcome, "pressure correction")?;
         let gradient_change = match self.flux_target(source) {
             Some(target) => {
-                linear += self.solve_velocity_response()?;
-                linear += self.solve_gradient_response(pressure_tolerance)?;
+                // The unit-G response only sets the direction of the G correction: the
+                // constraint holds exactly with any response, so it is computed once per step.
+                if first {
+                    linear += self.solve_velocity_response()?;
+                    linear += self.solve_gradient_response(pressure_tolerance)?;
+                }
                 self.gradient_change(state, target)
             }
             None => 0.0,
