@@ -7,11 +7,14 @@
 //! (gas to particle and particle to gas), which makes the exchange obey Newton's third
 //! law to round-off (see [`exchange`]).
 //!
+//! The drag law ([`drag`]) gives beta for each particle.
+//!
 //! Order within a time step: [`voidage::VoidageCalculator::update`] (cell voidage),
 //! [`interpolation::InterpolationWeights::update`] (weights), drag law (coefficient
 //! `c_k` per particle), [`exchange::MomentumExchange::accumulate`] (face sums for the gas
 //! solver) and [`exchange::particle_drag`] (force on each particle).
 
+pub mod drag;
 pub mod exchange;
 pub mod interpolation;
 pub mod voidage;
