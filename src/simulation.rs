@@ -24,7 +24,10 @@ use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
 use crate::gas::{Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
 use crate::grid::Grid;
 use crate::output::timeseries::Row;
-use crate::particles::{initial_particles, Container, InitialLayout, LayoutError, ParticleProperties, Particles};
+use crate::particles::{
+    initial_particles, kinetic_energy, mean_velocity, Container, InitialLayout, LayoutError,
+    ParticleProperties, Particles,
+};
 
 /// The gas half of a simulation's set-up.
 #[derive(Debug, Clone)]
@@ -54,6 +57,9 @@ pub struct ParticleSetup {
 pub struct CouplingSetup {
     pub voidage: VoidageSettings,
     pub drag: DragLaw,
+    /// Gas density rho_g [kg/m^3] and viscosity mu_g [kg/(m s)] for the drag law.
+    pub gas_density: f64,
+    pub gas_viscosity: f64,
 }
 
 /// Everything a simulation needs, in physical terms (built from a case by `case::build`).
@@ -92,7 +98,8 @@ struct GasPhase {
     solver: GasSolver,
     state: GasState,
     source: ParticleSource,
-    last: Option<GasStepReport>,
+    /// The voidage of a gas-only run (all ones), kept to pass as the new level.
+    unchanging_voidage: Vec<f64>,
 }
 
 struct ParticlePhase {
@@ -218,13 +225,12 @@ impl Simulation {
             c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
             let report = g.step(&c.cell_voidage, dt, self.time)?;
             self.tally.add_gas(&report);
-            c.particle_forces(&self.grid, p, &g.state, self.gravity);
+            c.particle_forces(&g.solver, p, &g.state, self.gravity);
             let stats = p.step_with_own_forcing(dt, self.time);
             self.tally.add_particles(&stats);
         } else {
             if let Some(g) = &mut self.gas {
-                let voidage = vec![1.0; 0];
-                let report = g.step_alone(&voidage, dt, self.time)?;
+                let report = g.step_alone(dt, self.time)?;
                 self.tally.add_gas(&report);
             }
             if let Some(p) = &mut self.particles {
@@ -247,8 +253,8 @@ impl Simulation {
         let t = std::mem::take(&mut self.tally);
         let (vx, vy, ke) = match &self.particles {
             Some(p) => {
-                let (vx, vy) = p.particles.mean_velocity();
-                (vx, vy, p.particles.kinetic_energy(p.properties.mass()))
+                let (vx, vy) = mean_velocity(&p.particles);
+                (vx, vy, kinetic_energy(&p.particles, &p.properties))
             }
             None => (nan, nan, nan),
         };
@@ -301,7 +307,7 @@ impl GasPhase {
             solver,
             state,
             source: ParticleSource::none(grid),
-            last: None,
+            unchanging_voidage: voidage.to_vec(),
         }
     }
 
@@ -310,17 +316,14 @@ impl GasPhase {
             .solver
             .step(&mut self.state, voidage, &self.source, dt)
             .map_err(|source| SimulationError::Gas { time, source })?;
-        self.last = Some(report);
         Ok(report)
     }
 
     /// Gas alone: the voidage stays what it was (1 everywhere).
-    fn step_alone(&mut self, _unused: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
-        let voidage = std::mem::take(&mut self.state.voidage);
+    fn step_alone(&mut self, dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
+        let voidage = std::mem::take(&mut self.unchanging_voidage);
         let result = self.step(&voidage, dt, time);
-        if self.state.voidage.is_empty() {
-            self.state.voidage = voidage;
-        }
+        self.unchanging_voidage = voidage;
         result
     }
 }
@@ -397,13 +400,16 @@ impl Coupler {
         self.weights
             .interpolate_cell(&self.cell_voidage, &mut self.particle_voidage);
         let volume = std::f64::consts::PI * diameter.powi(3) / 6.0;
-        let law = self.setup.drag;
-        let (rho, mu) = (law.gas_density(), law.gas_viscosity());
-        let _ = (rho, mu);
+        let CouplingSetup {
+            drag,
+            gas_density,
+            gas_viscosity,
+            ..
+        } = self.setup;
         for k in 0..particles.x.len() {
             let eps = self.particle_voidage[k];
             let slip = (self.gas_u[k] - particles.vx[k]).hypot(self.gas_v[k] - particles.vy[k]);
-            let beta = law.beta(eps, slip, diameter);
+            let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
             self.coefficient[k] = exchange_coefficient(volume, beta, eps);
         }
         self.exchange
@@ -421,7 +427,7 @@ impl Coupler {
     }
 
     /// Stage 5: drag, pressure-gradient force and gravity as accelerations.
-    fn particle_forces(&mut self, grid: &Grid, p: &mut ParticlePhase, gas: &GasState, gravity: f64) {
+    fn particle_forces(&mut self, solver: &GasSolver, p: &mut ParticlePhase, gas: &GasState, gravity: f64) {
         let particles = &p.particles;
         particle_drag(
             &self.weights,
@@ -433,7 +439,8 @@ impl Coupler {
             &mut self.drag_x,
             &mut self.drag_y,
         );
-        face_pressure_gradients(grid, gas, &mut self.gradient_x, &mut self.gradient_y);
+        solver.horizontal_pressure_gradient(gas, &mut self.gradient_x);
+        solver.axial_pressure_gradient(gas, &mut self.gradient_y);
         self.weights.interpolate_x_face(&self.gradient_x, &mut self.grad_px);
         self.weights.interpolate_y_face(&self.gradient_y, &mut self.grad_py);
         let volume = p.properties.volume();
@@ -442,23 +449,6 @@ impl Coupler {
             // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
             p.ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
             p.ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
-        }
-    }
-}
-
-/// Pressure gradient of `p = p_0 - G y + p'` on the faces [Pa/m]: `dp'/dx` on interior
-/// x-faces (0 on the walls), `dp'/dy - G` on the y-faces (periodic).
-fn face_pressure_gradients(grid: &Grid, gas: &GasState, gx: &mut [f64], gy: &mut [f64]) {
-    let p = &gas.pressure;
-    for j in 0..grid.ny {
-        gx[grid.x_face(0, j)] = 0.0;
-        gx[grid.x_face(grid.nx, j)] = 0.0;
-        for i in 1..grid.nx {
-            gx[grid.x_face(i, j)] = (p[grid.cell(i, j)] - p[grid.cell(i - 1, j)]) / grid.dx;
-        }
-        let s = grid.south(j);
-        for i in 0..grid.nx {
-            gy[grid.y_face(i, j)] = (p[grid.cell(i, j)] - p[grid.cell(i, s)]) / grid.dy - gas.driving_gradient;
         }
     }
 }

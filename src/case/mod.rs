@@ -6,6 +6,7 @@
 //! ([`overrides`]); [`validate`] refuses a case that cannot run, naming the key.
 //! This module only reads and checks: it builds no physics objects.
 
+pub mod build;
 mod overrides;
 mod validate;
 
@@ -175,6 +176,18 @@ pub struct Collisions {
     /// TC model contact duration t_c [s] (Luding & McNamara 1998): a collision
     /// within t_c of either partner's previous one is elastic. 0 switches it off.
     pub contact_time: f64,
+    /// Motion between collisions: velocity kick then straight flight (the paper's),
+    /// or exact parabolic flight under the frozen forces.
+    pub flight: FlightKind,
+    /// Most collision events per particle in one step (event-driven scheme).
+    pub max_events_per_particle: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlightKind {
+    KickDrift,
+    Ballistic,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -198,14 +211,18 @@ pub struct Coupling {
 #[serde(rename_all = "kebab-case")]
 pub enum VoidageKind {
     AreaSplit,
-    Centre,
+    CentreCount,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VoidageMapKind {
+    /// k = 2/sqrt(pi sqrt 3) = 0.8574 (Hoomans et al. 1996; SPEC's reading).
     Hoomans,
+    /// k = sqrt 2/sqrt(pi sqrt 3) = 0.6063, the paper's printed coefficient.
     AsPrinted,
+    /// 1 - (2/3)(1 - eps_2d): the solid volume of spheres in a slab of depth d_p.
+    Slab,
 }
 
 /// `[output]`: what is written, where and how often.
@@ -281,7 +298,9 @@ impl Default for Collisions {
     fn default() -> Self {
         Collisions {
             scheme: SchemeKind::Simplified,
-            contact_time: 1e-5,
+            contact_time: 1e-6,
+            flight: FlightKind::KickDrift,
+            max_events_per_particle: 100,
         }
     }
 }

@@ -236,6 +236,9 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
 
 fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
     non_negative("collisions", "contact_time", case.collisions.contact_time)?;
+    if case.collisions.max_events_per_particle == 0 {
+        return Err(invalid("collisions", "max_events_per_particle", 0, "must be at least 1"));
+    }
     let o = &case.output;
     positive("output", "every", o.every)?;
     if o.every < case.time.step {

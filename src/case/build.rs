@@ -1,0 +1,121 @@
+//! Turns a checked case into the physics' own set-up structs.
+
+use super::{
+    AxialBoundary, Case, CouplingMode, DriveKind, FlightKind, InitialLayoutKind, SchemeKind,
+    VoidageKind, VoidageMapKind,
+};
+use crate::collisions::{CollisionScheme, CollisionSettings, Flight};
+use crate::coupling::drag::DragLaw;
+use crate::coupling::voidage::{VoidageMap, VoidageScheme, VoidageSettings};
+use crate::gas::{Drive, GasProperties, SolverSettings};
+use crate::grid::Grid;
+use crate::particles::{Axial, Container, InitialLayout, ParticleProperties};
+use crate::simulation::{CouplingSetup, GasSetup, ParticleSetup, SimulationSetup};
+
+/// The simulation set-up of a (validated) case.
+pub fn setup(case: &Case) -> SimulationSetup {
+    let count = case.particles.count;
+    let grid = Grid::new(
+        case.grid.nx,
+        case.grid.ny,
+        case.pipe.width,
+        case.pipe.height,
+        case.particles.diameter,
+    );
+    let gas = case.gas_is_solved().then(|| gas_setup(case));
+    let particles = (count > 0).then(|| particle_setup(case));
+    let coupling = (count > 0 && case.gas.coupling == CouplingMode::TwoWay).then(|| coupling_setup(case));
+    SimulationSetup {
+        grid,
+        time_step: case.time.step,
+        gravity: case.pipe.gravity,
+        gas,
+        particles,
+        coupling,
+    }
+}
+
+fn gas_setup(case: &Case) -> GasSetup {
+    let g = &case.gas;
+    let drive = match g.drive {
+        DriveKind::SuperficialVelocity => Drive::SuperficialVelocity(g.superficial_velocity),
+        DriveKind::MixtureFlux => Drive::MixtureFlux(g.superficial_velocity),
+        DriveKind::PressureGradient => Drive::PressureGradient(g.pressure_gradient),
+    };
+    GasSetup {
+        properties: GasProperties {
+            density: g.density,
+            viscosity: g.viscosity,
+            bulk_viscosity: g.bulk_viscosity,
+            gravity: case.pipe.gravity,
+        },
+        drive,
+        settings: SolverSettings {
+            tolerance: g.tolerance,
+            max_outer_iterations: g.max_iterations,
+            ..SolverSettings::default()
+        },
+        initial_superficial_velocity: g.superficial_velocity,
+    }
+}
+
+fn particle_setup(case: &Case) -> ParticleSetup {
+    let p = &case.particles;
+    let c = &case.collisions;
+    ParticleSetup {
+        properties: ParticleProperties {
+            diameter: p.diameter,
+            density: p.density,
+            restitution: p.restitution,
+            wall_restitution: p.wall_restitution,
+        },
+        container: Container {
+            width: case.pipe.width,
+            height: case.pipe.height,
+            axial: match case.pipe.axial {
+                AxialBoundary::Periodic => Axial::Periodic,
+                AxialBoundary::Closed => Axial::Closed,
+            },
+        },
+        collisions: CollisionSettings {
+            scheme: match c.scheme {
+                SchemeKind::Simplified => CollisionScheme::Simplified,
+                SchemeKind::EventDriven => CollisionScheme::EventDriven,
+            },
+            flight: match c.flight {
+                FlightKind::KickDrift => Flight::KickDrift,
+                FlightKind::Ballistic => Flight::Ballistic,
+            },
+            contact_time: c.contact_time,
+            max_events_per_particle: c.max_events_per_particle,
+        },
+        count: p.count,
+        layout: match p.initial {
+            InitialLayoutKind::PackedBottom => InitialLayout::PackedBottom,
+            InitialLayoutKind::Random => InitialLayout::Random,
+        },
+        initial_speed: p.initial_speed,
+        seed: p.seed,
+    }
+}
+
+fn coupling_setup(case: &Case) -> CouplingSetup {
+    let c = &case.coupling;
+    CouplingSetup {
+        voidage: VoidageSettings {
+            scheme: match c.voidage {
+                VoidageKind::AreaSplit => VoidageScheme::AreaSplit,
+                VoidageKind::CentreCount => VoidageScheme::CentreCount,
+            },
+            map: match c.voidage_map {
+                VoidageMapKind::Hoomans => VoidageMap::Hoomans,
+                VoidageMapKind::AsPrinted => VoidageMap::AsPrinted,
+                VoidageMapKind::Slab => VoidageMap::Slab,
+            },
+            minimum_voidage: case.particles.min_voidage,
+        },
+        drag: DragLaw::ErgunWenYu,
+        gas_density: case.gas.density,
+        gas_viscosity: case.gas.viscosity,
+    }
+}
