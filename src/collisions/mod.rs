@@ -1,1 +1,31 @@
-//! (to be written)
+//! The collision process (SPEC §2): the binary hard-sphere rule, walls, and the two
+//! schemes that resolve collisions inside one time step, with the guard against
+//! inelastic collapse.
+//!
+//! Pair convention, stated once: `k = r_a - r_b` (from b to a) at contact.
+//!
+//! One step of [`ParticleStepper::step`]:
+//! 1. suspension: the caller's accelerations act over the step (as a velocity kick,
+//!    [`Flight::KickDrift`], the paper's reading; or as exact parabolic flight under
+//!    frozen forces inside the collision sub-step, [`Flight::Ballistic`]);
+//! 2. collision: the cell list is built, contacts predicted, and collisions resolved in
+//!    order of contact time ([`CollisionScheme::Simplified`]: each particle at most once
+//!    per step; [`CollisionScheme::EventDriven`]: every collision from a priority queue);
+//! 3. positions move to the end of the step; `y` wraps when periodic.
+//!
+//! Inelastic collapse is prevented by the TC model (Luding & McNamara 1998): a
+//! collision within `contact_time` of either partner's previous one is elastic. A
+//! particle that would bounce off a wall and return within `contact_time` rests on it
+//! for the rest of the step instead (its wall-normal velocity and acceleration vanish),
+//! and the event-driven scheme stops after `max_events_per_particle * N` events in a
+//! step (counted in [`StepStats::event_limit_hits`]), so no step can hang.
+
+mod event_driven;
+mod rule;
+mod settings;
+mod simplified;
+mod stepper;
+
+pub use rule::{collide_pair, pair_contact_time, wall_bounce, wall_contact_time};
+pub use settings::{CollisionScheme, CollisionSettings, Flight, SettingsError};
+pub use stepper::{Forcing, ParticleStepper, StepStats};

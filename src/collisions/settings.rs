@@ -1,0 +1,74 @@
+//! Choices of the collision process.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// How the collisions inside one time step are resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CollisionScheme {
+    /// The paper's simplified hard-sphere model (Ouyang & Li 1999): contacts during the
+    /// step are resolved in order of contact time, each particle at most once per step.
+    Simplified,
+    /// Event-driven hard spheres (Hoomans et al. 1996): every collision of the step in
+    /// chronological order from a priority queue.
+    EventDriven,
+}
+
+/// How the caller's accelerations act over a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Flight {
+    /// Suspension sub-step `v += a dt`, then flight at constant velocity (the paper's).
+    KickDrift,
+    /// Flight on the exact parabola under the frozen accelerations; pair contact times
+    /// neglect the difference of the partners' accelerations (exact for uniform forcing).
+    Ballistic,
+}
+
+/// Settings of the collision process.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CollisionSettings {
+    /// Scheme resolving the collisions of a step.
+    pub scheme: CollisionScheme,
+    /// Motion between collisions.
+    pub flight: Flight,
+    /// TC-model contact duration t_c [s]: a collision within t_c of either partner's
+    /// previous collision is elastic (Luding & McNamara 1998). Zero switches it off.
+    pub contact_time: f64,
+    /// Bound on events per particle in one step (event-driven scheme).
+    pub max_events_per_particle: u32,
+}
+
+impl Default for CollisionSettings {
+    /// Simplified scheme, kick-drift, t_c = 1e-6 s (below the paper's dt = 1e-5 s, so
+    /// the paper's scheme is unchanged by it), at most 100 events per particle-step.
+    fn default() -> Self {
+        CollisionSettings {
+            scheme: CollisionScheme::Simplified,
+            flight: Flight::KickDrift,
+            contact_time: 1.0e-6,
+            max_events_per_particle: 100,
+        }
+    }
+}
+
+/// Invalid collision settings.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SettingsError {
+    #[error("contact_time must be >= 0 and finite, got {0}")]
+    ContactTime(f64),
+    #[error("max_events_per_particle must be at least 1")]
+    EventLimit,
+}
+
+impl CollisionSettings {
+    /// Checks the settings a user can give.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if !(self.contact_time >= 0.0 && self.contact_time.is_finite()) {
+            return Err(SettingsError::ContactTime(self.contact_time));
+        }
+        if self.max_events_per_particle == 0 {
+            return Err(SettingsError::EventLimit);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,145 @@
+//! Cell list: square-ish cells at least one interaction range wide, so every pair that
+//! can touch within a step sits in the same or adjacent cells (periodic images across
+//! `y = 0 / H` included).
+
+use super::{Container, Particles};
+
+/// Cell list over the container, rebuilt by counting sort (no allocation after setup).
+#[derive(Debug, Clone)]
+pub struct CellList {
+    /// Cells across the pipe.
+    pub columns: usize,
+    /// Cells along the pipe.
+    pub rows: usize,
+    /// Cell width [m].
+    pub cell_width: f64,
+    /// Cell height [m].
+    pub cell_height: f64,
+    periodic: bool,
+    /// `start[c]..start[c + 1]` indexes `members` for cell `c`.
+    start: Vec<u32>,
+    /// Particle slots sorted by cell.
+    members: Vec<u32>,
+    /// Cell of each particle slot.
+    cell_of: Vec<u32>,
+}
+
+impl CellList {
+    /// Cells no smaller than `range` [m] in both directions, for `count` particles.
+    pub fn new(container: &Container, range: f64, count: usize) -> Self {
+        let columns = ((container.width / range).floor() as usize).max(1);
+        let rows = ((container.height / range).floor() as usize).max(1);
+        CellList {
+            columns,
+            rows,
+            cell_width: container.width / columns as f64,
+            cell_height: container.height / rows as f64,
+            periodic: container.is_periodic(),
+            start: vec![0; columns * rows + 1],
+            members: vec![0; count],
+            cell_of: vec![0; count],
+        }
+    }
+
+    /// Smallest distance at which two particles in non-adjacent cells can be [m].
+    pub fn range(&self) -> f64 {
+        self.cell_width.min(self.cell_height)
+    }
+
+    /// Cell index of a position (positions just outside the box go to the edge cells).
+    #[inline]
+    fn locate(&self, x: f64, y: f64) -> u32 {
+        let column = ((x / self.cell_width) as isize).clamp(0, self.columns as isize - 1);
+        let row = ((y / self.cell_height) as isize).clamp(0, self.rows as isize - 1);
+        (row as usize * self.columns + column as usize) as u32
+    }
+
+    /// Sorts the particles into cells.
+    pub fn build(&mut self, particles: &Particles) {
+        let n = particles.len();
+        if self.members.len() != n {
+            self.members.resize(n, 0);
+            self.cell_of.resize(n, 0);
+        }
+        self.start.iter_mut().for_each(|s| *s = 0);
+        for k in 0..n {
+            let c = self.locate(particles.x[k], particles.y[k]);
+            self.cell_of[k] = c;
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 1..self.start.len() {
+            self.start[c] += self.start[c - 1];
+        }
+        // Fill from the back so that slots stay in increasing order inside a cell.
+        for k in (0..n).rev() {
+            let c = self.cell_of[k] as usize + 1;
+            self.start[c] -= 1;
+            self.members[self.start[c] as usize] = k as u32;
+        }
+        // start[c + 1] was decremented to the beginning of cell c; shift back.
+        let cells = self.start.len() - 1;
+        for c in 0..cells {
+            self.start[c] = self.start[c + 1];
+        }
+        self.start[cells] = n as u32;
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.columns * self.rows
+    }
+    /// Cell of particle slot `k` at the last build.
+    #[inline]
+    pub fn cell_of(&self, k: usize) -> usize {
+        self.cell_of[k] as usize
+    }
+    /// Particle slots in cell `c`.
+    #[inline]
+    pub fn members(&self, c: usize) -> &[u32] {
+        &self.members[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+
+    /// The distinct cells of the 3 x 3 block around cell `c` (periodic rows wrap),
+    /// written into `out`; returns how many.
+    #[inline]
+    pub fn neighbourhood(&self, c: usize, out: &mut [usize; 9]) -> usize {
+        let (column, row) = (c % self.columns, c / self.columns);
+        let mut rows = [row; 3];
+        let mut row_count = 1;
+        if self.periodic {
+            let below = if row == 0 { self.rows - 1 } else { row - 1 };
+            let above = if row + 1 == self.rows { 0 } else { row + 1 };
+            for r in [below, above] {
+                if !rows[..row_count].contains(&r) {
+                    rows[row_count] = r;
+                    row_count += 1;
+                }
+            }
+        } else {
+            if row > 0 {
+                rows[row_count] = row - 1;
+                row_count += 1;
+            }
+            if row + 1 < self.rows {
+                rows[row_count] = row + 1;
+                row_count += 1;
+            }
+        }
+        let first = column.saturating_sub(1);
+        let last = (column + 1).min(self.columns - 1);
+        let mut count = 0;
+        for &r in &rows[..row_count] {
+            for col in first..=last {
+                out[count] = r * self.columns + col;
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// Heap bytes held by the cell list per particle.
+    pub fn bytes_per_particle(&self, count: usize) -> f64 {
+        (4 * (self.start.capacity() + self.members.capacity() + self.cell_of.capacity())) as f64
+            / count.max(1) as f64
+    }
+}
