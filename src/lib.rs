@@ -13,5 +13,6 @@ pub mod gas;
 pub mod grid;
 pub mod output;
 pub mod particles;
+pub mod paper;
 pub mod run;
 pub mod simulation;

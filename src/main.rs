@@ -38,6 +38,20 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Run the paper's five cases in parallel and print its Table 2 beside plugflow's.
+    Paper {
+        /// Base case (TOML); N and U_g are set per case.
+        case: Option<PathBuf>,
+        /// Override a case key for all five runs (repeatable).
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Folder for the five runs and the table.
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+        /// Replace finished runs in the folder.
+        #[arg(long)]
+        overwrite: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -81,6 +95,23 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
+        Command::Paper {
+            case,
+            overrides,
+            out,
+            overwrite,
+        } => paper(case, overrides, out, overwrite),
+    }
+}
+
+fn paper(case: Option<PathBuf>, overrides: Vec<String>, out: PathBuf, overwrite: bool) -> ExitCode {
+    let case = match Case::load(case.as_deref(), &overrides) {
+        Ok(case) => case,
+        Err(e) => return fail(&RunError::Case(e)),
+    };
+    match plugflow::paper::run_paper(&case, &out, overwrite) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => fail(&e),
     }
 }
 

@@ -2,7 +2,11 @@
 //! run folder. This is the application layer: it alone knows about files and the
 //! terminal; the physics below it does not.
 
-use crate::case::{Case, CaseError};
+use crate::analysis::conveying::ConveyingAnalysis;
+use crate::analysis::plug_model::{minimum_fluidization_velocity, plug_velocity, HeldFlux};
+use crate::analysis::plugs::PlugSettings;
+use crate::analysis::tracking::WindowStart;
+use crate::case::{AxialBoundary, Case, CaseError, DriveKind, WindowStartCase};
 use crate::output::timeseries::{Row, TimeSeriesWriter};
 use crate::output::write_atomic;
 use crate::simulation::{Simulation, SimulationError};
@@ -46,20 +50,47 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-/// `summary.json`: the figures of a finished run.
+/// `summary.json`: the figures of a finished run. Plug figures are over the analysis
+/// window (`analysis_window`); they are absent when no plug could be tracked.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub particles: usize,
+    /// U_g [m/s].
     pub superficial_gas_velocity: f64,
     pub simulated_time: f64,
     pub steps: u64,
-    pub wall_time: f64,
-    pub particle_steps_per_second: f64,
-    /// Mean driving pressure gradient G over the run [Pa/m] (gas runs).
+    /// [t0, t1] [s].
+    pub analysis_window: Option<[f64; 2]>,
+    /// U_p from the distance plugs travel [m/s].
+    pub plug_velocity: Option<f64>,
+    /// Mean axial velocity of the particles inside plugs [m/s].
+    pub plug_velocity_particles: Option<f64>,
+    /// Mean plug length [m].
+    pub plug_length: Option<f64>,
+    /// Mean number of plugs.
+    pub plug_count: Option<f64>,
+    /// U_s = U_g - U_p [m/s].
+    pub slip_velocity: Option<f64>,
+    /// Mean driving pressure gradient G [Pa/m] over the analysis window (over the
+    /// whole run when there is no window).
     pub pressure_gradient: Option<f64>,
+    /// Mean fraction of the particles between plugs.
+    pub particles_between_plugs: Option<f64>,
+    /// Mean 3-D voidage inside plugs, as the gas sees it.
+    pub plug_voidage: Option<f64>,
+    /// Domain-mean 3-D voidage.
+    pub mean_voidage: Option<f64>,
+    /// U_p of the frictionless 1-D plug model with this run's plug voidage and mean
+    /// solids fraction, for the driver in use (SPEC §3.3).
+    pub plug_velocity_model: Option<f64>,
+    /// Why there are no plug figures, when there are none.
+    pub plug_analysis_note: Option<String>,
     pub final_kinetic_energy: Option<f64>,
     pub collisions: u64,
+    /// Largest overlap seen, as a fraction of d_p.
     pub max_overlap: f64,
+    pub wall_time: f64,
+    pub particle_steps_per_second: f64,
 }
 
 impl Summary {
@@ -71,6 +102,9 @@ impl Summary {
         );
         if let Some(g) = self.pressure_gradient {
             s.push_str(&format!(", mean G = {g:.1} Pa/m"));
+        }
+        if let (Some(up), Some(lp)) = (self.plug_velocity, self.plug_length) {
+            s.push_str(&format!(", U_p = {up:.3} m/s, plug length {lp:.3} m"));
         }
         if self.particles > 0 {
             s.push_str(&format!(", {:.3e} particle-steps/s", self.particle_steps_per_second));
@@ -100,6 +134,7 @@ fn prepare_folder(options: &RunOptions) -> Result<(), RunError> {
 pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     // Build everything before touching the folder: a case that cannot start writes nothing.
     let mut simulation = Simulation::new(&crate::case::build::setup(case))?;
+    let mut analysis = plug_analysis(case);
     prepare_folder(options)?;
     let dir = &options.dir;
     let case_path = dir.join("case.toml");
@@ -111,45 +146,152 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     let steps_per_output = ((case.output.every / case.time.step).round() as u64).max(1);
     let progress = Progress::new(options.progress, total_steps);
     let started = Instant::now();
-    let mut g_sum = 0.0;
-    let mut g_rows = 0usize;
-    let mut collisions = 0u64;
-    let mut max_overlap: f64 = 0.0;
-    let mut last = simulation.sample();
+    let mut tally = RunTally::default();
+    let mut last = observe(&mut simulation, analysis.as_mut());
     series.write(&last).map_err(io_error(&series_path))?;
     while simulation.steps() < total_steps {
         simulation.step()?;
         if simulation.steps() % steps_per_output == 0 || simulation.steps() == total_steps {
-            last = simulation.sample();
+            last = observe(&mut simulation, analysis.as_mut());
             series.write(&last).map_err(io_error(&series_path))?;
-            if last.pressure_gradient.is_finite() {
-                g_sum += last.pressure_gradient;
-                g_rows += 1;
-            }
-            collisions += last.collisions;
-            max_overlap = max_overlap.max(if last.max_overlap.is_nan() { 0.0 } else { last.max_overlap });
+            tally.add(&last);
             progress.update(simulation.steps(), &last);
         }
     }
     progress.finish();
     let wall_time = started.elapsed().as_secs_f64();
-    let particles = case.particles.count;
-    let summary = Summary {
-        particles,
-        superficial_gas_velocity: case.gas.superficial_velocity,
-        simulated_time: simulation.time(),
-        steps: simulation.steps(),
-        wall_time,
-        particle_steps_per_second: particles as f64 * simulation.steps() as f64 / wall_time.max(1e-9),
-        pressure_gradient: (g_rows > 0).then(|| g_sum / g_rows as f64),
-        final_kinetic_energy: last.kinetic_energy.is_finite().then_some(last.kinetic_energy),
-        collisions,
-        max_overlap,
-    };
+    let summary = summarise(case, &simulation, analysis.as_ref(), &tally, &last, wall_time);
+    if let Some(p) = simulation.particles() {
+        let path = dir.join("particles.csv");
+        let csv = crate::output::particles_csv(&p.id, &p.x, &p.y, &p.vx, &p.vy);
+        write_atomic(&path, &csv).map_err(io_error(&path))?;
+    }
     let summary_path = dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serializes");
     write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
     Ok(summary)
+}
+
+/// Plug analysis for runs with particles in a periodic pipe.
+fn plug_analysis(case: &Case) -> Option<ConveyingAnalysis> {
+    if case.particles.count == 0 || case.pipe.axial != AxialBoundary::Periodic {
+        return None;
+    }
+    let mut settings = PlugSettings::for_particle_diameter(case.particles.diameter);
+    settings.threshold = case.analysis.threshold;
+    ConveyingAnalysis::new(case.pipe.width, case.pipe.height, case.particles.diameter, settings).ok()
+}
+
+/// One output: the time-series row, with the plugs of this moment when analysed.
+fn observe(simulation: &mut Simulation, analysis: Option<&mut ConveyingAnalysis>) -> Row {
+    let mut row = simulation.sample();
+    if let (Some(analysis), Some(particles)) = (analysis, simulation.particles()) {
+        let gas = match (simulation.gas_state(), simulation.cell_voidage()) {
+            (Some(g), Some(eps)) => Some((simulation.grid(), eps, g.driving_gradient)),
+            _ => None,
+        };
+        if let Ok(snapshot) = analysis.record(row.time, &particles.y, &particles.vy, gas) {
+            let n = snapshot.plugs.len();
+            row.plug_count = n as f64;
+            row.mean_plug_length = if n > 0 {
+                snapshot.plugs.iter().map(|p| p.length).sum::<f64>() / n as f64
+            } else {
+                0.0
+            };
+        }
+    }
+    row
+}
+
+/// Tallies over the whole run.
+#[derive(Default)]
+struct RunTally {
+    g_sum: f64,
+    g_rows: usize,
+    collisions: u64,
+    max_overlap: f64,
+}
+
+impl RunTally {
+    fn add(&mut self, row: &Row) {
+        if row.pressure_gradient.is_finite() {
+            self.g_sum += row.pressure_gradient;
+            self.g_rows += 1;
+        }
+        self.collisions += row.collisions;
+        if row.max_overlap.is_finite() {
+            self.max_overlap = self.max_overlap.max(row.max_overlap);
+        }
+    }
+}
+
+fn summarise(
+    case: &Case,
+    simulation: &Simulation,
+    analysis: Option<&ConveyingAnalysis>,
+    tally: &RunTally,
+    last: &Row,
+    wall_time: f64,
+) -> Summary {
+    let particles = case.particles.count;
+    let window = match case.analysis.window_start {
+        WindowStartCase::Time(t) => WindowStart::Given(t),
+        WindowStartCase::Word(_) => WindowStart::Automatic,
+    };
+    let stats = analysis.map(|a| a.statistics(window));
+    let (plugs, note) = match stats {
+        Some(Ok(s)) => (Some(s), None),
+        Some(Err(e)) => (None, Some(e.to_string())),
+        None => (None, Some("no plug analysis: needs particles in a periodic pipe".to_string())),
+    };
+    let ug = case.gas.superficial_velocity;
+    let run_mean_g = (tally.g_rows > 0).then(|| tally.g_sum / tally.g_rows as f64);
+    let finite = |x: f64| x.is_finite().then_some(x);
+    Summary {
+        particles,
+        superficial_gas_velocity: ug,
+        simulated_time: simulation.time(),
+        steps: simulation.steps(),
+        analysis_window: plugs.map(|p| p.analysis_window),
+        plug_velocity: plugs.map(|p| p.plug_velocity),
+        plug_velocity_particles: plugs.map(|p| p.plug_velocity_particles),
+        plug_length: plugs.map(|p| p.plug_length),
+        plug_count: plugs.map(|p| p.plug_count),
+        slip_velocity: plugs.map(|p| ug - p.plug_velocity),
+        pressure_gradient: plugs.and_then(|p| finite(p.pressure_gradient)).or(run_mean_g),
+        particles_between_plugs: plugs.map(|p| p.particles_between_plugs),
+        plug_voidage: plugs.and_then(|p| finite(p.plug_voidage)),
+        mean_voidage: plugs.and_then(|p| finite(p.mean_voidage)),
+        plug_velocity_model: plugs.and_then(|p| plug_model_velocity(case, p.plug_voidage, p.mean_voidage)),
+        plug_analysis_note: note,
+        final_kinetic_energy: finite(last.kinetic_energy),
+        collisions: tally.collisions,
+        max_overlap: tally.max_overlap,
+        wall_time,
+        particle_steps_per_second: particles as f64 * simulation.steps() as f64 / wall_time.max(1e-9),
+    }
+}
+
+/// U_p of the frictionless 1-D model (SPEC §3.3) for this run's plug voidage and mean
+/// solids fraction, under the driver in use (none for a fixed pressure gradient).
+fn plug_model_velocity(case: &Case, plug_voidage: f64, mean_voidage: f64) -> Option<f64> {
+    if !(plug_voidage.is_finite() && mean_voidage.is_finite()) {
+        return None;
+    }
+    let held = match case.gas.drive {
+        DriveKind::SuperficialVelocity => HeldFlux::GasSuperficial,
+        DriveKind::MixtureFlux => HeldFlux::Mixture,
+        DriveKind::PressureGradient => return None,
+    };
+    let u_mf = minimum_fluidization_velocity(
+        plug_voidage,
+        case.particles.diameter,
+        case.particles.density,
+        case.gas.density,
+        case.gas.viscosity,
+        case.pipe.gravity,
+    );
+    Some(plug_velocity(held, case.gas.superficial_velocity, u_mf, 1.0 - mean_voidage))
 }
 
 /// The terminal progress bar: simulated time, ETA and the live figures.

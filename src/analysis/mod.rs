@@ -5,6 +5,8 @@
 //! velocities and never touches files. [`tracking::PlugTracker`] derives `Serialize`
 //! and `Deserialize` so it can be checkpointed with a run.
 
+pub mod conveying;
+pub mod plug_model;
 pub mod plugs;
 pub mod statistics;
 pub mod tracking;

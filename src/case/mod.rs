@@ -52,7 +52,41 @@ pub struct Case {
     pub time: Time,
     pub collisions: Collisions,
     pub coupling: Coupling,
+    pub analysis: Analysis,
     pub output: Output,
+}
+
+/// `[analysis]`: how plugs are found and the statistics window chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Analysis {
+    /// Start of the analysis window: "auto" (the end of the start-up transient,
+    /// detected by MSER) or a time [s].
+    pub window_start: WindowStartCase,
+    /// 2-D cross-section solids fraction at or above which a bin is part of a plug.
+    pub threshold: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum WindowStartCase {
+    Time(f64),
+    Word(Automatic),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Automatic {
+    Auto,
+}
+
+impl Default for Analysis {
+    fn default() -> Self {
+        Analysis {
+            window_start: WindowStartCase::Word(Automatic::Auto),
+            threshold: 0.5,
+        }
+    }
 }
 
 /// `[pipe]`: the 2-D pipe.

@@ -64,6 +64,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_particles(case)?;
     check_grid(case)?;
     check_time(case)?;
+    check_analysis(case)?;
     check_collisions_and_output(case)
 }
 
@@ -230,6 +231,24 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
             t.step,
             format!("too large for the gas: Courant number above 1; use step <= {courant_step:.3e} s"),
         ));
+    }
+    Ok(())
+}
+
+fn check_analysis(case: &Case) -> Result<(), CaseError> {
+    let a = &case.analysis;
+    if !(a.threshold.is_finite() && a.threshold > 0.0 && a.threshold <= 1.0) {
+        return Err(invalid("analysis", "threshold", a.threshold, "must lie in (0, 1]"));
+    }
+    if let super::WindowStartCase::Time(t) = a.window_start {
+        if !(t.is_finite() && t >= 0.0 && t < case.time.duration) {
+            return Err(invalid(
+                "analysis",
+                "window_start",
+                t,
+                format!("must be \"auto\" or a time in [0, time.duration = {})", case.time.duration),
+            ));
+        }
     }
     Ok(())
 }

@@ -1,0 +1,154 @@
+//! The designer's figures of a conveying run: plugs detected and tracked at every
+//! output, with the gas figures recorded beside them, averaged over an analysis
+//! window that leaves out the start-up transient.
+
+use serde::{Deserialize, Serialize};
+
+use super::plugs::{PlugDetector, PlugSettings, PlugSnapshot};
+use super::tracking::{PlugTracker, TrackerSettings, WindowStart};
+use super::AnalysisError;
+use crate::grid::Grid;
+
+/// What the gas looks like at one output.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GasRecord {
+    /// Mean driving gradient G [Pa/m].
+    pub pressure_gradient: f64,
+    /// Mean 3-D cell voidage inside plugs (NaN without plugs) [-].
+    pub plug_voidage: f64,
+    /// Domain-mean 3-D cell voidage [-].
+    pub mean_voidage: f64,
+}
+
+/// Run-level statistics over the analysis window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ConveyingStatistics {
+    /// [t0, t1] [s].
+    pub analysis_window: [f64; 2],
+    /// U_p from the distance plugs travel (fit of tracked centres) [m/s].
+    pub plug_velocity: f64,
+    /// Mean axial velocity of the particles inside plugs [m/s].
+    pub plug_velocity_particles: f64,
+    /// Mean plug length [m].
+    pub plug_length: f64,
+    /// Mean number of plugs.
+    pub plug_count: f64,
+    /// Mean fraction of the particles between plugs [-].
+    pub particles_between_plugs: f64,
+    /// Mean G over the window [Pa/m] (NaN without gas).
+    pub pressure_gradient: f64,
+    /// Mean 3-D voidage inside plugs, as the gas sees it [-].
+    pub plug_voidage: f64,
+    /// Domain-mean 3-D voidage [-].
+    pub mean_voidage: f64,
+}
+
+/// Plug detection, tracking and the gas records of one run.
+#[derive(Debug, Clone)]
+pub struct ConveyingAnalysis {
+    detector: PlugDetector,
+    tracker: PlugTracker,
+    times: Vec<f64>,
+    gas: Vec<GasRecord>,
+}
+
+impl ConveyingAnalysis {
+    /// For a pipe of width W and periodic length H [m] with particles of diameter d_p.
+    pub fn new(width: f64, height: f64, diameter: f64, settings: PlugSettings) -> Result<Self, AnalysisError> {
+        Ok(ConveyingAnalysis {
+            detector: PlugDetector::new(width, height, diameter, settings)?,
+            tracker: PlugTracker::new(height, TrackerSettings::for_pipe_length(height))?,
+            times: Vec::new(),
+            gas: Vec::new(),
+        })
+    }
+
+    /// Detects and tracks the plugs of one output, and records the gas beside them.
+    /// `gas` is `(grid, cell voidage, G)` when the gas is solved.
+    pub fn record(
+        &mut self,
+        time: f64,
+        y: &[f64],
+        velocity_y: &[f64],
+        gas: Option<(&Grid, &[f64], f64)>,
+    ) -> Result<PlugSnapshot, AnalysisError> {
+        let snapshot = self.detector.detect(time, y, velocity_y);
+        self.tracker.record(&snapshot)?;
+        let record = match gas {
+            Some((grid, voidage, g)) => GasRecord {
+                pressure_gradient: g,
+                plug_voidage: plug_voidage(grid, voidage, &snapshot),
+                mean_voidage: voidage.iter().sum::<f64>() / voidage.len() as f64,
+            },
+            None => GasRecord {
+                pressure_gradient: f64::NAN,
+                plug_voidage: f64::NAN,
+                mean_voidage: f64::NAN,
+            },
+        };
+        self.times.push(time);
+        self.gas.push(record);
+        Ok(snapshot)
+    }
+
+    /// The tracker (tracks and per-output summaries).
+    pub fn tracker(&self) -> &PlugTracker {
+        &self.tracker
+    }
+
+    /// Statistics over the window from `start` (a time, or the detected end of the
+    /// start-up transient) to the last output.
+    pub fn statistics(&self, start: WindowStart) -> Result<ConveyingStatistics, AnalysisError> {
+        let plugs = self.tracker.statistics(start)?;
+        let window = [plugs.window_start, plugs.window_end];
+        let in_window = || {
+            self.times
+                .iter()
+                .zip(&self.gas)
+                .filter(move |(t, _)| **t >= window[0])
+                .map(|(_, g)| *g)
+        };
+        let mean_of = |f: fn(&GasRecord) -> f64| {
+            let values: Vec<f64> = in_window().map(|g| f(&g)).filter(|v| v.is_finite()).collect();
+            if values.is_empty() {
+                f64::NAN
+            } else {
+                values.iter().sum::<f64>() / values.len() as f64
+            }
+        };
+        Ok(ConveyingStatistics {
+            analysis_window: window,
+            plug_velocity: plugs.plug_velocity,
+            plug_velocity_particles: plugs.particle_velocity_in_plugs,
+            plug_length: plugs.mean_plug_length,
+            plug_count: plugs.mean_plug_count,
+            particles_between_plugs: plugs.between_fraction,
+            pressure_gradient: mean_of(|g| g.pressure_gradient),
+            plug_voidage: mean_of(|g| g.plug_voidage),
+            mean_voidage: mean_of(|g| g.mean_voidage),
+        })
+    }
+}
+
+/// Mean cell voidage over the cells whose centres lie inside a plug (NaN if none).
+fn plug_voidage(grid: &Grid, voidage: &[f64], snapshot: &PlugSnapshot) -> f64 {
+    let (mut sum, mut cells) = (0.0, 0usize);
+    for j in 0..grid.ny {
+        let yc = (j as f64 + 0.5) * grid.dy;
+        let inside = snapshot
+            .plugs
+            .iter()
+            .any(|p| (yc - p.start).rem_euclid(grid.height) < p.length);
+        if inside {
+            for i in 0..grid.nx {
+                sum += voidage[grid.cell(i, j)];
+                cells += 1;
+            }
+        }
+    }
+    if cells == 0 {
+        f64::NAN
+    } else {
+        sum / cells as f64
+    }
+}
