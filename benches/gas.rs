@@ -62,9 +62,9 @@ fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize, positions: us
         .map(|k| band(&grid, 0.3 + BAND_SPEED * DT * k as f64))
         .collect();
     let mut state = solver.initial_state(&fields[0], 2.9);
-    for k in 1..positions {
-        let s = source(&grid, &fields[k], &state, &gas);
-        solver.step(&mut state, &fields[k], &s, DT).unwrap();
+    for field in &fields[1..] {
+        let s = source(&grid, field, &state, &gas);
+        solver.step(&mut state, field, &s, DT).unwrap();
     }
     let sources: Vec<ParticleSource> = fields
         .iter()

@@ -1,6 +1,9 @@
 //! The cyclic tridiagonal solver (Sherman-Morrison) against a dense Gaussian elimination
 //! on a random diagonally dominant periodic system of the paper's axial size, 45.
 
+// Dense Gaussian elimination reads best with index loops.
+#![allow(clippy::needless_range_loop)]
+
 use plugflow::gas::linear::{CyclicTridiagonal, FivePointSystem};
 
 fn next(state: &mut u64) -> f64 {

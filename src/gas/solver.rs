@@ -258,7 +258,7 @@ impl GasSolver {
             .x_face_coefficient
             .iter()
             .chain(&source.y_face_coefficient)
-            .any(|k| !(*k >= 0.0))
+            .any(|k| k.is_nan() || *k < 0.0)
         {
             return Err(GasError::InvalidInput(
                 "particle coefficients K_f must be >= 0".into(),
