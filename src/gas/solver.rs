@@ -7,7 +7,7 @@ use super::state::{
 };
 use crate::grid::Grid;
 
-/// Axial forces on the gas [N] over the whole pipe at one state (PHYSICS-NOTES §1f).
+/// Axial forces on the gas \[N\] over the whole pipe at one state (PHYSICS-NOTES §1f).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxialForces {
     /// Driving gradient, `G sum eps_f V`.
@@ -24,7 +24,7 @@ pub struct AxialForces {
 }
 
 impl AxialForces {
-    /// Sum of all parts [N].
+    /// Sum of all parts \[N\].
     pub fn total(&self) -> f64 {
         self.driving + self.gravity + self.wall_shear + self.particles + self.pressure_voidage
     }
@@ -145,7 +145,7 @@ impl GasSolver {
         }
     }
 
-    /// Advances the gas by `dt` [s] to the voidage `new_voidage` under the particle
+    /// Advances the gas by `dt` \[s\] to the voidage `new_voidage` under the particle
     /// source `source`. Allocates nothing.
     pub fn step(
         &mut self,
@@ -674,7 +674,7 @@ impl GasSolver {
         self.properties.density * self.superficial_velocity(state) * self.grid.volume()
     }
 
-    /// Axial force of the walls on the gas [N] (no-slip, half-cell wall distance).
+    /// Axial force of the walls on the gas \[N\] (no-slip, half-cell wall distance).
     pub fn wall_shear_force(&self, state: &GasState) -> f64 {
         let g = &self.grid;
         let conductance = self.properties.viscosity * g.dy * g.depth / (0.5 * g.dx);

@@ -69,14 +69,14 @@ pub struct GasState {
     pub u: Vec<f64>,
     /// Axial velocity v on the y-faces [m/s].
     pub v: Vec<f64>,
-    /// Periodic pressure p' [Pa] at cell centres, mean zero; the full pressure is
+    /// Periodic pressure p' \[Pa\] at cell centres, mean zero; the full pressure is
     /// `p_0 - G y + p'`.
     pub pressure: Vec<f64>,
     /// Cell voidage eps of the last step (the old level of d(eps)/dt) [-].
     pub voidage: Vec<f64>,
     /// Mean driving pressure gradient G = -<dp/dy> [Pa/m].
     pub driving_gradient: f64,
-    /// Gas time [s].
+    /// Gas time \[s\].
     pub time: f64,
 }
 
@@ -87,11 +87,11 @@ pub struct GasState {
 pub struct ParticleSource {
     /// K_f on x-faces [kg/s].
     pub x_face_coefficient: Vec<f64>,
-    /// K_f w_f on x-faces [N].
+    /// K_f w_f on x-faces \[N\].
     pub x_face_momentum: Vec<f64>,
     /// K_f on y-faces [kg/s].
     pub y_face_coefficient: Vec<f64>,
-    /// K_f w_f on y-faces [N].
+    /// K_f w_f on y-faces \[N\].
     pub y_face_momentum: Vec<f64>,
     /// Domain-mean solids superficial velocity <(1 - eps) v_s> [m/s] (MixtureFlux only).
     pub solids_superficial_velocity: f64,
@@ -120,7 +120,7 @@ pub struct GasStepReport {
     /// Relative continuity residual of the final velocities (see [`SolverSettings`]),
     /// after the mean imbalance was removed.
     pub mass_residual: f64,
-    /// Domain superficial velocity <eps v> [m/s] at the end of the step.
+    /// Domain superficial velocity `<eps v>` [m/s] at the end of the step.
     pub superficial_velocity: f64,
     /// Driving gradient G [Pa/m] at the end of the step.
     pub driving_gradient: f64,
