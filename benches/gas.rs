@@ -61,7 +61,9 @@ fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize, positions: us
     let fields: Vec<Vec<f64>> = (0..positions)
         .map(|k| band(&grid, 0.3 + BAND_SPEED * DT * k as f64))
         .collect();
-    let mut state = solver.initial_state(&fields[0], 2.9);
+    let mut state = solver
+        .initial_state(&fields[0], 2.9)
+        .expect("initial state");
     for field in &fields[1..] {
         let s = source(&grid, field, &state, &gas);
         solver.step(&mut state, field, &s, DT).unwrap();

@@ -26,7 +26,7 @@ fn fixed_pressure_gradient_gives_the_discrete_poiseuille_flow_rate() {
         settings,
     );
     let voidage = vec![1.0; grid.cell_count()];
-    let mut state = solver.initial_state(&voidage, 1.0);
+    let mut state = solver.initial_state(&voidage, 1.0).expect("initial state");
     let source = ParticleSource::none(&grid);
     let mut report = None;
     for _ in 0..20 {
@@ -59,7 +59,7 @@ fn mixture_flux_drive_holds_gas_plus_solids_flux() {
     );
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.3, &mut voidage);
-    let mut state = solver.initial_state(&voidage, 2.5);
+    let mut state = solver.initial_state(&voidage, 2.5).expect("initial state");
     let mut source = ParticleSource::none(&grid);
     for step in 1..=20 {
         band_voidage(&grid, 0.3 + 2.0 * 1e-4 * step as f64, &mut voidage);
@@ -95,7 +95,7 @@ fn restart_from_a_cloned_state_continues_bit_identically() {
     let mut solver = make();
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.3, &mut voidage);
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     let mut source = ParticleSource::none(&grid);
     let run = |solver: &mut GasSolver,
                state: &mut plugflow::gas::GasState,
@@ -128,9 +128,17 @@ fn invalid_inputs_are_typed_errors() {
         SolverSettings::default(),
     );
     let voidage = vec![0.5; grid.cell_count()];
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     let source = ParticleSource::none(&grid);
     let short = vec![0.5; 10];
+    assert!(matches!(
+        solver.initial_state(&short, 2.9),
+        Err(GasError::WrongLength {
+            field: "voidage",
+            expected: 270,
+            found: 10
+        })
+    ));
     assert!(matches!(
         solver.step(&mut state, &short, &source, 1e-5),
         Err(GasError::WrongLength {
@@ -163,7 +171,7 @@ fn invalid_inputs_are_typed_errors() {
     );
     let mut band = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.3, &mut band);
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     assert!(matches!(
         solver.step(&mut state, &band, &source, 1e-3),
         Err(GasError::NotConverged { iterations: 1, .. })

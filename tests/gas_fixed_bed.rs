@@ -63,7 +63,9 @@ fn steady_bed(grid: &Grid, voidage: &[f64], superficial: f64) -> (f64, f64, f64)
         Drive::SuperficialVelocity(superficial),
         settings,
     );
-    let mut state = solver.initial_state(voidage, superficial);
+    let mut state = solver
+        .initial_state(voidage, superficial)
+        .expect("initial state");
     let mut previous = f64::NAN;
     for _ in 0..400 {
         let source = bed_source(grid, voidage, &state, &gas);

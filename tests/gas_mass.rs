@@ -31,7 +31,9 @@ fn moving_band_conserves_gas_mass_every_step_at_fixed_superficial_velocity() {
     );
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.3, &mut voidage);
-    let mut state = solver.initial_state(&voidage, superficial);
+    let mut state = solver
+        .initial_state(&voidage, superficial)
+        .expect("initial state");
     let mut source = ParticleSource::none(&grid);
     let mut new_voidage = voidage.clone();
     let (ax, ay, volume) = (
@@ -131,7 +133,7 @@ fn non_conserved_voidage_sum_is_removed_and_reported() {
     );
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.45, &mut voidage);
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     let source = ParticleSource::none(&grid);
     for step in 1..=5 {
         for e in &mut voidage {

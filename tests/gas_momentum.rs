@@ -29,7 +29,7 @@ fn check_budget(drive: Drive) {
     let dt = 1e-4;
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(&grid, 0.4, &mut voidage);
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     let mut source = ParticleSource::none(&grid);
     let mut worst: f64 = 0.0;
     for step in 1..=40 {

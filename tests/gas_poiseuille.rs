@@ -26,7 +26,9 @@ fn steady_channel(nx: usize, properties: GasProperties) -> (f64, Vec<f64>) {
         settings,
     );
     let voidage = vec![1.0; grid.cell_count()];
-    let mut state = solver.initial_state(&voidage, MEAN_VELOCITY);
+    let mut state = solver
+        .initial_state(&voidage, MEAN_VELOCITY)
+        .expect("initial state");
     let source = ParticleSource::none(&grid);
     // A long implicit step makes the transient term negligible; repeat until G is steady.
     let mut previous = f64::NAN;

@@ -18,7 +18,7 @@ fn run(grid: &Grid, centre: f64, steps: usize) -> (GasState, GasSolver) {
     let mut solver = GasSolver::new(grid.clone(), gas, Drive::SuperficialVelocity(2.9), settings);
     let mut voidage = vec![0.0; grid.cell_count()];
     band_voidage(grid, centre, &mut voidage);
-    let mut state = solver.initial_state(&voidage, 2.9);
+    let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
     let mut source = ParticleSource::none(grid);
     let dt = 1e-4;
     for step in 1..=steps {

@@ -125,8 +125,13 @@ impl GasSolver {
     /// Gas at superficial velocity `superficial_velocity` [m/s] everywhere (SPEC §4):
     /// `v_f = U_g / eps_f`, `u = 0`, `p' = 0`, `G` = the drive's gradient or the gas weight
     /// `rho_g g <eps>` as a first guess.
-    pub fn initial_state(&self, voidage: &[f64], superficial_velocity: f64) -> GasState {
+    pub fn initial_state(
+        &self,
+        voidage: &[f64],
+        superficial_velocity: f64,
+    ) -> Result<GasState, GasError> {
         let g = &self.grid;
+        check_voidage("voidage", voidage, g.cell_count())?;
         let mut x_faces = vec![0.0; g.x_face_count()];
         let mut y_faces = vec![0.0; g.y_face_count()];
         assembly::face_voidage(g, voidage, &mut x_faces, &mut y_faces);
@@ -135,14 +140,14 @@ impl GasSolver {
             Drive::PressureGradient(gradient) => gradient,
             _ => self.properties.density * self.properties.gravity * mean_voidage,
         };
-        GasState {
+        Ok(GasState {
             u: vec![0.0; g.x_face_count()],
             v: y_faces.iter().map(|e| superficial_velocity / e).collect(),
             pressure: vec![0.0; g.cell_count()],
             voidage: voidage.to_vec(),
             driving_gradient,
             time: 0.0,
-        }
+        })
     }
 
     /// Advances the gas by `dt` \[s\] to the voidage `new_voidage` under the particle
@@ -249,11 +254,8 @@ impl GasSolver {
                 "gas properties out of range: {p:?}"
             )));
         }
-        if let Some(bad) = new_voidage.iter().find(|e| !(**e > 0.0 && **e <= 1.0)) {
-            return Err(GasError::InvalidInput(format!(
-                "voidage must lie in (0, 1], got {bad}"
-            )));
-        }
+        check_voidage("new_voidage", new_voidage, g.cell_count())?;
+        check_voidage("state.voidage", &state.voidage, g.cell_count())?;
         if source
             .x_face_coefficient
             .iter()
@@ -757,6 +759,23 @@ fn check(outcome: LinearSolveOutcome, system: &'static str) -> Result<usize, Gas
             iterations: outcome.iterations,
             residual: outcome.residual,
         })
+    }
+}
+
+/// Voidage field of the right length with every value in (0, 1].
+fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(), GasError> {
+    if voidage.len() != cells {
+        return Err(GasError::WrongLength {
+            field,
+            expected: cells,
+            found: voidage.len(),
+        });
+    }
+    match voidage.iter().find(|e| !(**e > 0.0 && **e <= 1.0)) {
+        Some(bad) => Err(GasError::InvalidInput(format!(
+            "{field} must lie in (0, 1], got {bad}"
+        ))),
+        None => Ok(()),
     }
 }
 

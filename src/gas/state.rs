@@ -42,9 +42,12 @@ pub enum Drive {
 /// Convergence controls of one gas step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
-    /// Relative mass-imbalance tolerance of the outer (SIMPLER) iteration: the largest
-    /// cell imbalance divided by `dx d_p` times the largest face superficial speed.
-    /// The linear solves are converged to a tenth of it.
+    /// Relative tolerance of a step. The SIMPLER iteration stops when its largest velocity
+    /// correction (pressure correction plus G correction) is below `tolerance` times the
+    /// velocity scale (the largest face speed, or the flux target if larger). The linear
+    /// solves go to a tenth of it: the pressure systems to `0.1 tolerance U dx d_p`
+    /// [m^3/s] per cell, which bounds the reported continuity residual
+    /// ([`GasStepReport::mass_residual`]); the momentum systems to `0.1 tolerance U <a_P>`.
     pub tolerance: f64,
     /// Most SIMPLER iterations per step.
     pub max_outer_iterations: usize,
@@ -117,8 +120,9 @@ pub struct GasStepReport {
     pub outer_iterations: usize,
     /// Line-sweep iterations summed over all linear solves.
     pub linear_iterations: usize,
-    /// Relative continuity residual of the final velocities (see [`SolverSettings`]),
-    /// after the mean imbalance was removed.
+    /// Continuity residual of the final velocities: the largest cell imbalance
+    /// `(eps - eps_old) V / dt + sum eps_f u_f A_f` (mean removed), divided by `dx d_p U`
+    /// with U the largest face speed (see [`SolverSettings::tolerance`]).
     pub mass_residual: f64,
     /// Domain superficial velocity `<eps v>` [m/s] at the end of the step.
     pub superficial_velocity: f64,
