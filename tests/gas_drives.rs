@@ -177,3 +177,37 @@ fn invalid_inputs_are_typed_errors() {
         Err(GasError::NotConverged { iterations: 1, .. })
     ));
 }
+
+#[test]
+fn diagnostics_of_a_uniform_stream_are_exact() {
+    // eps = 0.5 everywhere, gas at U_g = 1 m/s: v = 2 m/s, u = 0; momentum rho U V_total;
+    // pressure gradient = -G at every y-face; cell velocity = face velocity.
+    let grid = Grid::new(6, 45, 0.06, 0.9, DIAMETER);
+    let gas = GasProperties::paper_air();
+    let solver = GasSolver::new(
+        grid.clone(),
+        gas,
+        Drive::SuperficialVelocity(1.0),
+        SolverSettings::default(),
+    );
+    let state = solver
+        .initial_state(&vec![0.5; grid.cell_count()], 1.0)
+        .expect("initial state");
+    assert!((solver.superficial_velocity(&state) - 1.0).abs() < 1e-15);
+    assert!((solver.axial_momentum(&state) - gas.density * grid.volume()).abs() < 1e-15);
+    let (mut u, mut v) = (vec![0.0; grid.cell_count()], vec![0.0; grid.cell_count()]);
+    solver.cell_velocity(&state, &mut u, &mut v);
+    assert!(u.iter().all(|x| *x == 0.0) && v.iter().all(|x| (x - 2.0).abs() < 1e-15));
+    let mut gradient = vec![0.0; grid.y_face_count()];
+    solver.axial_pressure_gradient(&state, &mut gradient);
+    // Initial G guess: the gas weight rho g <eps>.
+    let expected = -gas.density * gas.gravity * 0.5;
+    assert!(gradient.iter().all(|x| (x - expected).abs() < 1e-12));
+    // Wall shear of the plug profile: -2 ny mu eps v A/(dx/2).
+    let wall = -2.0 * 45.0 * gas.viscosity * 0.5 * 2.0 * grid.dy * grid.depth / (0.5 * grid.dx);
+    assert!((solver.wall_shear_force(&state) - wall).abs() < 1e-15);
+    let mut source = ParticleSource::none(&grid);
+    source.y_face_coefficient[3] = 1.0;
+    source.clear();
+    assert_eq!(source, ParticleSource::none(&grid));
+}

@@ -730,6 +730,20 @@ impl GasSolver {
         }
     }
 
+    /// Gas velocity at the cell centres [m/s]: the means of the two faces of each cell
+    /// (`u` from the west and east x-faces, `v` from the south and north y-faces).
+    pub fn cell_velocity(&self, state: &GasState, u_out: &mut [f64], v_out: &mut [f64]) {
+        let g = &self.grid;
+        for j in 0..g.ny {
+            let jn = g.north(j);
+            for i in 0..g.nx {
+                let c = g.cell(i, j);
+                u_out[c] = 0.5 * (state.u[g.x_face(i, j)] + state.u[g.x_face(i + 1, j)]);
+                v_out[c] = 0.5 * (state.v[g.y_face(i, j)] + state.v[g.y_face(i, jn)]);
+            }
+        }
+    }
+
     /// Horizontal pressure gradient dp/dx at the x-faces [Pa/m] (zero at the walls).
     pub fn horizontal_pressure_gradient(&self, state: &GasState, out: &mut [f64]) {
         let g = &self.grid;

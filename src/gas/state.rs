@@ -111,6 +111,15 @@ impl ParticleSource {
             solids_superficial_velocity: 0.0,
         }
     }
+
+    /// Resets every entry to zero (no particles) without reallocating.
+    pub fn clear(&mut self) {
+        self.x_face_coefficient.fill(0.0);
+        self.x_face_momentum.fill(0.0);
+        self.y_face_coefficient.fill(0.0);
+        self.y_face_momentum.fill(0.0);
+        self.solids_superficial_velocity = 0.0;
+    }
 }
 
 /// What one gas step did.
