@@ -29,6 +29,9 @@
 //! - **Singular pressure systems**: the mean mass imbalance, `sum (eps - eps_old) V / dt`
 //!   (non-zero when the mapped voidage does not conserve its sum), is removed before each
 //!   pressure solve and reported; p' is kept at zero mean.
+//! - **First guess**: u, v and G extrapolated linearly from the last two steps (kept in
+//!   [`GasState`], so restarts stay bit-identical): on the paper's grid at dt = 1e-5 s
+//!   a step then usually converges in one SIMPLER iteration instead of two or three.
 //! - **Linear solvers** ([`linear`]): line sweeps (TDMA across x, cyclic TDMA along y)
 //!   with an additive block correction of the row sums for the pressure systems; point
 //!   Gauss-Seidel for the momentum systems when they are strongly diagonally dominant

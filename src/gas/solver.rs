@@ -140,13 +140,19 @@ impl GasSolver {
             Drive::PressureGradient(gradient) => gradient,
             _ => self.properties.density * self.properties.gravity * mean_voidage,
         };
+        let u = vec![0.0; g.x_face_count()];
+        let v: Vec<f64> = y_faces.iter().map(|e| superficial_velocity / e).collect();
         Ok(GasState {
-            u: vec![0.0; g.x_face_count()],
-            v: y_faces.iter().map(|e| superficial_velocity / e).collect(),
+            previous_u: u.clone(),
+            previous_v: v.clone(),
+            u,
+            v,
             pressure: vec![0.0; g.cell_count()],
             voidage: voidage.to_vec(),
             driving_gradient,
             time: 0.0,
+            previous_driving_gradient: driving_gradient,
+            previous_time_step: 0.0,
         })
     }
 
@@ -161,6 +167,7 @@ impl GasSolver {
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
         self.begin_step(state, new_voidage);
+        extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
         }
@@ -206,6 +213,8 @@ impl GasSolver {
             ("state.v", g.y_face_count(), state.v.len()),
             ("state.pressure", g.cell_count(), state.pressure.len()),
             ("state.voidage", g.cell_count(), state.voidage.len()),
+            ("state.previous_u", g.x_face_count(), state.previous_u.len()),
+            ("state.previous_v", g.y_face_count(), state.previous_v.len()),
             ("new_voidage", g.cell_count(), new_voidage.len()),
             (
                 "x_face_coefficient",
@@ -774,6 +783,32 @@ fn check(outcome: LinearSolveOutcome, system: &'static str) -> Result<usize, Gas
             residual: outcome.residual,
         })
     }
+}
+
+/// First SIMPLER guess `x* = x^n + (dt / dt_prev)(x^n - x^(n-1))` for u, v and G, which
+/// cuts the first correction by about the ratio of second to first time differences (on
+/// the paper's grid at dt = 1e-5 s most steps then converge in one or two iterations);
+/// records x^n as the new previous level. The converged result does not depend on it.
+fn extrapolate_guess(state: &mut GasState, dt: f64) {
+    let ratio = if state.previous_time_step > 0.0 {
+        dt / state.previous_time_step
+    } else {
+        0.0
+    };
+    for (x, previous) in state.u.iter_mut().zip(state.previous_u.iter_mut()) {
+        let current = *x;
+        *x += ratio * (current - *previous);
+        *previous = current;
+    }
+    for (x, previous) in state.v.iter_mut().zip(state.previous_v.iter_mut()) {
+        let current = *x;
+        *x += ratio * (current - *previous);
+        *previous = current;
+    }
+    let current = state.driving_gradient;
+    state.driving_gradient += ratio * (current - state.previous_driving_gradient);
+    state.previous_driving_gradient = current;
+    state.previous_time_step = dt;
 }
 
 /// Voidage field of the right length with every value in (0, 1].

@@ -81,6 +81,14 @@ pub struct GasState {
     pub driving_gradient: f64,
     /// Gas time \[s\].
     pub time: f64,
+    /// u of the step before [m/s] (the first SIMPLER guess is extrapolated linearly).
+    pub previous_u: Vec<f64>,
+    /// v of the step before [m/s].
+    pub previous_v: Vec<f64>,
+    /// G of the step before [Pa/m].
+    pub previous_driving_gradient: f64,
+    /// Length of the last step \[s\] (0 before the first: no extrapolation).
+    pub previous_time_step: f64,
 }
 
 /// The particles' action on the gas, integrated over each face's control volume.
