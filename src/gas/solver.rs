@@ -7,6 +7,9 @@ use super::state::{
 };
 use crate::grid::Grid;
 
+/// Relative residual to which the unit-G velocity response v_G is solved.
+const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
+
 /// Axial forces on the gas \[N\] over the whole pipe at one state (PHYSICS-NOTES §1f).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxialForces {
@@ -554,7 +557,10 @@ impl GasSolver {
                 *x = b / a;
             }
         }
-        let tolerance = 0.1 * self.settings.tolerance * largest;
+        // Only the direction of the G correction depends on v_G: the flux constraint and
+        // continuity hold exactly for whichever v_G is used (p_2 is solved for it), so a
+        // relative accuracy of 1e-3 costs at most 1e-3 of the (small) dG per iteration.
+        let tolerance = VELOCITY_RESPONSE_ACCURACY * largest;
         let outcome = self.v_system.solve(
             &mut self.velocity_response,
             tolerance,
