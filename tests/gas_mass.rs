@@ -152,3 +152,53 @@ fn non_conserved_voidage_sum_is_removed_and_reported() {
         assert!((report.superficial_velocity - 2.9).abs() < 1e-8 * 2.9);
     }
 }
+
+/// Small deterministic generator (xorshift) for the noisy field.
+fn next(state: &mut u64) -> f64 {
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+#[test]
+fn noisy_voidage_with_jumps_converges_and_conserves_mass_every_step() {
+    // The coupled voidage is noisy (3.3 x 6.7 particle diameters per cell, SPEC §3.4):
+    // every cell random in [0.35, 1], re-drawn 5 % per step, with drag at w = 2 m/s.
+    // Continuity, the flux constraint and convergence must hold every step.
+    let grid = Grid::new(6, 45, 0.06, 0.9, DIAMETER);
+    let gas = GasProperties::paper_air();
+    for dt in [1e-5, 1e-4] {
+        let mut solver = GasSolver::new(
+            grid.clone(),
+            gas,
+            Drive::SuperficialVelocity(2.9),
+            SolverSettings::default(),
+        );
+        let mut seed = 12345_u64;
+        let mut voidage: Vec<f64> = (0..grid.cell_count())
+            .map(|_| 0.35 + 0.65 * next(&mut seed))
+            .collect();
+        let mut state = solver.initial_state(&voidage, 2.9).expect("initial state");
+        let mut source = ParticleSource::none(&grid);
+        let mut most_outer = 0;
+        for step in 1..=40 {
+            for e in &mut voidage {
+                if next(&mut seed) < 0.05 {
+                    *e = 0.35 + 0.65 * next(&mut seed);
+                }
+            }
+            moving_bed_source(&grid, &voidage, &state, &gas, 2.0, &mut source);
+            let report = solver
+                .step(&mut state, &voidage, &source, dt)
+                .expect("noisy step");
+            assert!(
+                report.mass_residual <= SolverSettings::default().tolerance,
+                "dt {dt} step {step}: {report:?}"
+            );
+            assert!((report.superficial_velocity - 2.9).abs() <= 1e-8 * 2.9);
+            most_outer = most_outer.max(report.outer_iterations);
+        }
+        println!("dt {dt}: at most {most_outer} outer iterations per step");
+    }
+}
