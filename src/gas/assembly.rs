@@ -79,7 +79,9 @@ pub fn divergence(grid: &Grid, u: &[f64], v: &[f64], out: &mut [f64]) {
 }
 
 /// Assembles the v equations (y-faces) into `system` (same indexing as the y-faces);
-/// `system.b` excludes the pressure term. Writes the wall conductances into `wall`.
+/// `system.b` excludes the pressure term. One pass per face computes its four neighbour
+/// coefficients, wall conductances and lagged stress together, which is why this hot
+/// loop is long: splitting it would re-read every neighbour field once per part.
 pub fn assemble_v(
     f: &Fields,
     c: &Constants,
@@ -149,7 +151,8 @@ pub fn assemble_v(
 }
 
 /// Assembles the u equations of the interior x-faces `i = 1..nx` into `system`
-/// (index `j (nx - 1) + i - 1`); `system.b` excludes the pressure term.
+/// (index `j (nx - 1) + i - 1`); `system.b` excludes the pressure term. One pass per
+/// face, as [`assemble_v`].
 pub fn assemble_u(
     f: &Fields,
     c: &Constants,

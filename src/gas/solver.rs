@@ -160,7 +160,8 @@ impl GasSolver {
     }
 
     /// Advances the gas by `dt` \[s\] to the voidage `new_voidage` under the particle
-    /// source `source`. Allocates nothing.
+    /// source `source`. Allocates nothing (errors excepted). On an error `state` is left
+    /// part-way through the step: keep a clone to retry (e.g. with a smaller dt).
     pub fn step(
         &mut self,
         state: &mut GasState,
