@@ -2,6 +2,10 @@
 //!
 //! The force of the gas on one particle is `F = V_p beta / (1 - eps) (u - v)`, and
 //! `beta (u - v)` is the force per unit mixture volume.
+//!
+//! To add a law (Di Felice, Beetstra/BVK, a smooth Ergun/Wen-Yu blend): add a variant to
+//! [`DragLaw`] with its equation, reference and validity in the doc, and its arm in
+//! [`DragLaw::beta`]; [`DragLaw::ErgunWenYu`] stays the default that reproduces the paper.
 
 /// A drag law: the interphase exchange coefficient as a function of the local state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
