@@ -1,10 +1,10 @@
 //! The three drives of the periodic pipe (SPEC §3.3) and checkpoint continuation.
 
-mod support;
+mod gas_support;
 
+use gas_support::{band_voidage, moving_bed_source, DIAMETER};
 use plugflow::gas::{Drive, GasError, GasProperties, GasSolver, ParticleSource, SolverSettings};
 use plugflow::grid::Grid;
-use support::{band_voidage, moving_bed_source, DIAMETER};
 
 #[test]
 fn fixed_pressure_gradient_gives_the_discrete_poiseuille_flow_rate() {

@@ -5,11 +5,11 @@
 //! residual of every cell from the state and checks it against the solver tolerance,
 //! and checks the superficial velocity <eps v> = U_g to 1e-8 relative every step.
 
-mod support;
+mod gas_support;
 
+use gas_support::{band_voidage, moving_bed_source, DIAMETER};
 use plugflow::gas::{Drive, GasProperties, GasSolver, ParticleSource, SolverSettings};
 use plugflow::grid::Grid;
-use support::{band_voidage, moving_bed_source, DIAMETER};
 
 const TOLERANCE: f64 = 1e-8;
 

@@ -7,11 +7,11 @@
 //! up to sum v_P R_P, R_P the continuity residual of the momentum control volumes
 //! (the power-law convection is written in Patankar's non-conservative form).
 
-mod support;
+mod gas_support;
 
+use gas_support::{band_voidage, moving_bed_source, DIAMETER};
 use plugflow::gas::{Drive, GasProperties, GasSolver, ParticleSource, SolverSettings};
 use plugflow::grid::Grid;
-use support::{band_voidage, moving_bed_source, DIAMETER};
 
 fn check_budget(drive: Drive) {
     let grid = Grid::new(6, 45, 0.06, 0.9, DIAMETER);

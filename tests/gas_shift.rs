@@ -2,11 +2,11 @@
 //! shifted by whole cells in y must give the same gas solution, shifted. Breaks if any
 //! index wraps wrongly across y = 0 = H or the block correction favours a row.
 
-mod support;
+mod gas_support;
 
+use gas_support::{band_voidage, moving_bed_source, DIAMETER};
 use plugflow::gas::{Drive, GasProperties, GasSolver, GasState, ParticleSource, SolverSettings};
 use plugflow::grid::Grid;
-use support::{band_voidage, moving_bed_source, DIAMETER};
 
 fn run(grid: &Grid, centre: f64, steps: usize) -> (GasState, GasSolver) {
     let gas = GasProperties::paper_air();
