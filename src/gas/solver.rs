@@ -7,6 +7,9 @@ use super::state::{
 };
 use crate::grid::Grid;
 
+/// Relative residual to which the unit-G velocity response v_G is solved.
+const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
+
 /// Axial forces on the gas \[N\] over the whole pipe at one state (PHYSICS-NOTES §1f).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxialForces {
@@ -140,18 +143,25 @@ impl GasSolver {
             Drive::PressureGradient(gradient) => gradient,
             _ => self.properties.density * self.properties.gravity * mean_voidage,
         };
+        let u = vec![0.0; g.x_face_count()];
+        let v: Vec<f64> = y_faces.iter().map(|e| superficial_velocity / e).collect();
         Ok(GasState {
-            u: vec![0.0; g.x_face_count()],
-            v: y_faces.iter().map(|e| superficial_velocity / e).collect(),
+            previous_u: u.clone(),
+            previous_v: v.clone(),
+            u,
+            v,
             pressure: vec![0.0; g.cell_count()],
             voidage: voidage.to_vec(),
             driving_gradient,
             time: 0.0,
+            previous_driving_gradient: driving_gradient,
+            previous_time_step: 0.0,
         })
     }
 
     /// Advances the gas by `dt` \[s\] to the voidage `new_voidage` under the particle
-    /// source `source`. Allocates nothing.
+    /// source `source`. Allocates nothing (errors excepted). On an error `state` is left
+    /// part-way through the step: keep a clone to retry (e.g. with a smaller dt).
     pub fn step(
         &mut self,
         state: &mut GasState,
@@ -161,6 +171,7 @@ impl GasSolver {
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
         self.begin_step(state, new_voidage);
+        extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
         }
@@ -206,6 +217,8 @@ impl GasSolver {
             ("state.v", g.y_face_count(), state.v.len()),
             ("state.pressure", g.cell_count(), state.pressure.len()),
             ("state.voidage", g.cell_count(), state.voidage.len()),
+            ("state.previous_u", g.x_face_count(), state.previous_u.len()),
+            ("state.previous_v", g.y_face_count(), state.previous_v.len()),
             ("new_voidage", g.cell_count(), new_voidage.len()),
             (
                 "x_face_coefficient",
@@ -545,7 +558,10 @@ impl GasSolver {
                 *x = b / a;
             }
         }
-        let tolerance = 0.1 * self.settings.tolerance * largest;
+        // Only the direction of the G correction depends on v_G: the flux constraint and
+        // continuity hold exactly for whichever v_G is used (p_2 is solved for it), so a
+        // relative accuracy of 1e-3 costs at most 1e-3 of the (small) dG per iteration.
+        let tolerance = VELOCITY_RESPONSE_ACCURACY * largest;
         let outcome = self.v_system.solve(
             &mut self.velocity_response,
             tolerance,
@@ -730,6 +746,20 @@ impl GasSolver {
         }
     }
 
+    /// Gas velocity at the cell centres [m/s]: the means of the two faces of each cell
+    /// (`u` from the west and east x-faces, `v` from the south and north y-faces).
+    pub fn cell_velocity(&self, state: &GasState, u_out: &mut [f64], v_out: &mut [f64]) {
+        let g = &self.grid;
+        for j in 0..g.ny {
+            let jn = g.north(j);
+            for i in 0..g.nx {
+                let c = g.cell(i, j);
+                u_out[c] = 0.5 * (state.u[g.x_face(i, j)] + state.u[g.x_face(i + 1, j)]);
+                v_out[c] = 0.5 * (state.v[g.y_face(i, j)] + state.v[g.y_face(i, jn)]);
+            }
+        }
+    }
+
     /// Horizontal pressure gradient dp/dx at the x-faces [Pa/m] (zero at the walls).
     pub fn horizontal_pressure_gradient(&self, state: &GasState, out: &mut [f64]) {
         let g = &self.grid;
@@ -760,6 +790,32 @@ fn check(outcome: LinearSolveOutcome, system: &'static str) -> Result<usize, Gas
             residual: outcome.residual,
         })
     }
+}
+
+/// First SIMPLER guess `x* = x^n + (dt / dt_prev)(x^n - x^(n-1))` for u, v and G, which
+/// cuts the first correction by about the ratio of second to first time differences (on
+/// the paper's grid at dt = 1e-5 s most steps then converge in one or two iterations);
+/// records x^n as the new previous level. The converged result does not depend on it.
+fn extrapolate_guess(state: &mut GasState, dt: f64) {
+    let ratio = if state.previous_time_step > 0.0 {
+        dt / state.previous_time_step
+    } else {
+        0.0
+    };
+    for (x, previous) in state.u.iter_mut().zip(state.previous_u.iter_mut()) {
+        let current = *x;
+        *x += ratio * (current - *previous);
+        *previous = current;
+    }
+    for (x, previous) in state.v.iter_mut().zip(state.previous_v.iter_mut()) {
+        let current = *x;
+        *x += ratio * (current - *previous);
+        *previous = current;
+    }
+    let current = state.driving_gradient;
+    state.driving_gradient += ratio * (current - state.previous_driving_gradient);
+    state.previous_driving_gradient = current;
+    state.previous_time_step = dt;
 }
 
 /// Voidage field of the right length with every value in (0, 1].
