@@ -19,13 +19,15 @@
 use crate::collisions::{CollisionSettings, Forcing, ParticleStepper, StepStats};
 use crate::coupling::drag::DragLaw;
 use crate::coupling::exchange::{exchange_coefficient, particle_drag, MomentumExchange};
-use crate::coupling::interpolation::{InterpolationWeights, WallTreatment};
+use crate::coupling::interpolation::{
+    cell_stencil, x_face_stencil, y_face_stencil, InterpolationWeights, WallTreatment,
+};
 use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
-use crate::gas::{Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
+use crate::gas::{AxialForces, Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
 use crate::grid::Grid;
 use crate::output::timeseries::Row;
 use crate::particles::{
-    initial_particles, kinetic_energy, mean_velocity, Container, InitialLayout, LayoutError,
+    initial_particles, kinetic_energy, mean_velocity, momentum, Container, InitialLayout, LayoutError,
     ParticleProperties, Particles,
 };
 
@@ -134,6 +136,48 @@ struct Coupler {
     grad_py: Vec<f64>,
 }
 
+/// Axial (y) forces of the last coupled step [N]: the gas's (evaluated at the end of
+/// the step, as the implicit scheme applies them) and the particles'. The drag terms
+/// are equal and opposite to round-off; every other term is external or internal to
+/// one phase's pressure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxialBudget {
+    /// Forces on the gas (driving gradient, weight, wall shear, particle drag, p').
+    pub gas: AxialForces,
+    /// Drag on the particles, `sum_k c_k (v(x_k) - v_k)`.
+    pub particle_drag: f64,
+    /// Driving gradient on the particles, `N V_p G`.
+    pub particle_driving: f64,
+    /// Periodic pressure on the particles, `-V_p sum_k dp'/dy (x_k)`.
+    pub particle_pressure_perturbation: f64,
+    /// Particle weight, `-N m g`.
+    pub particle_gravity: f64,
+}
+
+impl AxialBudget {
+    /// Rate of change of the total axial momentum the budget predicts [N].
+    pub fn total(&self) -> f64 {
+        self.gas.total()
+            + self.particle_drag
+            + self.particle_driving
+            + self.particle_pressure_perturbation
+            + self.particle_gravity
+    }
+}
+
+/// What one particle sees of the gas, interpolated with the coupling's stencils.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleProbe {
+    /// Gas velocity at the particle [m/s].
+    pub gas_velocity_x: f64,
+    pub gas_velocity_y: f64,
+    /// Voidage at the particle [-].
+    pub voidage: f64,
+    /// Particle velocity [m/s].
+    pub velocity_x: f64,
+    pub velocity_y: f64,
+}
+
 /// Tallies between two samples of the time series.
 #[derive(Default)]
 struct Tally {
@@ -156,6 +200,7 @@ pub struct Simulation {
     particles: Option<ParticlePhase>,
     coupler: Option<Coupler>,
     tally: Tally,
+    budget: Option<AxialBudget>,
 }
 
 impl Simulation {
@@ -170,16 +215,19 @@ impl Simulation {
             (Some(c), Some(p)) => Some(Coupler::new(&grid, *c, p)?),
             _ => None,
         };
-        let gas = setup.gas.as_ref().map(|g| {
-            let voidage = match (&mut coupler, &particles) {
-                (Some(c), Some(p)) => {
-                    c.update_voidage(&grid, &p.particles);
-                    c.cell_voidage.clone()
-                }
-                _ => vec![1.0; grid.cell_count()],
-            };
-            GasPhase::new(&grid, g, &voidage)
-        });
+        let gas = match &setup.gas {
+            Some(g) => {
+                let voidage = match (&mut coupler, &particles) {
+                    (Some(c), Some(p)) => {
+                        c.update_voidage(&grid, &p.particles);
+                        c.cell_voidage.clone()
+                    }
+                    _ => vec![1.0; grid.cell_count()],
+                };
+                Some(GasPhase::new(&grid, g, &voidage)?)
+            }
+            None => None,
+        };
         Ok(Simulation {
             grid,
             time_step: setup.time_step,
@@ -190,6 +238,7 @@ impl Simulation {
             particles,
             coupler,
             tally: Tally::default(),
+            budget: None,
         })
     }
 
@@ -217,6 +266,35 @@ impl Simulation {
         self.coupler.as_ref().map(|c| c.cell_voidage.as_slice())
     }
 
+    /// Gas and voidage seen by particle slot `k` now (coupled runs only).
+    pub fn particle_probe(&self, k: usize) -> Option<ParticleProbe> {
+        let (c, p, g) = (self.coupler.as_ref()?, self.particles.as_ref()?, self.gas.as_ref()?);
+        let (x, y) = (*p.particles.x.get(k)?, p.particles.y[k]);
+        let grid = &self.grid;
+        Some(ParticleProbe {
+            gas_velocity_x: x_face_stencil(grid, x, y, WallTreatment::NoSlip).apply(&g.state.u),
+            gas_velocity_y: y_face_stencil(grid, x, y).apply(&g.state.v),
+            voidage: cell_stencil(grid, x, y).apply(&c.cell_voidage),
+            velocity_x: p.particles.vx[k],
+            velocity_y: p.particles.vy[k],
+        })
+    }
+
+    /// Axial forces of the last coupled step (None before it, or when not coupled).
+    pub fn axial_budget(&self) -> Option<AxialBudget> {
+        self.budget
+    }
+
+    /// Total axial momentum of gas and particles [kg m/s].
+    pub fn axial_momentum(&self) -> f64 {
+        let gas = self.gas.as_ref().map_or(0.0, |g| g.solver.axial_momentum(&g.state));
+        let particles = self
+            .particles
+            .as_ref()
+            .map_or(0.0, |p| momentum(&p.particles, &p.properties).1);
+        gas + particles
+    }
+
     /// Advances one time step dt.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
@@ -225,7 +303,11 @@ impl Simulation {
             c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
             let report = g.step(&c.cell_voidage, dt, self.time)?;
             self.tally.add_gas(&report);
-            c.particle_forces(&g.solver, p, &g.state, self.gravity);
+            let particle_forces = c.particle_forces(&g.solver, p, &g.state, self.gravity);
+            self.budget = Some(AxialBudget {
+                gas: g.solver.axial_forces(&g.state, &g.source),
+                ..particle_forces
+            });
             let stats = p.step_with_own_forcing(dt, self.time);
             self.tally.add_particles(&stats);
         } else {
@@ -300,15 +382,17 @@ impl Tally {
 }
 
 impl GasPhase {
-    fn new(grid: &Grid, setup: &GasSetup, voidage: &[f64]) -> GasPhase {
+    fn new(grid: &Grid, setup: &GasSetup, voidage: &[f64]) -> Result<GasPhase, SimulationError> {
         let solver = GasSolver::new(grid.clone(), setup.properties, setup.drive, setup.settings);
-        let state = solver.initial_state(voidage, setup.initial_superficial_velocity);
-        GasPhase {
+        let state = solver
+            .initial_state(voidage, setup.initial_superficial_velocity)
+            .map_err(|source| SimulationError::Gas { time: 0.0, source })?;
+        Ok(GasPhase {
             solver,
             state,
             source: ParticleSource::none(grid),
             unchanging_voidage: voidage.to_vec(),
-        }
+        })
     }
 
     fn step(&mut self, voidage: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
@@ -426,8 +510,9 @@ impl Coupler {
             particles.vy.iter().sum::<f64>() * volume / grid.volume();
     }
 
-    /// Stage 5: drag, pressure-gradient force and gravity as accelerations.
-    fn particle_forces(&mut self, solver: &GasSolver, p: &mut ParticlePhase, gas: &GasState, gravity: f64) {
+    /// Stage 5: drag, pressure-gradient force and gravity as accelerations; returns
+    /// their axial sums (the gas part of the budget left empty).
+    fn particle_forces(&mut self, solver: &GasSolver, p: &mut ParticlePhase, gas: &GasState, gravity: f64) -> AxialBudget {
         let particles = &p.particles;
         particle_drag(
             &self.weights,
@@ -445,10 +530,28 @@ impl Coupler {
         self.weights.interpolate_y_face(&self.gradient_y, &mut self.grad_py);
         let volume = p.properties.volume();
         let mass = p.properties.mass();
-        for k in 0..particles.x.len() {
+        let n = particles.x.len();
+        let (mut drag, mut pressure) = (0.0, 0.0);
+        for k in 0..n {
             // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
             p.ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
             p.ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
+            drag += self.drag_y[k];
+            pressure -= volume * self.grad_py[k];
+        }
+        let driving = n as f64 * volume * gas.driving_gradient;
+        AxialBudget {
+            gas: AxialForces {
+                driving: 0.0,
+                gravity: 0.0,
+                wall_shear: 0.0,
+                particles: 0.0,
+                pressure_voidage: 0.0,
+            },
+            particle_drag: drag,
+            particle_driving: driving,
+            particle_pressure_perturbation: pressure - driving,
+            particle_gravity: -(n as f64) * mass * gravity,
         }
     }
 }

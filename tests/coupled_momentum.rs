@@ -1,0 +1,53 @@
+//! Newton's third law between the phases, and the axial momentum budget of the whole
+//! coupled system over one step (SPEC §3.2; issue "two-way coupling", item 1).
+//!
+//! Summing the particle and gas momentum equations over the periodic pipe, the drag
+//! terms cancel exactly (the gas source is built from the same weights and velocities
+//! as the particle drag) and collisions conserve axial momentum (side walls are
+//! vertical and frictionless), so
+//!   d/dt (P_gas + P_particles) = G-force on both phases + weights + wall shear
+//!                                + periodic-pressure forces on both phases.
+//! The periodic-pressure terms do not cancel: the gas feels -eps grad p' with the mapped
+//! 3-D voidage, the particles -V_p grad p'; their sum is the known 2-D/3-D mismatch
+//! (PHYSICS-NOTES §1f, §4.4) and is reported, not hidden.
+
+use plugflow::case::{build, Case};
+use plugflow::simulation::Simulation;
+
+fn coupled_case() -> Case {
+    let overrides: Vec<String> = [
+        "particles.count=600",
+        "particles.initial=random",
+        "particles.initial_speed=0.5",
+        "particles.seed=7",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    Case::from_toml_with_overrides("", &overrides).unwrap()
+}
+
+#[test]
+fn total_axial_momentum_changes_by_the_external_forces_each_step() {
+    let case = coupled_case();
+    let mut sim = Simulation::new(&build::setup(&case)).unwrap();
+    let dt = case.time.step;
+    for _ in 0..300 {
+        sim.step().unwrap();
+    }
+    let weight = case.particles.count as f64 * case.particle_mass() * case.pipe.gravity;
+    let mut worst_total: f64 = 0.0;
+    let mut worst_drag: f64 = 0.0;
+    for _ in 0..50 {
+        let before = sim.axial_momentum();
+        sim.step().unwrap();
+        let rate = (sim.axial_momentum() - before) / dt;
+        let budget = sim.axial_budget().expect("coupled step");
+        worst_total = worst_total.max((rate - budget.total()).abs() / weight);
+        let drag_pair = budget.gas.particles + budget.particle_drag;
+        worst_drag = worst_drag.max(drag_pair.abs() / budget.particle_drag.abs().max(1e-300));
+    }
+    println!("worst budget imbalance / weight = {worst_total:.2e}; drag action-reaction mismatch = {worst_drag:.2e}");
+    assert!(worst_drag < 1e-12, "drag on gas and particles differ: {worst_drag:e}");
+    assert!(worst_total < 1e-10, "momentum budget open: {worst_total:e} of the weight");
+}
