@@ -62,6 +62,9 @@ pub struct CouplingSetup {
     /// Gas density rho_g [kg/m^3] and viscosity mu_g [kg/(m s)] for the drag law.
     pub gas_density: f64,
     pub gas_viscosity: f64,
+    /// The gas feels the particles (voidage and drag reaction); false: one-way, the
+    /// gas sees voidage 1 and no source.
+    pub two_way: bool,
 }
 
 /// Everything a simulation needs, in physical terms (built from a case by `case::build`).
@@ -218,7 +221,7 @@ impl Simulation {
         let gas = match &setup.gas {
             Some(g) => {
                 let voidage = match (&mut coupler, &particles) {
-                    (Some(c), Some(p)) => {
+                    (Some(c), Some(p)) if c.setup.two_way => {
                         c.update_voidage(&grid, &p.particles);
                         c.cell_voidage.clone()
                     }
@@ -301,7 +304,12 @@ impl Simulation {
         if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas) {
             c.update_voidage(&self.grid, &p.particles);
             c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
-            let report = g.step(&c.cell_voidage, dt, self.time)?;
+            let report = if c.setup.two_way {
+                g.step(&c.cell_voidage, dt, self.time)?
+            } else {
+                g.source.clear();
+                g.step_alone(dt, self.time)?
+            };
             self.tally.add_gas(&report);
             let particle_forces = c.particle_forces(&g.solver, p, &g.state, self.gravity);
             self.budget = Some(AxialBudget {

@@ -1,6 +1,12 @@
 //! One particle settling in still gas (U_g = 0): the slip at the particle reaches the
 //! terminal velocity of SPEC's drag law (issue "two-way coupling", item 3).
 //!
+//! The gas is held still with one-way coupling. With two-way coupling in this periodic
+//! pipe the gas is not still: the particle (1.3e-5 kg) outweighs the gas of the cells
+//! it crosses (2.4e-6 kg per cell), drags its column down, and meets its own wake every
+//! 0.1 s; the column only settles on the viscous time dx^2/nu ~ 7 s, so the "terminal"
+//! state is out of reach of a test and is not that of an isolated sphere anyway.
+//!
 //! At the terminal state drag balances weight less buoyancy:
 //!   V_p beta/(1 - eps) s = (rho_p - rho_g) g V_p  (the driving gradient G ~ rho_g g
 //!   carries the hydrostatic part, -V_p grad p = V_p G).
@@ -35,6 +41,7 @@ fn terminal_slip(case: &Case, eps: f64, g_drive: f64) -> f64 {
 fn single_particle_reaches_terminal_slip_of_the_drag_law() {
     let overrides: Vec<String> = [
         "particles.count=1",
+        "gas.coupling=one-way",
         "gas.superficial_velocity=0.0",
         "particles.initial=random",
         "time.duration=3.0",

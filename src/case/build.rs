@@ -24,7 +24,7 @@ pub fn setup(case: &Case) -> SimulationSetup {
     );
     let gas = case.gas_is_solved().then(|| gas_setup(case));
     let particles = (count > 0).then(|| particle_setup(case));
-    let coupling = (count > 0 && case.gas.coupling == CouplingMode::TwoWay).then(|| coupling_setup(case));
+    let coupling = (count > 0 && case.gas.coupling != CouplingMode::None).then(|| coupling_setup(case));
     SimulationSetup {
         grid,
         time_step: case.time.step,
@@ -115,6 +115,7 @@ fn coupling_setup(case: &Case) -> CouplingSetup {
             minimum_voidage: case.particles.min_voidage,
         },
         drag: DragLaw::ErgunWenYu,
+        two_way: case.gas.coupling == CouplingMode::TwoWay,
         gas_density: case.gas.density,
         gas_viscosity: case.gas.viscosity,
     }

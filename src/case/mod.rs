@@ -134,7 +134,7 @@ pub struct Gas {
     pub superficial_velocity: f64,
     /// Reference (atmospheric) pressure p_0 [Pa].
     pub pressure: f64,
-    /// Two-way coupling, or particles alone.
+    /// Two-way or one-way coupling, or particles alone.
     pub coupling: CouplingMode,
     /// How the periodic pipe is driven (SPEC §3.3).
     pub drive: DriveKind,
@@ -149,7 +149,11 @@ pub struct Gas {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CouplingMode {
+    /// Gas and particles exchange momentum (Newton's third law).
     TwoWay,
+    /// The gas moves the particles but does not feel them (no voidage, no source).
+    OneWay,
+    /// Particles alone (granular DEM); with no particles, gas alone.
     None,
 }
 
@@ -415,7 +419,7 @@ impl Case {
     }
 
     pub(crate) fn gas_is_solved_with(&self, count: usize) -> bool {
-        self.gas.coupling == CouplingMode::TwoWay || count == 0
+        self.gas.coupling != CouplingMode::None || count == 0
     }
 }
 

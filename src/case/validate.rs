@@ -189,7 +189,7 @@ fn check_grid(case: &Case) -> Result<(), CaseError> {
 /// The fastest speed a particle is expected to reach [m/s]: its initial speed, the
 /// interstitial gas speed in the densest bed, or a free fall over the pipe.
 fn reference_speed(case: &Case) -> f64 {
-    let gas = if case.gas.coupling == super::CouplingMode::TwoWay {
+    let gas = if case.gas.coupling != super::CouplingMode::None {
         case.gas.superficial_velocity.abs() / case.particles.min_voidage.max(0.1)
     } else {
         0.0
