@@ -1,0 +1,339 @@
+//! ParaView files: particles as VTK XML PolyData (`.vtp`), gas fields on the grid as
+//! VTK XML RectilinearGrid (`.vtr`), and `.pvd` collections that list a series of
+//! them by time so ParaView opens a whole run at once.
+//!
+//! The XML is written here (VTK file format version 1.0). Data arrays are inline
+//! base64 binary (`format="binary"`, `header_type="UInt64"`, little-endian), so a reader
+//! gets back the exact `f64` bits, NaN and infinities included (VTK's ASCII parser
+//! reads `-inf` as `+inf`, which is why these files are not ASCII). Each file goes through
+//! [`write_atomic`], so a run killed at any moment leaves no half-written file.
+//!
+//! Why no VTK crate: `vtkio` 0.7 exists only as a release candidate and brings
+//! serde, quick-xml and three compression libraries for what is here a few
+//! `format!` calls; the two flat layouts below need no general VTK model.
+//!
+//! The pipe lies in the `x-y` plane: `x` across (walls at `0` and `W`), `y` along the
+//! pipe (up), `z = 0`.
+
+use std::fmt::Write as _;
+use std::io;
+use std::path::Path;
+
+use super::write_atomic;
+use crate::grid::Grid;
+
+/// Writes the particles at one moment as a VTK XML PolyData file.
+///
+/// Points are the particle centres `(x, y, 0)`; each point is also one vertex cell,
+/// so ParaView draws it (a "Point Gaussian" representation scaled by `diameter`
+/// shows the discs). Point data: `velocity` (3 components, `v_z = 0`) [m/s],
+/// `diameter` [m] and `id` (Int64).
+///
+/// All slices must have the same length (one entry per particle); otherwise an
+/// [`io::ErrorKind::InvalidInput`] error names the slice that differs.
+pub fn write_particles_vtp(
+    path: &Path,
+    x: &[f64],
+    y: &[f64],
+    vx: &[f64],
+    vy: &[f64],
+    diameter: &[f64],
+    id: &[u64],
+) -> io::Result<()> {
+    let n = x.len();
+    check_length("y", y.len(), n)?;
+    check_length("vx", vx.len(), n)?;
+    check_length("vy", vy.len(), n)?;
+    check_length("diameter", diameter.len(), n)?;
+    check_length("id", id.len(), n)?;
+
+    let mut xml = header("PolyData");
+    let _ = writeln!(xml, "  <PolyData>");
+    let _ = writeln!(
+        xml,
+        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" \
+         NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    );
+    let _ = writeln!(
+        xml,
+        "      <PointData Scalars=\"diameter\" Vectors=\"velocity\">"
+    );
+    float_array(&mut xml, "velocity", 3, interleave3(vx, vy));
+    float_array(&mut xml, "diameter", 1, diameter.iter().copied());
+    int_array(&mut xml, "id", id.iter().map(|&k| k as i64));
+    let _ = writeln!(xml, "      </PointData>");
+    let _ = writeln!(xml, "      <Points>");
+    float_array(&mut xml, "points", 3, interleave3(x, y));
+    let _ = writeln!(xml, "      </Points>");
+    let _ = writeln!(xml, "      <Verts>");
+    int_array(&mut xml, "connectivity", (0..n).map(|k| k as i64));
+    int_array(&mut xml, "offsets", (1..=n).map(|k| k as i64));
+    let _ = writeln!(xml, "      </Verts>");
+    let _ = writeln!(xml, "    </Piece>");
+    let _ = writeln!(xml, "  </PolyData>");
+    let _ = writeln!(xml, "</VTKFile>");
+    write_atomic(path, xml.as_bytes())
+}
+
+/// The gas fields of one moment, each where it lives on the staggered grid
+/// (see [`crate::grid`]).
+#[derive(Debug, Clone, Copy)]
+pub struct GasFields<'a> {
+    /// Voidage eps [-] at cell centres, `nx * ny`.
+    pub voidage: &'a [f64],
+    /// Horizontal gas velocity u [m/s] on the x-faces, `(nx + 1) * ny`.
+    pub u: &'a [f64],
+    /// Axial gas velocity v [m/s] on the y-faces, `nx * ny`.
+    pub v: &'a [f64],
+    /// Pressure p [Pa] at cell centres, `nx * ny`.
+    pub pressure: &'a [f64],
+    /// Horizontal momentum source S_p,x [N/m^3] on the x-faces, `(nx + 1) * ny`.
+    pub source_x: &'a [f64],
+    /// Axial momentum source S_p,y [N/m^3] on the y-faces, `nx * ny`.
+    pub source_y: &'a [f64],
+}
+
+/// Writes the gas fields as a VTK XML RectilinearGrid of the `nx x ny` cells
+/// (node coordinates `x_i = i dx`, `y_j = j dy`, `z = 0`).
+///
+/// Cell data: `eps` [-], `gas_velocity` (3 components, `w = 0`) [m/s], `pressure`
+/// [Pa] and `S_p` (2 components) [N/m^3]. Face values are brought to cell centres by
+/// averaging the two faces of the cell: `u` west and east, `v` south and north
+/// (periodic: the north face of the top row is y-face 0), likewise `S_p`.
+///
+/// A slice of the wrong length gives an [`io::ErrorKind::InvalidInput`] error that
+/// names the field and the length expected.
+pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result<()> {
+    check_length("voidage", fields.voidage.len(), grid.cell_count())?;
+    check_length("u", fields.u.len(), grid.x_face_count())?;
+    check_length("v", fields.v.len(), grid.y_face_count())?;
+    check_length("pressure", fields.pressure.len(), grid.cell_count())?;
+    check_length("source_x", fields.source_x.len(), grid.x_face_count())?;
+    check_length("source_y", fields.source_y.len(), grid.y_face_count())?;
+
+    let (u, v) = to_cell_centres(grid, fields.u, fields.v);
+    let (source_x, source_y) = to_cell_centres(grid, fields.source_x, fields.source_y);
+    let extent = format!("0 {} 0 {} 0 0", grid.nx, grid.ny);
+
+    let mut xml = header("RectilinearGrid");
+    let _ = writeln!(xml, "  <RectilinearGrid WholeExtent=\"{extent}\">");
+    let _ = writeln!(xml, "    <Piece Extent=\"{extent}\">");
+    let _ = writeln!(
+        xml,
+        "      <CellData Scalars=\"eps\" Vectors=\"gas_velocity\">"
+    );
+    float_array(&mut xml, "eps", 1, fields.voidage.iter().copied());
+    float_array(&mut xml, "gas_velocity", 3, interleave3(&u, &v));
+    float_array(&mut xml, "pressure", 1, fields.pressure.iter().copied());
+    float_array(&mut xml, "S_p", 2, interleave2(&source_x, &source_y));
+    let _ = writeln!(xml, "      </CellData>");
+    let _ = writeln!(xml, "      <Coordinates>");
+    float_array(&mut xml, "x", 1, (0..=grid.nx).map(|i| i as f64 * grid.dx));
+    float_array(&mut xml, "y", 1, (0..=grid.ny).map(|j| j as f64 * grid.dy));
+    float_array(&mut xml, "z", 1, std::iter::once(0.0));
+    let _ = writeln!(xml, "      </Coordinates>");
+    let _ = writeln!(xml, "    </Piece>");
+    let _ = writeln!(xml, "  </RectilinearGrid>");
+    let _ = writeln!(xml, "</VTKFile>");
+    write_atomic(path, xml.as_bytes())
+}
+
+/// One entry of a `.pvd` collection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PvdEntry {
+    /// Simulated time t [s].
+    pub time: f64,
+    /// The data file, relative to the folder of the `.pvd`.
+    pub file: String,
+}
+
+/// A `.pvd` collection: a time series of VTK files that ParaView opens as one.
+///
+/// Call [`PvdCollection::write`] after each [`PvdCollection::add`]: the whole file is
+/// rewritten atomically, so it always lists exactly the files written so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PvdCollection {
+    /// The entries in the order added.
+    pub entries: Vec<PvdEntry>,
+}
+
+impl PvdCollection {
+    /// An empty collection.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds the file `relative_file` (relative to the `.pvd`'s folder) at time `time` [s].
+    pub fn add(&mut self, time: f64, relative_file: impl Into<String>) {
+        self.entries.push(PvdEntry {
+            time,
+            file: relative_file.into(),
+        });
+    }
+
+    /// Writes the collection to `path` (atomically).
+    pub fn write(&self, path: &Path) -> io::Result<()> {
+        let mut xml = String::from("<?xml version=\"1.0\"?>\n");
+        let _ = writeln!(
+            xml,
+            "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+        );
+        let _ = writeln!(xml, "  <Collection>");
+        for entry in &self.entries {
+            let _ = writeln!(
+                xml,
+                "    <DataSet timestep=\"{}\" group=\"\" part=\"0\" file=\"{}\"/>",
+                number(entry.time),
+                escape_attribute(&entry.file)
+            );
+        }
+        let _ = writeln!(xml, "  </Collection>");
+        let _ = writeln!(xml, "</VTKFile>");
+        write_atomic(path, xml.as_bytes())
+    }
+}
+
+/// Averages face values to cell centres: `u` west/east, `v` south/north (periodic).
+fn to_cell_centres(grid: &Grid, x_faces: &[f64], y_faces: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut east_west = Vec::with_capacity(grid.cell_count());
+    let mut south_north = Vec::with_capacity(grid.cell_count());
+    for j in 0..grid.ny {
+        for i in 0..grid.nx {
+            let west = x_faces[grid.x_face(i, j)];
+            let east = x_faces[grid.x_face(i + 1, j)];
+            let south = y_faces[grid.y_face(i, j)];
+            let north = y_faces[grid.y_face(i, grid.north(j))];
+            east_west.push(0.5 * (west + east));
+            south_north.push(0.5 * (south + north));
+        }
+    }
+    (east_west, south_north)
+}
+
+fn check_length(name: &str, actual: usize, expected: usize) -> io::Result<()> {
+    if actual == expected {
+        Ok(())
+    } else {
+        Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{name} has {actual} values, expected {expected}"),
+        ))
+    }
+}
+
+fn header(kind: &str) -> String {
+    format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{kind}\" version=\"1.0\" \
+         byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+    )
+}
+
+/// `(a_k, b_k, 0)` triples.
+fn interleave3<'a>(a: &'a [f64], b: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
+    a.iter().zip(b).flat_map(|(&p, &q)| [p, q, 0.0])
+}
+
+/// `(a_k, b_k)` pairs.
+fn interleave2<'a>(a: &'a [f64], b: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
+    a.iter().zip(b).flat_map(|(&p, &q)| [p, q])
+}
+
+/// A `Float64` data array of `components` values per tuple.
+fn float_array(xml: &mut String, name: &str, components: usize, values: impl Iterator<Item = f64>) {
+    let bytes: Vec<u8> = values.flat_map(f64::to_le_bytes).collect();
+    binary_array(xml, "Float64", name, components, &bytes);
+}
+
+/// An `Int64` data array.
+fn int_array(xml: &mut String, name: &str, values: impl Iterator<Item = i64>) {
+    let bytes: Vec<u8> = values.flat_map(i64::to_le_bytes).collect();
+    binary_array(xml, "Int64", name, 1, &bytes);
+}
+
+/// An inline binary data array: base64 of the byte count (`UInt64`, little-endian)
+/// followed by the little-endian values, encoded as one stream (VTK's layout for
+/// uncompressed inline data with `header_type="UInt64"`).
+fn binary_array(xml: &mut String, kind: &str, name: &str, components: usize, bytes: &[u8]) {
+    let _ = writeln!(
+        xml,
+        "        <DataArray type=\"{kind}\" Name=\"{name}\" NumberOfComponents=\"{components}\" \
+         format=\"binary\">"
+    );
+    let mut stream = (bytes.len() as u64).to_le_bytes().to_vec();
+    stream.extend_from_slice(bytes);
+    xml.push_str("          ");
+    base64_encode(&stream, xml);
+    xml.push('\n');
+    let _ = writeln!(xml, "        </DataArray>");
+}
+
+/// Standard base64 (RFC 4648, with `=` padding), appended to `out`.
+fn base64_encode(bytes: &[u8], out: &mut String) {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let triple = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(triple >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+}
+
+/// Shortest round-trip text of `x` for the `.pvd` time stamps.
+fn number(x: f64) -> String {
+    format!("{x:e}")
+}
+
+fn escape_attribute(text: &str) -> String {
+    let mut escaped = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => escaped.push_str("&amp;"),
+            '<' => escaped.push_str("&lt;"),
+            '>' => escaped.push_str("&gt;"),
+            '"' => escaped.push_str("&quot;"),
+            '\'' => escaped.push_str("&apos;"),
+            _ => escaped.push(c),
+        }
+    }
+    escaped
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc_4648_test_vectors() {
+        // RFC 4648 section 10.
+        for (text, code) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            let mut out = String::new();
+            base64_encode(text.as_bytes(), &mut out);
+            assert_eq!(out, code, "{text}");
+        }
+    }
+
+    #[test]
+    fn time_stamps_round_trip_and_file_names_are_escaped() {
+        for x in [0.1, 1.0 / 3.0, 2.5e-7, 12.0] {
+            assert_eq!(number(x).parse::<f64>().unwrap(), x);
+        }
+        assert_eq!(escape_attribute("a&b\"<c>"), "a&amp;b&quot;&lt;c&gt;");
+    }
+}
