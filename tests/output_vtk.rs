@@ -127,7 +127,7 @@ fn particles_vtp_reads_back_with_one_vertex_per_particle_and_exact_values() {
         .as_array()
         .unwrap()
         .iter()
-        .flat_map(|p| floats(p))
+        .flat_map(floats)
         .collect();
     assert_same_bits(
         &points,

@@ -1,6 +1,7 @@
 //! Everything written to a run folder. Each whole file is written to a temporary
 //! name and renamed, so a run killed at any moment leaves no half-written file.
 
+pub mod pictures;
 pub mod timeseries;
 pub mod vtk;
 
