@@ -305,7 +305,7 @@ fn draw_pipe_frame(
 }
 
 fn format_seconds(time: f64) -> String {
-    if time.abs() >= 100.0 || time == 0.0 {
+    if time.abs() >= 100.0 {
         format!("{time:.1} s")
     } else {
         format!("{time:.3} s")
@@ -641,7 +641,8 @@ pub const SECOND_SERIES_COLOUR: RGBColor = RGBColor(214, 39, 40);
 
 /// Draws one or two series against time: the first on the left axis in
 /// [`FIRST_SERIES_COLOUR`], the second on the right axis in [`SECOND_SERIES_COLOUR`];
-/// each axis is titled with its series' name in its colour.
+/// each axis is titled with its series' name, and a legend in the upper left pairs
+/// names and colours.
 pub fn line_plot_png(
     path: &Path,
     curves: &[Curve],
@@ -737,30 +738,54 @@ fn draw_line_plot(
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(curves[0].name)
+        .max_light_lines(4)
         .label_style((FONT, 13))
-        .axis_desc_style(TextStyle::from((FONT, 14).into_font()).color(&FIRST_SERIES_COLOUR))
+        .axis_desc_style((FONT, 14))
         .draw()
         .map_err(e)?;
-    for piece in finite_pieces(&curves[0]) {
-        chart
+    for (k, piece) in finite_pieces(&curves[0]).into_iter().enumerate() {
+        let drawn = chart
             .draw_series(LineSeries::new(piece, FIRST_SERIES_COLOUR.stroke_width(2)))
             .map_err(e)?;
+        if k == 0 {
+            drawn
+                .label(curves[0].name)
+                .legend(legend_mark(FIRST_SERIES_COLOUR));
+        }
     }
     if let Some(second) = curves.get(1) {
         chart
             .configure_secondary_axes()
             .y_desc(second.name)
             .label_style((FONT, 13))
-            .axis_desc_style(TextStyle::from((FONT, 14).into_font()).color(&SECOND_SERIES_COLOUR))
+            .axis_desc_style((FONT, 14))
             .draw()
             .map_err(e)?;
-        for piece in finite_pieces(second) {
-            chart
+        for (k, piece) in finite_pieces(second).into_iter().enumerate() {
+            let drawn = chart
                 .draw_secondary_series(LineSeries::new(piece, SECOND_SERIES_COLOUR.stroke_width(2)))
                 .map_err(e)?;
+            if k == 0 {
+                drawn
+                    .label(second.name)
+                    .legend(legend_mark(SECOND_SERIES_COLOUR));
+            }
         }
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(e)?;
     Ok(pixel_rect(chart.plotting_area().get_pixel_range()))
+}
+
+/// A short line in `colour` for the legend.
+fn legend_mark(colour: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
 }
 
 /// Runs of points whose time and value are both finite.
