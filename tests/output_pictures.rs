@@ -87,11 +87,12 @@ fn snapshot_shows_each_particle_at_its_place_to_scale_coloured_by_velocity() {
         vy: &[2.8, -1.0],
     };
     // The second frame has a particle cut by the periodic seam y = 0 = H.
+    // and a lost particle (NaN position) that must not be drawn anywhere.
     let second = SnapshotFrame {
         time: 1.25,
-        x: &[0.05, 0.02],
-        y: &[0.8, 0.8995],
-        vy: &[0.9, 0.9],
+        x: &[0.05, 0.02, f64::NAN],
+        y: &[0.8, 0.8995, f64::NAN],
+        vy: &[0.9, 0.9, 0.9],
     };
     let layout = snapshot_png(
         &path,
@@ -148,6 +149,8 @@ fn snapshot_shows_each_particle_at_its_place_to_scale_coloured_by_velocity() {
     assert_ne!(picture.at(layout.pixel(1, 0.02, 0.8995)), WHITE);
     assert_ne!(picture.at(layout.pixel(1, 0.02, 0.0002)), WHITE);
     assert_eq!(picture.at(layout.pixel(1, 0.02, 0.004)), WHITE);
+    // The lost particle is not painted at the pipe's corner x = 0, y = 0.
+    assert_eq!(picture.at(layout.pixel(1, 0.001, 0.001)), WHITE);
     // Walls: black columns just outside x = 0 and at x = W.
     let middle = SNAPSHOT_TOP as i32 + 450;
     assert_eq!(picture.at((left - 1, middle)), [0, 0, 0]);

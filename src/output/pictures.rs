@@ -122,7 +122,8 @@ impl SnapshotLayout {
 /// The picture is `pixel_height` rows high; the pipes fill it but for
 /// [`SNAPSHOT_TOP`] and [`SNAPSHOT_BOTTOM`] rows, to scale in both directions; its width
 /// follows from the number of frames. Discs cut by `y = 0` or `y = H` are drawn on
-/// both sides of the periodic seam. Returns where everything went.
+/// both sides of the periodic seam; particles with a non-finite position are left out
+/// and a non-finite velocity is drawn grey. Returns where everything went.
 pub fn snapshot_png(
     path: &Path,
     frames: &[SnapshotFrame],
@@ -241,6 +242,9 @@ fn draw_snapshot(
     let pipe_columns = (width * s).round().max(1.0) as i32;
     for (k, frame) in frames.iter().enumerate() {
         for ((&x, &y), &vy) in frame.x.iter().zip(frame.y).zip(frame.vy) {
+            if !(x.is_finite() && y.is_finite()) {
+                continue; // a lost particle is not drawn at the origin
+            }
             let colour = velocity_colour(vy, layout.velocity_range);
             for shift in [-height, 0.0, height] {
                 let (column, row) = layout.pixel(k, x, y + shift);

@@ -19,6 +19,8 @@ use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
+use serde::{Deserialize, Serialize};
+
 use super::write_atomic;
 use crate::grid::Grid;
 
@@ -139,7 +141,7 @@ pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result
 }
 
 /// One entry of a `.pvd` collection.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PvdEntry {
     /// Simulated time t [s].
     pub time: f64,
@@ -150,8 +152,9 @@ pub struct PvdEntry {
 /// A `.pvd` collection: a time series of VTK files that ParaView opens as one.
 ///
 /// Call [`PvdCollection::write`] after each [`PvdCollection::add`]: the whole file is
-/// rewritten atomically, so it always lists exactly the files written so far.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// rewritten atomically, so it always lists exactly the files written so far. It is
+/// serde-serialisable so a checkpoint can carry it and a resumed run go on appending.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PvdCollection {
     /// The entries in the order added.
     pub entries: Vec<PvdEntry>,
@@ -327,6 +330,17 @@ mod tests {
             base64_encode(text.as_bytes(), &mut out);
             assert_eq!(out, code, "{text}");
         }
+    }
+
+    #[test]
+    fn collection_survives_a_checkpoint_round_trip() {
+        let mut collection = PvdCollection::new();
+        collection.add(0.1, "particles_000001.vtp");
+        collection.add(1.0 / 3.0, "particles_000002.vtp");
+        let text = serde_json::to_string(&collection).unwrap();
+        let back: PvdCollection = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, collection);
+        assert_eq!(back.entries[1].time.to_bits(), (1.0_f64 / 3.0).to_bits());
     }
 
     #[test]
