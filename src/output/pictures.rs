@@ -59,10 +59,13 @@ pub const SNAPSHOT_BOTTOM: u32 = 12;
 /// Snapshot: background (white, also inside the pipe).
 pub const BACKGROUND: RGBColor = WHITE;
 
-/// Axial velocities drawn from the first to the last colour of the colour map.
-const PANEL_MINIMUM_WIDTH: u32 = 96;
+/// Snapshot: each frame's column is the pipe plus this padding either side, at least
+/// `PANEL_MINIMUM_WIDTH` (room for the time) [px].
 const PANEL_PADDING: u32 = 24;
+const PANEL_MINIMUM_WIDTH: u32 = 96;
+/// Snapshot: columns right of the last frame for the colour bar and its labels [px].
 const COLOUR_BAR_WIDTH: u32 = 130;
+/// The family name the embedded font is registered under.
 const FONT: &str = "sans-serif";
 
 // ---------------------------------------------------------------------------------
