@@ -23,12 +23,15 @@ use crate::coupling::interpolation::{
     cell_stencil, x_face_stencil, y_face_stencil, InterpolationWeights, WallTreatment,
 };
 use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
-use crate::gas::{AxialForces, Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
+use crate::gas::{
+    AxialForces, Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport,
+    ParticleSource, SolverSettings,
+};
 use crate::grid::Grid;
 use crate::output::timeseries::Row;
 use crate::particles::{
-    initial_particles, kinetic_energy, mean_velocity, momentum, Container, InitialLayout, LayoutError,
-    ParticleProperties, Particles,
+    initial_particles, kinetic_energy, mean_velocity, momentum, Container, InitialLayout,
+    LayoutError, ParticleProperties, Particles,
 };
 
 /// The gas half of a simulation's set-up.
@@ -95,7 +98,10 @@ pub enum SimulationError {
 impl SimulationError {
     /// Errors that come from the case (the user can fix the input) rather than the run.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, SimulationError::Layout(_) | SimulationError::Coupling(_))
+        matches!(
+            self,
+            SimulationError::Layout(_) | SimulationError::Coupling(_)
+        )
     }
 }
 
@@ -271,7 +277,11 @@ impl Simulation {
 
     /// Gas and voidage seen by particle slot `k` now (coupled runs only).
     pub fn particle_probe(&self, k: usize) -> Option<ParticleProbe> {
-        let (c, p, g) = (self.coupler.as_ref()?, self.particles.as_ref()?, self.gas.as_ref()?);
+        let (c, p, g) = (
+            self.coupler.as_ref()?,
+            self.particles.as_ref()?,
+            self.gas.as_ref()?,
+        );
         let (x, y) = (*p.particles.x.get(k)?, p.particles.y[k]);
         let grid = &self.grid;
         Some(ParticleProbe {
@@ -290,7 +300,10 @@ impl Simulation {
 
     /// Total axial momentum of gas and particles [kg m/s].
     pub fn axial_momentum(&self) -> f64 {
-        let gas = self.gas.as_ref().map_or(0.0, |g| g.solver.axial_momentum(&g.state));
+        let gas = self
+            .gas
+            .as_ref()
+            .map_or(0.0, |g| g.solver.axial_momentum(&g.state));
         let particles = self
             .particles
             .as_ref()
@@ -301,9 +314,16 @@ impl Simulation {
     /// Advances one time step dt.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
-        if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas) {
+        if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas)
+        {
             c.update_voidage(&self.grid, &p.particles);
-            c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
+            c.update_exchange(
+                &self.grid,
+                &p.particles,
+                &g.state,
+                p.properties.diameter,
+                &mut g.source,
+            );
             let report = if c.setup.two_way {
                 g.step(&c.cell_voidage, dt, self.time)?
             } else {
@@ -349,7 +369,10 @@ impl Simulation {
             None => (nan, nan, nan),
         };
         let (g, us) = match &self.gas {
-            Some(g) => (g.state.driving_gradient, g.solver.superficial_velocity(&g.state)),
+            Some(g) => (
+                g.state.driving_gradient,
+                g.solver.superficial_velocity(&g.state),
+            ),
             None => (nan, nan),
         };
         let has_gas_steps = t.gas_steps > 0;
@@ -359,7 +382,11 @@ impl Simulation {
             mean_particle_vy: vy,
             kinetic_energy: ke,
             collisions: t.pair_collisions + t.wall_collisions,
-            max_overlap: if self.particles.is_some() { t.max_overlap } else { nan },
+            max_overlap: if self.particles.is_some() {
+                t.max_overlap
+            } else {
+                nan
+            },
             pair_collisions: t.pair_collisions,
             wall_collisions: t.wall_collisions,
             pressure_gradient: g,
@@ -403,7 +430,12 @@ impl GasPhase {
         })
     }
 
-    fn step(&mut self, voidage: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
+    fn step(
+        &mut self,
+        voidage: &[f64],
+        dt: f64,
+        time: f64,
+    ) -> Result<GasStepReport, SimulationError> {
         let report = self
             .solver
             .step(&mut self.state, voidage, &self.source, dt)
@@ -430,7 +462,12 @@ impl ParticlePhase {
             setup.initial_speed,
             setup.seed,
         )?;
-        let stepper = ParticleStepper::new(setup.properties, setup.container, setup.collisions, setup.count);
+        let stepper = ParticleStepper::new(
+            setup.properties,
+            setup.container,
+            setup.collisions,
+            setup.count,
+        );
         Ok(ParticlePhase {
             particles,
             stepper,
@@ -450,7 +487,11 @@ impl ParticlePhase {
 }
 
 impl Coupler {
-    fn new(grid: &Grid, setup: CouplingSetup, p: &ParticlePhase) -> Result<Coupler, SimulationError> {
+    fn new(
+        grid: &Grid,
+        setup: CouplingSetup,
+        p: &ParticlePhase,
+    ) -> Result<Coupler, SimulationError> {
         let n = p.particles.x.len();
         Ok(Coupler {
             setup,
@@ -504,23 +545,37 @@ impl Coupler {
             let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
             self.coefficient[k] = exchange_coefficient(volume, beta, eps);
         }
-        self.exchange
-            .accumulate(&self.weights, &self.coefficient, &particles.vx, &particles.vy);
+        self.exchange.accumulate(
+            &self.weights,
+            &self.coefficient,
+            &particles.vx,
+            &particles.vy,
+        );
         source
             .x_face_coefficient
             .copy_from_slice(self.exchange.x_face_coefficient());
-        source.x_face_momentum.copy_from_slice(self.exchange.x_face_momentum());
+        source
+            .x_face_momentum
+            .copy_from_slice(self.exchange.x_face_momentum());
         source
             .y_face_coefficient
             .copy_from_slice(self.exchange.y_face_coefficient());
-        source.y_face_momentum.copy_from_slice(self.exchange.y_face_momentum());
+        source
+            .y_face_momentum
+            .copy_from_slice(self.exchange.y_face_momentum());
         source.solids_superficial_velocity =
             particles.vy.iter().sum::<f64>() * volume / grid.volume();
     }
 
     /// Stage 5: drag, pressure-gradient force and gravity as accelerations; returns
     /// their axial sums (the gas part of the budget left empty).
-    fn particle_forces(&mut self, solver: &GasSolver, p: &mut ParticlePhase, gas: &GasState, gravity: f64) -> AxialBudget {
+    fn particle_forces(
+        &mut self,
+        solver: &GasSolver,
+        p: &mut ParticlePhase,
+        gas: &GasState,
+        gravity: f64,
+    ) -> AxialBudget {
         let particles = &p.particles;
         particle_drag(
             &self.weights,
@@ -534,8 +589,10 @@ impl Coupler {
         );
         solver.horizontal_pressure_gradient(gas, &mut self.gradient_x);
         solver.axial_pressure_gradient(gas, &mut self.gradient_y);
-        self.weights.interpolate_x_face(&self.gradient_x, &mut self.grad_px);
-        self.weights.interpolate_y_face(&self.gradient_y, &mut self.grad_py);
+        self.weights
+            .interpolate_x_face(&self.gradient_x, &mut self.grad_px);
+        self.weights
+            .interpolate_y_face(&self.gradient_y, &mut self.grad_py);
         let volume = p.properties.volume();
         let mass = p.properties.mass();
         let n = particles.x.len();

@@ -48,6 +48,12 @@ fn total_axial_momentum_changes_by_the_external_forces_each_step() {
         worst_drag = worst_drag.max(drag_pair.abs() / budget.particle_drag.abs().max(1e-300));
     }
     println!("worst budget imbalance / weight = {worst_total:.2e}; drag action-reaction mismatch = {worst_drag:.2e}");
-    assert!(worst_drag < 1e-12, "drag on gas and particles differ: {worst_drag:e}");
-    assert!(worst_total < 1e-10, "momentum budget open: {worst_total:e} of the weight");
+    assert!(
+        worst_drag < 1e-12,
+        "drag on gas and particles differ: {worst_drag:e}"
+    );
+    assert!(
+        worst_total < 1e-10,
+        "momentum budget open: {worst_total:e} of the weight"
+    );
 }

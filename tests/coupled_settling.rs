@@ -24,7 +24,10 @@ fn terminal_slip(case: &Case, eps: f64, g_drive: f64) -> f64 {
     let d = case.particles.diameter;
     let v = case.particle_volume();
     let net = case.particle_mass() * case.pipe.gravity - v * g_drive;
-    let drag = |s: f64| v * DragLaw::ErgunWenYu.beta(eps, s, d, case.gas.density, case.gas.viscosity) / (1.0 - eps) * s;
+    let drag = |s: f64| {
+        v * DragLaw::ErgunWenYu.beta(eps, s, d, case.gas.density, case.gas.viscosity) / (1.0 - eps)
+            * s
+    };
     let (mut lo, mut hi) = (0.0, 100.0);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
@@ -58,8 +61,18 @@ fn single_particle_reaches_terminal_slip_of_the_drag_law() {
     }
     let probe = sim.particle_probe(0).expect("coupled run");
     let slip = probe.gas_velocity_y - probe.velocity_y;
-    let expected = terminal_slip(&case, probe.voidage, sim.gas_state().unwrap().driving_gradient);
+    let expected = terminal_slip(
+        &case,
+        probe.voidage,
+        sim.gas_state().unwrap().driving_gradient,
+    );
     println!("slip {slip:.5} m/s, drag-law terminal {expected:.5} m/s at eps = {:.5}, particle v = {:.4}", probe.voidage, probe.velocity_y);
-    assert!(expected > 7.9 && expected < 8.2, "reference terminal slip {expected}");
-    assert!((slip - expected).abs() / expected < 0.01, "slip {slip} vs {expected}");
+    assert!(
+        expected > 7.9 && expected < 8.2,
+        "reference terminal slip {expected}"
+    );
+    assert!(
+        (slip - expected).abs() / expected < 0.01,
+        "slip {slip} vs {expected}"
+    );
 }
