@@ -7,6 +7,8 @@ use crate::analysis::plug_model::{minimum_fluidization_velocity, plug_velocity, 
 use crate::analysis::plugs::PlugSettings;
 use crate::analysis::tracking::WindowStart;
 use crate::case::{AxialBoundary, Case, CaseError, DriveKind, WindowStartCase};
+use crate::output::pictures::PlugLine;
+use crate::output::recorder::Recorder;
 use crate::output::timeseries::{Row, TimeSeriesWriter};
 use crate::output::write_atomic;
 use crate::simulation::{Simulation, SimulationError};
@@ -153,12 +155,18 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     let progress = Progress::new(options.progress, total_steps);
     let started = Instant::now();
     let mut tally = RunTally::default();
-    let mut last = observe(&mut simulation, analysis.as_mut());
+    let vtk_stride = if case.output.vtk_every > 0.0 {
+        ((case.output.vtk_every / case.output.every).round() as u64).max(1)
+    } else {
+        0
+    };
+    let mut recorder = Recorder::new(dir, case.time.duration, vtk_stride);
+    let mut last = observe(&mut simulation, analysis.as_mut(), &mut recorder)?;
     series.write(&last).map_err(io_error(&series_path))?;
     while simulation.steps() < total_steps {
         simulation.step()?;
         if simulation.steps() % steps_per_output == 0 || simulation.steps() == total_steps {
-            last = observe(&mut simulation, analysis.as_mut());
+            last = observe(&mut simulation, analysis.as_mut(), &mut recorder)?;
             series.write(&last).map_err(io_error(&series_path))?;
             tally.add(&last);
             progress.update(simulation.steps(), &last);
@@ -174,6 +182,18 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
         &last,
         wall_time,
     );
+    let line = analysis.as_ref().and_then(|a| plug_line(a, &summary));
+    recorder
+        .write_pictures(
+            case.pipe.width,
+            case.pipe.height,
+            simulation.particle_diameter(),
+            line,
+        )
+        .map_err(|e| RunError::Io {
+            path: dir.clone(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
     if let Some(p) = simulation.particles() {
         let path = dir.join("particles.csv");
         let csv = crate::output::particles_csv(&p.id, &p.x, &p.y, &p.vx, &p.vy);
@@ -201,9 +221,39 @@ fn plug_analysis(case: &Case) -> Option<ConveyingAnalysis> {
     .ok()
 }
 
-/// One output: the time-series row, with the plugs of this moment when analysed.
-fn observe(simulation: &mut Simulation, analysis: Option<&mut ConveyingAnalysis>) -> Row {
+/// One output: the time-series row with the plugs of this moment when analysed, and
+/// what the recorder keeps (ParaView files, picture data).
+fn observe(
+    simulation: &mut Simulation,
+    mut analysis: Option<&mut ConveyingAnalysis>,
+    recorder: &mut Recorder,
+) -> Result<Row, RunError> {
+    let row = plug_row(simulation, analysis.as_deref_mut());
+    let profile = analysis.as_deref().map(|a| (a.profile(), a.bin_height()));
+    recorder
+        .observe(
+            simulation,
+            profile,
+            row.pressure_gradient,
+            row.plug_particle_velocity,
+        )
+        .map_err(|source| RunError::Io {
+            path: recorder.dir().to_path_buf(),
+            source,
+        })?;
+    Ok(row.row)
+}
+
+/// A time-series row and the mean axial velocity of the particles in plugs.
+struct PlugRow {
+    row: Row,
+    pressure_gradient: f64,
+    plug_particle_velocity: f64,
+}
+
+fn plug_row(simulation: &mut Simulation, analysis: Option<&mut ConveyingAnalysis>) -> PlugRow {
     let mut row = simulation.sample();
+    let mut plug_particle_velocity = f64::NAN;
     if let (Some(analysis), Some(particles)) = (analysis, simulation.particles()) {
         let gas = match (simulation.gas_state(), simulation.cell_voidage()) {
             (Some(g), Some(eps)) => Some((simulation.grid(), eps, g.driving_gradient)),
@@ -217,9 +267,39 @@ fn observe(simulation: &mut Simulation, analysis: Option<&mut ConveyingAnalysis>
             } else {
                 0.0
             };
+            let members: usize = snapshot.plugs.iter().map(|p| p.particle_count).sum();
+            if members > 0 {
+                let momentum: f64 = snapshot
+                    .plugs
+                    .iter()
+                    .map(|p| p.mean_velocity * p.particle_count as f64)
+                    .sum();
+                plug_particle_velocity = momentum / members as f64;
+            }
         }
     }
-    row
+    PlugRow {
+        pressure_gradient: row.pressure_gradient,
+        row,
+        plug_particle_velocity,
+    }
+}
+
+/// The measured U_p drawn through the longest plug track, at its first point inside
+/// the analysis window.
+fn plug_line(analysis: &ConveyingAnalysis, summary: &Summary) -> Option<PlugLine> {
+    let (velocity, window) = (summary.plug_velocity?, summary.analysis_window?);
+    let track = analysis
+        .tracker()
+        .tracks()
+        .iter()
+        .max_by_key(|t| t.times.len())?;
+    let k = track.times.iter().position(|&t| t >= window[0])?;
+    Some(PlugLine {
+        time: track.times[k],
+        position: track.centres[k],
+        velocity,
+    })
 }
 
 /// Tallies over the whole run.

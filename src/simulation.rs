@@ -270,6 +270,16 @@ impl Simulation {
     pub fn gas_state(&self) -> Option<&GasState> {
         self.gas.as_ref().map(|g| &g.state)
     }
+    /// The particle source of the last gas step, if the gas is solved.
+    pub fn gas_source(&self) -> Option<&ParticleSource> {
+        self.gas.as_ref().map(|g| &g.source)
+    }
+
+    /// Particle diameter d_p [m], if there are particles.
+    pub fn particle_diameter(&self) -> Option<f64> {
+        self.particles.as_ref().map(|p| p.properties.diameter)
+    }
+
     /// Cell voidage the gas sees, if coupled.
     pub fn cell_voidage(&self) -> Option<&[f64]> {
         self.coupler.as_ref().map(|c| c.cell_voidage.as_slice())

@@ -96,6 +96,16 @@ impl ConveyingAnalysis {
         Ok(snapshot)
     }
 
+    /// Cross-section solids fraction per bin of the last recorded output.
+    pub fn profile(&self) -> &[f64] {
+        self.detector.profile()
+    }
+
+    /// Bin height of the solids profile [m].
+    pub fn bin_height(&self) -> f64 {
+        self.detector.bin_height()
+    }
+
     /// The tracker (tracks and per-output summaries).
     pub fn tracker(&self) -> &PlugTracker {
         &self.tracker

@@ -271,6 +271,8 @@ pub struct Output {
     pub dir: String,
     /// Interval between output rows [s] of simulated time.
     pub every: f64,
+    /// Interval between ParaView files [s] (rounded to whole outputs; 0: none).
+    pub vtk_every: f64,
 }
 
 impl Default for Pipe {
@@ -357,6 +359,7 @@ impl Default for Output {
         Output {
             dir: "out".to_string(),
             every: 0.01,
+            vtk_every: 0.1,
         }
     }
 }

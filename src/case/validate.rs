@@ -310,6 +310,7 @@ fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
             format!("must be at least one time step ({} s)", case.time.step),
         ));
     }
+    non_negative("output", "vtk_every", o.vtk_every)?;
     if o.dir.trim().is_empty() {
         return Err(invalid("output", "dir", "\"\"", "must name a folder"));
     }

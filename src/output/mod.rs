@@ -2,6 +2,7 @@
 //! name and renamed, so a run killed at any moment leaves no half-written file.
 
 pub mod pictures;
+pub mod recorder;
 pub mod timeseries;
 pub mod vtk;
 
