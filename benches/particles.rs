@@ -1,1 +1,126 @@
-fn main() {}
+//! Granular-only particle steps, one core, dt = 1e-5 s (task item 7).
+//!
+//! - `free_fall/*`: the peer load (shared/peers/README.md): lattice start, 18 columns,
+//!   velocity components uniform in +-0.5 m/s, free fall with collisions, periodic pipe
+//!   W = 0.06 m, H = 0.9 m (N = 2700, 4500) or H = 9 m (N = 45 000).
+//! - `dense_bed/*`: 4500 particles packed at rest on the floor of a closed box.
+//!
+//! Throughput is in particle-steps (elements) per second. Run with
+//! `cargo bench --bench particles`.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use plugflow::collisions::{CollisionScheme, CollisionSettings, Forcing, ParticleStepper};
+use plugflow::particles::{
+    initial_particles, lattice_particles, Axial, Container, InitialLayout, ParticleProperties,
+    Particles,
+};
+
+const DT: f64 = 1e-5;
+const GRAVITY: Forcing<'static> = Forcing::Uniform { ax: 0.0, ay: -9.81 };
+
+fn settings(scheme: CollisionScheme) -> CollisionSettings {
+    CollisionSettings {
+        scheme,
+        ..CollisionSettings::default()
+    }
+}
+
+fn free_fall(count: usize, height: f64, scheme: CollisionScheme) -> (Particles, ParticleStepper) {
+    let properties = ParticleProperties::paper();
+    let container = Container {
+        width: 0.06,
+        height,
+        axial: Axial::Periodic,
+    };
+    let particles = lattice_particles(count, &properties, &container, 18, 0.5, 2026).unwrap();
+    let stepper = ParticleStepper::new(properties, container, settings(scheme), count);
+    (particles, stepper)
+}
+
+fn dense_bed(count: usize, scheme: CollisionScheme) -> (Particles, ParticleStepper) {
+    let properties = ParticleProperties::paper();
+    let container = Container {
+        width: 0.06,
+        height: 0.9,
+        axial: Axial::Closed,
+    };
+    let particles = initial_particles(
+        count,
+        &properties,
+        &container,
+        InitialLayout::PackedBottom,
+        0.0,
+        1,
+    )
+    .unwrap();
+    let stepper = ParticleStepper::new(properties, container, settings(scheme), count);
+    (particles, stepper)
+}
+
+/// Set `PLUGFLOW_BENCH=<substring>` to build and warm up only matching benchmarks
+/// (criterion's own filter still runs every warm-up below).
+fn selected(group: &str, name: &str) -> bool {
+    std::env::var("PLUGFLOW_BENCH").map_or(true, |f| format!("{group}/{name}").contains(&f))
+}
+
+fn run(
+    c: &mut Criterion,
+    group: &str,
+    name: &str,
+    setup: impl FnOnce() -> (Particles, ParticleStepper),
+) {
+    if !selected(group, name) {
+        return;
+    }
+    let (mut particles, mut stepper) = setup();
+    let n = particles.len();
+    let mut time = 0.0;
+    let mut collisions = 0u64;
+    for _ in 0..1000 {
+        collisions += stepper.step(&mut particles, GRAVITY, DT, time).collisions();
+        time += DT;
+    }
+    eprintln!(
+        "{group}/{name}: {:.0} B/particle (storage {:.0} + stepper {:.0}), {:.3} collisions per particle-step in warm-up",
+        particles.bytes_per_particle() + stepper.bytes_per_particle(n),
+        particles.bytes_per_particle(),
+        stepper.bytes_per_particle(n),
+        collisions as f64 / (1000 * n) as f64
+    );
+    let mut g = c.benchmark_group(group);
+    g.throughput(Throughput::Elements(n as u64));
+    g.sample_size(20);
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            let stats = stepper.step(&mut particles, GRAVITY, DT, time);
+            time += DT;
+            stats
+        })
+    });
+    g.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    use CollisionScheme::{EventDriven, Simplified};
+    run(c, "free_fall", "simplified_2700", || {
+        free_fall(2700, 0.9, Simplified)
+    });
+    run(c, "free_fall", "simplified_4500", || {
+        free_fall(4500, 0.9, Simplified)
+    });
+    run(c, "free_fall", "simplified_45000", || {
+        free_fall(45_000, 9.0, Simplified)
+    });
+    run(c, "dense_bed", "simplified_4500", || {
+        dense_bed(4500, Simplified)
+    });
+    run(c, "free_fall", "event_driven_4500", || {
+        free_fall(4500, 0.9, EventDriven)
+    });
+    run(c, "dense_bed", "event_driven_4500", || {
+        dense_bed(4500, EventDriven)
+    });
+}
+
+criterion_group!(particle_benches, benches);
+criterion_main!(particle_benches);

@@ -30,6 +30,25 @@ pub fn collide_pair(
     ))
 }
 
+/// Whether two spheres in linear relative motion touch while approaching within
+/// `horizon` (same test as [`pair_contact_time`], written to avoid branches in the
+/// pair loop: almost every pair answers `false`).
+#[inline]
+pub(crate) fn pair_touches_within(
+    r: (f64, f64),
+    w: (f64, f64),
+    diameter: f64,
+    horizon: f64,
+) -> bool {
+    let b = r.0 * w.0 + r.1 * w.1;
+    let c = r.0 * r.0 + r.1 * r.1 - diameter * diameter;
+    let w2 = w.0 * w.0 + w.1 * w.1;
+    let closes_by_horizon = c + horizon * (2.0 * b + w2 * horizon) <= 0.0;
+    let turns_before_horizon = b + w2 * horizon >= 0.0;
+    let meets = b * b - w2 * c >= 0.0;
+    (b < 0.0) & ((c <= 0.0) | closes_by_horizon | (turns_before_horizon & meets))
+}
+
 /// Wall-normal velocity after a bounce: `v_n' = -e_w v_n`.
 ///
 /// ```
@@ -90,7 +109,12 @@ pub fn pair_contact_time(r: (f64, f64), w: (f64, f64), diameter: f64, horizon: f
 /// assert!((u - (0.2f64 / 9.81).sqrt()).abs() < 1e-15);
 /// ```
 #[inline]
-pub fn wall_contact_time(gap: f64, slope: f64, half_acceleration: f64, horizon: f64) -> Option<f64> {
+pub fn wall_contact_time(
+    gap: f64,
+    slope: f64,
+    half_acceleration: f64,
+    horizon: f64,
+) -> Option<f64> {
     let a = half_acceleration;
     if gap <= 0.0 {
         if slope < 0.0 || (slope == 0.0 && a < 0.0) {

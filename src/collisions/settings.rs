@@ -36,17 +36,28 @@ pub struct CollisionSettings {
     pub contact_time: f64,
     /// Bound on events per particle in one step (event-driven scheme).
     pub max_events_per_particle: u32,
+    /// Simplified scheme: pairs found overlapping at the start of a step are pushed
+    /// apart along `k` to contact, half each (PHYSICS-NOTES §3d: "remove any residual
+    /// overlap by separating along n"); positions only, velocities untouched.
+    pub separate_overlaps: bool,
+    /// Simplified scheme: passes over the contacts of a step. `1` is Ouyang & Li's rule
+    /// (each particle collides at most once per step); with more, pairs skipped because
+    /// a partner had collided are predicted again from the later of the partners' last
+    /// collision and resolved in a further pass (a particle may collide again).
+    pub collision_passes: u32,
 }
 
 impl Default for CollisionSettings {
     /// Simplified scheme, kick-drift, t_c = 1e-6 s (below the paper's dt = 1e-5 s, so
-    /// the paper's scheme is unchanged by it), at most 100 events per particle-step.
+    /// the paper's scheme is unchanged by it), at most 100 events per particle-step, overlaps separated.
     fn default() -> Self {
         CollisionSettings {
             scheme: CollisionScheme::Simplified,
             flight: Flight::KickDrift,
             contact_time: 1.0e-6,
             max_events_per_particle: 100,
+            separate_overlaps: true,
+            collision_passes: 1,
         }
     }
 }
@@ -58,6 +69,8 @@ pub enum SettingsError {
     ContactTime(f64),
     #[error("max_events_per_particle must be at least 1")]
     EventLimit,
+    #[error("collision_passes must be at least 1")]
+    CollisionPasses,
 }
 
 impl CollisionSettings {
@@ -68,6 +81,9 @@ impl CollisionSettings {
         }
         if self.max_events_per_particle == 0 {
             return Err(SettingsError::EventLimit);
+        }
+        if self.collision_passes == 0 {
+            return Err(SettingsError::CollisionPasses);
         }
         Ok(())
     }

@@ -28,32 +28,193 @@ impl ParticleStepper {
         stats: &mut StepStats,
     ) -> f64 {
         let overlap = self.find_candidates(p, acceleration, h);
+        let passes = self.settings.collision_passes;
+        if passes > 1 {
+            self.last_tau.iter_mut().for_each(|t| *t = 0.0);
+        }
         let mut candidates = std::mem::take(&mut self.candidates);
-        candidates.sort_unstable_by(|l, r| {
-            l.time.total_cmp(&r.time).then(l.a.cmp(&r.a)).then(l.b.cmp(&r.b))
-        });
-        for c in &candidates {
-            let a = c.a as usize;
-            if self.flags[a] & USED != 0 {
-                continue;
+        for pass in 1..=passes {
+            candidates.sort_unstable_by(|l, r| {
+                l.time
+                    .total_cmp(&r.time)
+                    .then(l.a.cmp(&r.a))
+                    .then(l.b.cmp(&r.b))
+            });
+            self.skipped.clear();
+            self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
+            if self.skipped.is_empty() || pass == passes {
+                break;
             }
-            let time = start + c.time;
-            if c.b >= WALL {
-                if self.resolve_wall(p, acceleration, a, c.b - WALL, c.time, time) {
-                    self.flags[a] |= USED;
-                    stats.wall_collisions += 1;
-                }
-            } else {
-                let b = c.b as usize;
-                if self.flags[b] & USED == 0 && self.resolve_pair(p, acceleration, a, b, c.time, time) {
-                    self.flags[a] |= USED;
-                    self.flags[b] |= USED;
-                    stats.pair_collisions += 1;
-                }
-            }
+            self.flags.iter_mut().for_each(|f| *f &= !USED);
+            self.predict_skipped(p, acceleration, &mut candidates, h);
         }
         self.candidates = candidates;
+        if self.settings.separate_overlaps {
+            stats.separated_pairs += self.separate_overlaps(p);
+        }
         overlap
+    }
+
+    /// Pushes each pair found overlapping at the start of the sub-step apart to contact
+    /// along `k`, half each (one Gauss-Seidel pass); positions only. Shifting the virtual
+    /// start positions moves the whole trajectory of the sub-step.
+    fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
+        let d = self.properties.diameter;
+        for &(a, b) in &self.overlapping {
+            let (a, b) = (a as usize, b as usize);
+            let k = (
+                p.x[a] - p.x[b],
+                self.container.nearest_image(p.y[a] - p.y[b]),
+            );
+            let distance = k.0.hypot(k.1);
+            if distance >= d || distance == 0.0 {
+                continue;
+            }
+            let push = 0.5 * (d - distance) / distance;
+            p.x[a] += push * k.0;
+            p.y[a] += push * k.1;
+            p.x[b] -= push * k.0;
+            p.y[b] -= push * k.1;
+            self.keep_inside(p, a);
+            self.keep_inside(p, b);
+        }
+        self.overlapping.len() as u64
+    }
+
+    /// Puts a centre pushed into a wall back at contact.
+    fn keep_inside(&self, p: &mut Particles, k: usize) {
+        let r = self.properties.radius();
+        p.x[k] = p.x[k].clamp(r, self.container.width - r);
+        if !self.container.is_periodic() {
+            p.y[k] = p.y[k].clamp(r, self.container.height - r);
+        }
+    }
+
+    /// Resolves sorted candidates; a particle collides at most once per pass. Pairs
+    /// skipped for that go to `self.skipped` when `keep_skipped`.
+    #[allow(clippy::too_many_arguments)]
+    fn resolve_candidates(
+        &mut self,
+        p: &mut Particles,
+        acceleration: Acceleration<'_>,
+        candidates: &[Candidate],
+        keep_skipped: bool,
+        h: f64,
+        start: f64,
+        stats: &mut StepStats,
+    ) {
+        for c in candidates {
+            let a = c.a as usize;
+            let used_a = self.flags[a] & USED != 0;
+            // Overlaps found at the start are resolved at tau = 0, deepest (earliest) first.
+            let tau = c.time.max(0.0);
+            if c.b >= WALL {
+                if used_a {
+                    continue; // had its pair collision: this prediction is stale
+                }
+                // A return to the wall before the end of the step is a rest.
+                let window = (h - tau).max(self.settings.contact_time);
+                if self.resolve_wall(p, acceleration, a, c.b - WALL, tau, start + tau, window) {
+                    self.mark(a, tau);
+                    stats.wall_collisions += 1;
+                }
+                continue;
+            }
+            let b = c.b as usize;
+            if used_a || self.flags[b] & USED != 0 {
+                if keep_skipped {
+                    self.skipped.push((c.a, c.b));
+                }
+                continue;
+            }
+            if self.resolve_pair(p, acceleration, a, b, tau, start + tau) {
+                self.flags[a] |= USED;
+                self.flags[b] |= USED;
+                self.mark(a, tau);
+                self.mark(b, tau);
+                stats.pair_collisions += 1;
+                stats.wall_collisions += self.walls_after_pair(p, acceleration, a, tau, h, start);
+                stats.wall_collisions += self.walls_after_pair(p, acceleration, b, tau, h, start);
+            }
+        }
+    }
+
+    /// Records the time of a particle's latest collision in the step (multi-pass only).
+    #[inline]
+    fn mark(&mut self, k: usize, tau: f64) {
+        if let Some(t) = self.last_tau.get_mut(k) {
+            *t = t.max(tau);
+        }
+    }
+
+    /// Next pass: contacts of the skipped pairs from the later of their last collisions.
+    fn predict_skipped(
+        &mut self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        candidates: &mut Vec<Candidate>,
+        h: f64,
+    ) {
+        let d = self.properties.diameter;
+        candidates.clear();
+        for &(a, b) in &self.skipped {
+            let (ka, kb) = (a as usize, b as usize);
+            let from = self.last_tau[ka].max(self.last_tau[kb]);
+            let state = |k: usize| {
+                let acc = acceleration.of(k, self.flags[k]);
+                (
+                    p.x[k] + (p.vx[k] + 0.5 * acc.0 * from) * from,
+                    p.y[k] + (p.vy[k] + 0.5 * acc.1 * from) * from,
+                    p.vx[k] + acc.0 * from,
+                    p.vy[k] + acc.1 * from,
+                )
+            };
+            let (sa, sb) = (state(ka), state(kb));
+            let r = (sa.0 - sb.0, self.container.nearest_image(sa.1 - sb.1));
+            let w = (sa.2 - sb.2, sa.3 - sb.3);
+            if let Some(u) = rule::pair_contact_time(r, w, d, h - from) {
+                candidates.push(Candidate {
+                    time: from + u,
+                    a,
+                    b,
+                });
+            }
+        }
+    }
+
+    /// After its pair collision at `tau` a particle may still meet a wall before the end
+    /// of the sub-step (walls are not partners, so they do not count against the one
+    /// collision per step; without this a bed's bottom row, bouncing off the floor every
+    /// step, could never be hit from above). Resolves up to one contact per wall
+    /// direction; returns how many.
+    fn walls_after_pair(
+        &mut self,
+        p: &mut Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        tau: f64,
+        h: f64,
+        start: f64,
+    ) -> u64 {
+        let mut resolved = 0;
+        for _direction in 0..2 {
+            let mut next: Option<(f64, u32)> = None;
+            self.for_each_wall(p, acceleration, a, tau, |wall, gap, slope, half| {
+                if let Some(u) = rule::wall_contact_time(gap, slope, half, h - tau) {
+                    if next.is_none_or(|(t, _)| tau + u < t) {
+                        next = Some((tau + u, wall));
+                    }
+                }
+            });
+            let Some((t, wall)) = next else { break };
+            let window = (h - t).max(self.settings.contact_time);
+            if !self.resolve_wall(p, acceleration, a, wall, t, start + t, window) {
+                break;
+            }
+            self.mark(a, t);
+            resolved += 1;
+        }
+        resolved
     }
 
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
@@ -63,39 +224,118 @@ impl ParticleStepper {
         let d = self.properties.diameter;
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
+        let mut overlapping = std::mem::take(&mut self.overlapping);
+        overlapping.clear();
         let mut min_distance_squared = f64::INFINITY;
         let mut min_wall_gap = f64::INFINITY;
+        let mut forward = [0usize; 4];
+        let exact = self.cells.half_stencil_exact();
         let mut neighbours = [0usize; 9];
         for cell in 0..self.cells.cell_count() {
-            let count = self.cells.neighbourhood(cell, &mut neighbours);
-            for &a in self.cells.members(cell) {
+            let count = if exact {
+                self.cells.forward_neighbourhood(cell, &mut forward)
+            } else {
+                self.cells.neighbourhood(cell, &mut neighbours)
+            };
+            let members = self.cells.members(cell);
+            for (i, &a) in members.iter().enumerate() {
                 let a = a as usize;
                 self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
                     min_wall_gap = min_wall_gap.min(gap);
                     if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
-                        candidates.push(Candidate { time: u, a: a as u32, b: WALL + wall });
+                        // Already inside: order by when it went in, gap / |slope| ago.
+                        let time = if u == 0.0 && gap < 0.0 && slope < 0.0 {
+                            gap / -slope
+                        } else {
+                            u
+                        };
+                        candidates.push(Candidate {
+                            time,
+                            a: a as u32,
+                            b: WALL + wall,
+                        });
                     }
                 });
-                let (xa, ya, vxa, vya) = (p.x[a], p.y[a], p.vx[a], p.vy[a]);
-                for &cell_b in &neighbours[..count] {
-                    for &b in self.cells.members(cell_b) {
-                        if (b as usize) <= a {
+                let state_a = (p.x[a], p.y[a], p.vx[a], p.vy[a]);
+                let mut visit = |others: &[u32]| {
+                    for &b in others {
+                        let b = b as usize;
+                        if !exact && b <= a {
                             continue;
                         }
-                        let b = b as usize;
-                        let r = (xa - p.x[b], self.container.nearest_image(ya - p.y[b]));
-                        min_distance_squared = min_distance_squared.min(r.0 * r.0 + r.1 * r.1);
-                        let w = (vxa - p.vx[b], vya - p.vy[b]);
-                        if let Some(u) = rule::pair_contact_time(r, w, d, h) {
-                            candidates.push(Candidate { time: u, a: a as u32, b: b as u32 });
-                        }
+                        let found = (&mut candidates, &mut overlapping, &mut min_distance_squared);
+                        self.test_pair(p, a, state_a, b, h, found);
+                    }
+                };
+                if exact {
+                    visit(&members[i + 1..]);
+                    for &cell_b in &forward[..count] {
+                        visit(self.cells.members(cell_b));
+                    }
+                } else {
+                    for &cell_b in &neighbours[..count] {
+                        visit(self.cells.members(cell_b));
                     }
                 }
             }
         }
         self.candidates = candidates;
+        self.overlapping = overlapping;
         overlap_fraction(min_distance_squared, min_wall_gap, d)
     }
+}
+
+impl ParticleStepper {
+    /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
+    /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
+    #[inline(always)]
+    fn test_pair(
+        &self,
+        p: &Particles,
+        a: usize,
+        state_a: (f64, f64, f64, f64),
+        b: usize,
+        h: f64,
+        found: (&mut Vec<Candidate>, &mut Vec<(u32, u32)>, &mut f64),
+    ) {
+        let (candidates, overlapping, min_distance_squared) = found;
+        let d = self.properties.diameter;
+        let r = (
+            state_a.0 - p.x[b],
+            self.container.nearest_image(state_a.1 - p.y[b]),
+        );
+        let r2 = r.0 * r.0 + r.1 * r.1;
+        if r2 < d * d {
+            *min_distance_squared = min_distance_squared.min(r2);
+            overlapping.push((a as u32, b as u32));
+        }
+        let w = (state_a.2 - p.vx[b], state_a.3 - p.vy[b]);
+        if !rule::pair_touches_within(r, w, d, h) {
+            return;
+        }
+        if let Some(u) = rule::pair_contact_time(r, w, d, h) {
+            let time = if u > 0.0 {
+                u
+            } else {
+                past_contact_time(r, w, d)
+            };
+            candidates.push(Candidate {
+                time,
+                a: a as u32,
+                b: b as u32,
+            });
+        }
+    }
+}
+
+/// For an approaching pair that already overlaps, the (negative) time at which it touched
+/// in linear relative motion: the root `u < 0` of `|r + w u| = d_p`.
+fn past_contact_time(r: (f64, f64), w: (f64, f64), d: f64) -> f64 {
+    let b = r.0 * w.0 + r.1 * w.1;
+    let c = r.0 * r.0 + r.1 * r.1 - d * d;
+    let w2 = w.0 * w.0 + w.1 * w.1;
+    // c <= 0 < -b: the root is c / (-b + sqrt(b^2 - w2 c)) <= 0.
+    c / (-b + (b * b - w2 * c).sqrt())
 }
 
 /// Largest overlap / d_p from the smallest centre distance squared and wall gap.

@@ -37,6 +37,8 @@ pub struct StepStats {
     pub substeps: u32,
     /// Sub-steps in which the event-driven scheme reached its event bound.
     pub event_limit_hits: u32,
+    /// Overlapping pairs pushed apart (simplified scheme, `separate_overlaps`).
+    pub separated_pairs: u64,
 }
 
 impl StepStats {
@@ -86,6 +88,9 @@ pub struct ParticleStepper {
     pub(super) cells: CellList,
     pub(super) flags: Vec<u8>,
     pub(super) candidates: Vec<Candidate>,
+    pub(super) overlapping: Vec<(u32, u32)>,
+    pub(super) skipped: Vec<(u32, u32)>,
+    pub(super) last_tau: Vec<f64>,
     pub(super) queue: BinaryHeap<Queued>,
     pub(super) counts: Vec<u32>,
 }
@@ -110,6 +115,16 @@ impl ParticleStepper {
             cells,
             flags: vec![0; count],
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
+            overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
+            skipped: Vec::new(),
+            last_tau: vec![
+                0.0;
+                if settings.collision_passes > 1 {
+                    count
+                } else {
+                    0
+                }
+            ],
             queue: BinaryHeap::with_capacity(if event_driven { 2 * count } else { 0 }),
             counts: vec![0; if event_driven { count } else { 0 }],
         }
@@ -126,6 +141,8 @@ impl ParticleStepper {
         self.cells.bytes_per_particle(count)
             + (self.flags.capacity()
                 + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+                + (self.overlapping.capacity() + self.skipped.capacity()) * 8
+                + self.last_tau.capacity() * 8
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
                 + 4 * self.counts.capacity()) as f64
                 / n
@@ -144,7 +161,10 @@ impl ParticleStepper {
     ) -> StepStats {
         let n = particles.len();
         if let Forcing::PerParticle { ax, ay } = forcing {
-            assert!(ax.len() == n && ay.len() == n, "one acceleration per particle");
+            assert!(
+                ax.len() == n && ay.len() == n,
+                "one acceleration per particle"
+            );
         }
         self.fit_workspaces(n);
         let acceleration = match (self.settings.flight, forcing) {
@@ -153,7 +173,9 @@ impl ParticleStepper {
                 Acceleration::Zero
             }
             (Flight::Ballistic, Forcing::Uniform { ax, ay }) => Acceleration::Uniform(ax, ay),
-            (Flight::Ballistic, Forcing::PerParticle { ax, ay }) => Acceleration::PerParticle(ax, ay),
+            (Flight::Ballistic, Forcing::PerParticle { ax, ay }) => {
+                Acceleration::PerParticle(ax, ay)
+            }
         };
         let substeps = self.substeps(particles, acceleration, dt);
         let h = dt / substeps as f64;
@@ -172,6 +194,9 @@ impl ParticleStepper {
             self.flags.resize(n, 0);
             if self.settings.scheme == CollisionScheme::EventDriven {
                 self.counts.resize(n, 0);
+            }
+            if self.settings.collision_passes > 1 {
+                self.last_tau.resize(n, 0.0);
             }
         }
     }
@@ -205,8 +230,12 @@ impl ParticleStepper {
         self.cells.build(particles);
         self.flags.iter_mut().for_each(|f| *f = 0);
         let overlap = match self.settings.scheme {
-            CollisionScheme::Simplified => self.simplified(particles, acceleration, h, start, stats),
-            CollisionScheme::EventDriven => self.event_driven(particles, acceleration, h, start, stats),
+            CollisionScheme::Simplified => {
+                self.simplified(particles, acceleration, h, start, stats)
+            }
+            CollisionScheme::EventDriven => {
+                self.event_driven(particles, acceleration, h, start, stats)
+            }
         };
         stats.max_overlap = stats.max_overlap.max(overlap);
         self.finish_substep(particles, acceleration, h);
@@ -245,7 +274,10 @@ impl ParticleStepper {
         tau: f64,
         time: f64,
     ) -> bool {
-        let (aa, ab) = (acceleration.of(a, self.flags[a]), acceleration.of(b, self.flags[b]));
+        let (aa, ab) = (
+            acceleration.of(a, self.flags[a]),
+            acceleration.of(b, self.flags[b]),
+        );
         let position = |k: usize, acc: (f64, f64)| {
             (
                 p.x[k] + (p.vx[k] + 0.5 * acc.0 * tau) * tau,
@@ -273,6 +305,9 @@ impl ParticleStepper {
     }
 
     /// Resolves particle `a` against wall `wall` (0..4) at `tau`; false if not moving in.
+    /// A particle that the wall-normal acceleration would bring back within
+    /// `return_window` [s] rests on the wall instead of bouncing.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn resolve_wall(
         &mut self,
         p: &mut Particles,
@@ -281,6 +316,7 @@ impl ParticleStepper {
         wall: u32,
         tau: f64,
         time: f64,
+        return_window: f64,
     ) -> bool {
         let acc = acceleration.of(a, self.flags[a]);
         let (velocity, accel) = if wall < 2 {
@@ -293,11 +329,16 @@ impl ParticleStepper {
         if velocity * inward < 0.0 || (velocity == 0.0 && accel * inward <= 0.0) {
             return false;
         }
-        let e = self.restitution(self.properties.wall_restitution, time, p.last_collision[a], f64::MIN);
+        let e = self.restitution(
+            self.properties.wall_restitution,
+            time,
+            p.last_collision[a],
+            f64::MIN,
+        );
         let out = rule::wall_bounce(velocity, e);
         let push_in = accel * inward;
         p.last_collision[a] = time;
-        if push_in > 0.0 && 2.0 * out.abs() <= push_in * self.settings.contact_time {
+        if push_in > 0.0 && 2.0 * out.abs() <= push_in * return_window {
             self.rest_on_wall(p, acceleration, a, wall, tau);
         } else if wall < 2 {
             shift(p, a, (out - velocity, 0.0), tau);
@@ -308,15 +349,36 @@ impl ParticleStepper {
     }
 
     /// The wall carries the particle for the rest of the sub-step: its wall-normal
-    /// velocity and acceleration vanish from `tau` on.
-    fn rest_on_wall(&mut self, p: &mut Particles, acceleration: Acceleration<'_>, a: usize, wall: u32, tau: f64) {
+    /// velocity and acceleration vanish from `tau` on, and a centre found inside the wall
+    /// is put back at contact (the only position correction of the model).
+    fn rest_on_wall(
+        &mut self,
+        p: &mut Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        wall: u32,
+        tau: f64,
+    ) {
         let acc = acceleration.of(a, self.flags[a]);
+        let r = self.properties.radius();
+        let (low, high) = if wall < 2 {
+            (r, self.container.width - r)
+        } else {
+            (r, self.container.height - r)
+        };
+        let keep_out = |s: f64| {
+            if wall % 2 == 0 {
+                s.max(low)
+            } else {
+                s.min(high)
+            }
+        };
         if wall < 2 {
-            p.x[a] += (p.vx[a] + 0.5 * acc.0 * tau) * tau;
+            p.x[a] = keep_out(p.x[a] + (p.vx[a] + 0.5 * acc.0 * tau) * tau);
             p.vx[a] = 0.0;
             self.flags[a] |= RESTS_X;
         } else {
-            p.y[a] += (p.vy[a] + 0.5 * acc.1 * tau) * tau;
+            p.y[a] = keep_out(p.y[a] + (p.vy[a] + 0.5 * acc.1 * tau) * tau);
             p.vy[a] = 0.0;
             self.flags[a] |= RESTS_Y;
         }

@@ -137,9 +137,93 @@ impl CellList {
         count
     }
 
+    /// Whether [`Self::forward_neighbourhood`] visits every pair of adjacent cells
+    /// exactly once (it needs at least 3 rows when periodic).
+    pub fn half_stencil_exact(&self) -> bool {
+        !self.periodic || self.rows >= 3
+    }
+
+    /// The "forward" half of the 3 x 3 block around cell `c`: east, and the three cells
+    /// of the row above (periodic rows wrap). With the cell itself, each pair of
+    /// adjacent cells is visited once when [`Self::half_stencil_exact`].
+    #[inline]
+    pub fn forward_neighbourhood(&self, c: usize, out: &mut [usize; 4]) -> usize {
+        let (column, row) = (c % self.columns, c / self.columns);
+        let mut count = 0;
+        if column + 1 < self.columns {
+            out[count] = c + 1;
+            count += 1;
+        }
+        let above = if row + 1 < self.rows {
+            row + 1
+        } else if self.periodic {
+            0
+        } else {
+            return count;
+        };
+        let first = column.saturating_sub(1);
+        let last = (column + 1).min(self.columns - 1);
+        for col in first..=last {
+            out[count] = above * self.columns + col;
+            count += 1;
+        }
+        count
+    }
+
     /// Heap bytes held by the cell list per particle.
     pub fn bytes_per_particle(&self, count: usize) -> f64 {
         (4 * (self.start.capacity() + self.members.capacity() + self.cell_of.capacity())) as f64
             / count.max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Axial, Random};
+
+    #[test]
+    fn neighbourhoods_find_every_pair_within_range_periodic_and_closed() {
+        // Brute force over all pairs: each pair closer than the cell range must be in
+        // the 3 x 3 neighbourhood of one another's cell (minimum image along y).
+        for axial in [Axial::Periodic, Axial::Closed] {
+            let container = Container {
+                width: 0.06,
+                height: 0.03,
+                axial,
+            };
+            let mut random = Random::new(3);
+            let mut p = Particles::default();
+            for _ in 0..400 {
+                p.push(
+                    random.uniform(0.0, 0.06),
+                    random.uniform(0.0, 0.03),
+                    0.0,
+                    0.0,
+                );
+            }
+            let mut cells = CellList::new(&container, 0.00375, p.len());
+            cells.build(&p);
+            let mut found = 0;
+            let mut expected = 0;
+            let mut neighbours = [0; 9];
+            for a in 0..p.len() {
+                let count = cells.neighbourhood(cells.cell_of(a), &mut neighbours);
+                for b in 0..p.len() {
+                    if a == b {
+                        continue;
+                    }
+                    let dy = container.nearest_image(p.y[a] - p.y[b]);
+                    let close = (p.x[a] - p.x[b]).hypot(dy) < cells.range();
+                    let listed = neighbours[..count]
+                        .iter()
+                        .any(|&c| cells.members(c).contains(&(b as u32)));
+                    expected += close as usize;
+                    found += (close && listed) as usize;
+                }
+            }
+            assert!(expected > 100);
+            assert_eq!(found, expected, "{axial:?}");
+        }
     }
 }

@@ -1,0 +1,117 @@
+//! Conservation laws of the collision process: free fall in the periodic pipe (test 3)
+//! and elastic gas without gravity (test 2).
+
+use plugflow::collisions::{CollisionScheme, CollisionSettings, Flight, Forcing, ParticleStepper};
+use plugflow::particles::{
+    initial_particles, kinetic_energy, lattice_particles, mean_velocity, momentum, Axial,
+    Container, InitialLayout, ParticleProperties,
+};
+
+const SCHEMES: [CollisionScheme; 2] = [CollisionScheme::Simplified, CollisionScheme::EventDriven];
+
+fn paper_pipe() -> Container {
+    Container {
+        width: 0.06,
+        height: 0.9,
+        axial: Axial::Periodic,
+    }
+}
+
+#[test]
+fn free_fall_mean_axial_velocity_follows_minus_g_t() {
+    // Gravity only, e = 0.9, periodic pipe: pair collisions conserve momentum and the
+    // side walls only reverse v_x, so <v_y>(t) = <v_y>(0) - g t exactly (to round-off,
+    // asserted at 1e-9 of g t). Peer-benchmark start: 2700 particles, lattice, +-0.5 m/s.
+    let properties = ParticleProperties::paper();
+    for scheme in SCHEMES {
+        for flight in [Flight::KickDrift, Flight::Ballistic] {
+            let mut p = lattice_particles(2700, &properties, &paper_pipe(), 18, 0.5, 11).unwrap();
+            let settings = CollisionSettings {
+                scheme,
+                flight,
+                ..CollisionSettings::default()
+            };
+            let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
+            let (_, vy0) = mean_velocity(&p);
+            let (dt, steps) = (1e-5, 3000);
+            let mut collisions = 0;
+            for s in 0..steps {
+                collisions += stepper
+                    .step(
+                        &mut p,
+                        Forcing::Uniform { ax: 0.0, ay: -9.81 },
+                        dt,
+                        s as f64 * dt,
+                    )
+                    .collisions();
+            }
+            let t = steps as f64 * dt;
+            let (_, vy) = mean_velocity(&p);
+            let error = (vy - (vy0 - 9.81 * t)).abs();
+            eprintln!("{scheme:?} {flight:?}: {collisions} collisions, |<v_y> - (v0 - g t)| = {error:.2e}");
+            assert!(collisions > 10_000, "the load must collide: {collisions}");
+            assert!(
+                error < 1e-9 * 9.81 * t,
+                "{scheme:?} {flight:?}: error {error}"
+            );
+        }
+    }
+}
+
+#[test]
+fn elastic_gas_conserves_energy_and_axial_momentum() {
+    // e = e_w = 1, no gravity, 2000 particles at random (area fraction 0.26), speed
+    // 1 m/s plus a common axial drift of 0.3 m/s: kinetic energy and axial momentum are
+    // constant to 1e-9 relative over 1e4 steps (walls reverse v_x, so x-momentum is not
+    // conserved). The event-driven scheme keeps overlaps at round-off; the simplified
+    // one can miss a second contact within a step (at most ~2 v dt / d_p deep).
+    let properties = ParticleProperties {
+        restitution: 1.0,
+        wall_restitution: 1.0,
+        ..ParticleProperties::paper()
+    };
+    for scheme in SCHEMES {
+        let mut p = initial_particles(
+            2000,
+            &properties,
+            &paper_pipe(),
+            InitialLayout::Random,
+            1.0,
+            5,
+        )
+        .unwrap();
+        p.vy.iter_mut().for_each(|v| *v += 0.3);
+        let settings = CollisionSettings {
+            scheme,
+            ..CollisionSettings::default()
+        };
+        let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
+        let (e0, (_, py0)) = (kinetic_energy(&p, &properties), momentum(&p, &properties));
+        let (mut max_overlap, mut collisions) = (0.0f64, 0);
+        let dt = 1e-5;
+        for s in 0..10_000 {
+            let stats = stepper.step(
+                &mut p,
+                Forcing::Uniform { ax: 0.0, ay: 0.0 },
+                dt,
+                s as f64 * dt,
+            );
+            max_overlap = max_overlap.max(stats.max_overlap);
+            collisions += stats.pair_collisions;
+        }
+        let energy_error = (kinetic_energy(&p, &properties) / e0 - 1.0).abs();
+        let momentum_error = (momentum(&p, &properties).1 - py0).abs() / py0.abs();
+        eprintln!(
+            "{scheme:?}: {collisions} pair collisions, dE/E = {energy_error:.2e}, dP/P = {momentum_error:.2e}, max overlap {max_overlap:.2e} d"
+        );
+        // Enskog: omega = 2 n d g2 sqrt(pi T) = 450 /s (n = 3.7e4 /m^2, g2 = 1.62, T = 0.5),
+        // so N omega t / 2 = 45 000 pair collisions in 0.1 s; the load must reach most.
+        assert!(collisions > 30_000, "{collisions}");
+        assert!(energy_error < 1e-9 && momentum_error < 1e-9, "{scheme:?}");
+        let bound = match scheme {
+            CollisionScheme::EventDriven => 1e-9,
+            CollisionScheme::Simplified => 2.0 * 2.0 * dt / properties.diameter,
+        };
+        assert!(max_overlap < bound, "{scheme:?}: overlap {max_overlap} d");
+    }
+}
