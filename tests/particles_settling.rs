@@ -22,7 +22,7 @@ fn settle(scheme: CollisionScheme, count: usize, dt: f64, duration: f64) -> Sett
     let properties = ParticleProperties::paper();
     let container = Container {
         width: 0.06,
-        height: 0.3,
+        height: 0.25,
         axial: Axial::Closed,
     };
     let mut p = initial_particles(
