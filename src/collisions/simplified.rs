@@ -228,18 +228,23 @@ impl ParticleStepper {
         overlapping.clear();
         let mut min_distance_squared = f64::INFINITY;
         let mut min_wall_gap = f64::INFINITY;
-        let mut forward = [0usize; 4];
+        let mut sorted = std::mem::take(&mut self.sorted);
+        for (state, &k) in sorted.iter_mut().zip(self.cells.sorted_slots()) {
+            let k = k as usize;
+            *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+        }
+        let slots = self.cells.sorted_slots();
         let exact = self.cells.half_stencil_exact();
-        let mut neighbours = [0usize; 9];
+        let (mut forward, mut neighbours) = ([0usize; 4], [0usize; 9]);
         for cell in 0..self.cells.cell_count() {
             let count = if exact {
                 self.cells.forward_neighbourhood(cell, &mut forward)
             } else {
                 self.cells.neighbourhood(cell, &mut neighbours)
             };
-            let members = self.cells.members(cell);
-            for (i, &a) in members.iter().enumerate() {
-                let a = a as usize;
+            let span = self.cells.span(cell);
+            for i in span.clone() {
+                let a = slots[i] as usize;
                 self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
                     min_wall_gap = min_wall_gap.min(gap);
                     if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
@@ -256,29 +261,29 @@ impl ParticleStepper {
                         });
                     }
                 });
-                let state_a = (p.x[a], p.y[a], p.vx[a], p.vy[a]);
-                let mut visit = |others: &[u32]| {
-                    for &b in others {
-                        let b = b as usize;
-                        if !exact && b <= a {
+                let state_a = sorted[i];
+                let mut visit = |others: std::ops::Range<usize>| {
+                    for j in others {
+                        if !exact && slots[j] as usize <= a {
                             continue;
                         }
                         let found = (&mut candidates, &mut overlapping, &mut min_distance_squared);
-                        self.test_pair(p, a, state_a, b, h, found);
+                        self.test_pair(&state_a, &sorted[j], (a as u32, slots[j]), h, found);
                     }
                 };
                 if exact {
-                    visit(&members[i + 1..]);
+                    visit(i + 1..span.end);
                     for &cell_b in &forward[..count] {
-                        visit(self.cells.members(cell_b));
+                        visit(self.cells.span(cell_b));
                     }
                 } else {
                     for &cell_b in &neighbours[..count] {
-                        visit(self.cells.members(cell_b));
+                        visit(self.cells.span(cell_b));
                     }
                 }
             }
         }
+        self.sorted = sorted;
         self.candidates = candidates;
         self.overlapping = overlapping;
         overlap_fraction(min_distance_squared, min_wall_gap, d)
@@ -291,25 +296,24 @@ impl ParticleStepper {
     #[inline(always)]
     fn test_pair(
         &self,
-        p: &Particles,
-        a: usize,
-        state_a: (f64, f64, f64, f64),
-        b: usize,
+        state_a: &[f64; 4],
+        state_b: &[f64; 4],
+        (a, b): (u32, u32),
         h: f64,
         found: (&mut Vec<Candidate>, &mut Vec<(u32, u32)>, &mut f64),
     ) {
         let (candidates, overlapping, min_distance_squared) = found;
         let d = self.properties.diameter;
         let r = (
-            state_a.0 - p.x[b],
-            self.container.nearest_image(state_a.1 - p.y[b]),
+            state_a[0] - state_b[0],
+            self.container.nearest_image(state_a[1] - state_b[1]),
         );
         let r2 = r.0 * r.0 + r.1 * r.1;
         if r2 < d * d {
             *min_distance_squared = min_distance_squared.min(r2);
-            overlapping.push((a as u32, b as u32));
+            overlapping.push((a, b));
         }
-        let w = (state_a.2 - p.vx[b], state_a.3 - p.vy[b]);
+        let w = (state_a[2] - state_b[2], state_a[3] - state_b[3]);
         if !rule::pair_touches_within(r, w, d, h) {
             return;
         }
@@ -319,11 +323,7 @@ impl ParticleStepper {
             } else {
                 past_contact_time(r, w, d)
             };
-            candidates.push(Candidate {
-                time,
-                a: a as u32,
-                b: b as u32,
-            });
+            candidates.push(Candidate { time, a, b });
         }
     }
 }

@@ -91,6 +91,8 @@ pub struct ParticleStepper {
     pub(super) overlapping: Vec<(u32, u32)>,
     pub(super) skipped: Vec<(u32, u32)>,
     pub(super) last_tau: Vec<f64>,
+    /// Simplified scheme: x, y, v_x, v_y gathered in cell order for the pair search.
+    pub(super) sorted: Vec<[f64; 4]>,
     pub(super) queue: BinaryHeap<Queued>,
     pub(super) counts: Vec<u32>,
 }
@@ -117,6 +119,7 @@ impl ParticleStepper {
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
+            sorted: vec![[0.0; 4]; if event_driven { 0 } else { count }],
             last_tau: vec![
                 0.0;
                 if settings.collision_passes > 1 {
@@ -143,6 +146,7 @@ impl ParticleStepper {
                 + self.candidates.capacity() * std::mem::size_of::<Candidate>()
                 + (self.overlapping.capacity() + self.skipped.capacity()) * 8
                 + self.last_tau.capacity() * 8
+                + self.sorted.capacity() * 32
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
                 + 4 * self.counts.capacity()) as f64
                 / n
@@ -197,6 +201,9 @@ impl ParticleStepper {
             }
             if self.settings.collision_passes > 1 {
                 self.last_tau.resize(n, 0.0);
+            }
+            if self.settings.scheme == CollisionScheme::Simplified {
+                self.sorted.resize(n, [0.0; 4]);
             }
         }
     }
@@ -325,7 +332,7 @@ impl ParticleStepper {
             (p.vy[a] + acc.1 * tau, acc.1)
         };
         // Outward wall normal sign: +1 for the walls at 0, -1 for those at W and H.
-        let inward = if wall % 2 == 0 { -1.0 } else { 1.0 };
+        let inward = if wall.is_multiple_of(2) { -1.0 } else { 1.0 };
         if velocity * inward < 0.0 || (velocity == 0.0 && accel * inward <= 0.0) {
             return false;
         }
@@ -367,7 +374,7 @@ impl ParticleStepper {
             (r, self.container.height - r)
         };
         let keep_out = |s: f64| {
-            if wall % 2 == 0 {
+            if wall.is_multiple_of(2) {
                 s.max(low)
             } else {
                 s.min(high)

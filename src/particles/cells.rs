@@ -93,6 +93,16 @@ impl CellList {
     pub fn cell_of(&self, k: usize) -> usize {
         self.cell_of[k] as usize
     }
+    /// Positions in [`Self::sorted_slots`] of the particles of cell `c`.
+    #[inline]
+    pub fn span(&self, c: usize) -> std::ops::Range<usize> {
+        self.start[c] as usize..self.start[c + 1] as usize
+    }
+    /// All particle slots, sorted by cell.
+    #[inline]
+    pub fn sorted_slots(&self) -> &[u32] {
+        &self.members
+    }
     /// Particle slots in cell `c`.
     #[inline]
     pub fn members(&self, c: usize) -> &[u32] {
