@@ -133,7 +133,11 @@ pub fn wall_contact_time(
         let u = (-slope - discriminant.sqrt()) / (2.0 * a); // larger root (a < 0)
         return (u <= horizon).then_some(u);
     }
-    // Outside: the first positive root is where the gap closes.
+    // Outside: the first positive root is where the gap closes. Cheap rejection first:
+    // |s(u) - gap| <= (|slope| + |a| h) h for u <= h.
+    if gap > (slope.abs() + a.abs() * horizon) * horizon {
+        return None;
+    }
     let u = if a == 0.0 {
         if slope >= 0.0 {
             return None;
