@@ -89,6 +89,8 @@ fn particle_setup(case: &Case) -> ParticleSetup {
             },
             contact_time: c.contact_time,
             max_events_per_particle: c.max_events_per_particle,
+            separate_overlaps: c.separate_overlaps,
+            collision_passes: c.collision_passes,
         },
         count: p.count,
         layout: match p.initial {

@@ -219,6 +219,12 @@ pub struct Collisions {
     pub flight: FlightKind,
     /// Most collision events per particle in one step (event-driven scheme).
     pub max_events_per_particle: u32,
+    /// Simplified scheme: push pairs found overlapping at the start of a step apart
+    /// along their line of centres (positions only; PHYSICS-NOTES §3d).
+    pub separate_overlaps: bool,
+    /// Simplified scheme: passes over the contacts of a step; 1 is Ouyang & Li's rule
+    /// (each particle collides at most once per step).
+    pub collision_passes: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -341,6 +347,8 @@ impl Default for Collisions {
             contact_time: 1e-6,
             flight: FlightKind::KickDrift,
             max_events_per_particle: 100,
+            separate_overlaps: true,
+            collision_passes: 1,
         }
     }
 }

@@ -292,6 +292,14 @@ fn check_analysis(case: &Case) -> Result<(), CaseError> {
 
 fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
     non_negative("collisions", "contact_time", case.collisions.contact_time)?;
+    if case.collisions.collision_passes == 0 {
+        return Err(invalid(
+            "collisions",
+            "collision_passes",
+            0,
+            "must be at least 1",
+        ));
+    }
     if case.collisions.max_events_per_particle == 0 {
         return Err(invalid(
             "collisions",

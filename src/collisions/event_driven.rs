@@ -78,7 +78,8 @@ impl ParticleStepper {
             now = now.max(event.time);
             self.counts[a] += 1;
             if b >= WALL {
-                if self.resolve_wall(p, acceleration, a, b - WALL, now, start + now) {
+                let window = self.settings.contact_time;
+                if self.resolve_wall(p, acceleration, a, b - WALL, now, start + now, window) {
                     stats.wall_collisions += 1;
                 }
             } else {

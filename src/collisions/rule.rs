@@ -30,6 +30,25 @@ pub fn collide_pair(
     ))
 }
 
+/// Whether two spheres in linear relative motion touch while approaching within
+/// `horizon` (same test as [`pair_contact_time`], written to avoid branches in the
+/// pair loop: almost every pair answers `false`).
+#[inline]
+pub(crate) fn pair_touches_within(
+    r: (f64, f64),
+    w: (f64, f64),
+    diameter: f64,
+    horizon: f64,
+) -> bool {
+    let b = r.0 * w.0 + r.1 * w.1;
+    let c = r.0 * r.0 + r.1 * r.1 - diameter * diameter;
+    let w2 = w.0 * w.0 + w.1 * w.1;
+    let closes_by_horizon = c + horizon * (2.0 * b + w2 * horizon) <= 0.0;
+    let turns_before_horizon = b + w2 * horizon >= 0.0;
+    let meets = b * b - w2 * c >= 0.0;
+    (b < 0.0) & ((c <= 0.0) | closes_by_horizon | (turns_before_horizon & meets))
+}
+
 /// Wall-normal velocity after a bounce: `v_n' = -e_w v_n`.
 ///
 /// ```
@@ -114,7 +133,11 @@ pub fn wall_contact_time(
         let u = (-slope - discriminant.sqrt()) / (2.0 * a); // larger root (a < 0)
         return (u <= horizon).then_some(u);
     }
-    // Outside: the first positive root is where the gap closes.
+    // Outside: the first positive root is where the gap closes. Cheap rejection first:
+    // |s(u) - gap| <= (|slope| + |a| h) h for u <= h.
+    if gap > (slope.abs() + a.abs() * horizon) * horizon {
+        return None;
+    }
     let u = if a == 0.0 {
         if slope >= 0.0 {
             return None;

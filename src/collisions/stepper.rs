@@ -37,6 +37,8 @@ pub struct StepStats {
     pub substeps: u32,
     /// Sub-steps in which the event-driven scheme reached its event bound.
     pub event_limit_hits: u32,
+    /// Overlapping pairs pushed apart (simplified scheme, `separate_overlaps`).
+    pub separated_pairs: u64,
 }
 
 impl StepStats {
@@ -86,6 +88,11 @@ pub struct ParticleStepper {
     pub(super) cells: CellList,
     pub(super) flags: Vec<u8>,
     pub(super) candidates: Vec<Candidate>,
+    pub(super) overlapping: Vec<(u32, u32)>,
+    pub(super) skipped: Vec<(u32, u32)>,
+    pub(super) last_tau: Vec<f64>,
+    /// Simplified scheme: x, y, v_x, v_y gathered in cell order for the pair search.
+    pub(super) sorted: Vec<[f64; 4]>,
     pub(super) queue: BinaryHeap<Queued>,
     pub(super) counts: Vec<u32>,
 }
@@ -110,6 +117,17 @@ impl ParticleStepper {
             cells,
             flags: vec![0; count],
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
+            overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
+            skipped: Vec::new(),
+            sorted: vec![[0.0; 4]; if event_driven { 0 } else { count }],
+            last_tau: vec![
+                0.0;
+                if settings.collision_passes > 1 {
+                    count
+                } else {
+                    0
+                }
+            ],
             queue: BinaryHeap::with_capacity(if event_driven { 2 * count } else { 0 }),
             counts: vec![0; if event_driven { count } else { 0 }],
         }
@@ -126,6 +144,9 @@ impl ParticleStepper {
         self.cells.bytes_per_particle(count)
             + (self.flags.capacity()
                 + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+                + (self.overlapping.capacity() + self.skipped.capacity()) * 8
+                + self.last_tau.capacity() * 8
+                + self.sorted.capacity() * 32
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
                 + 4 * self.counts.capacity()) as f64
                 / n
@@ -177,6 +198,12 @@ impl ParticleStepper {
             self.flags.resize(n, 0);
             if self.settings.scheme == CollisionScheme::EventDriven {
                 self.counts.resize(n, 0);
+            }
+            if self.settings.collision_passes > 1 {
+                self.last_tau.resize(n, 0.0);
+            }
+            if self.settings.scheme == CollisionScheme::Simplified {
+                self.sorted.resize(n, [0.0; 4]);
             }
         }
     }
@@ -285,6 +312,9 @@ impl ParticleStepper {
     }
 
     /// Resolves particle `a` against wall `wall` (0..4) at `tau`; false if not moving in.
+    /// A particle that the wall-normal acceleration would bring back within
+    /// `return_window` [s] rests on the wall instead of bouncing.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn resolve_wall(
         &mut self,
         p: &mut Particles,
@@ -293,6 +323,7 @@ impl ParticleStepper {
         wall: u32,
         tau: f64,
         time: f64,
+        return_window: f64,
     ) -> bool {
         let acc = acceleration.of(a, self.flags[a]);
         let (velocity, accel) = if wall < 2 {
@@ -301,7 +332,7 @@ impl ParticleStepper {
             (p.vy[a] + acc.1 * tau, acc.1)
         };
         // Outward wall normal sign: +1 for the walls at 0, -1 for those at W and H.
-        let inward = if wall % 2 == 0 { -1.0 } else { 1.0 };
+        let inward = if wall.is_multiple_of(2) { -1.0 } else { 1.0 };
         if velocity * inward < 0.0 || (velocity == 0.0 && accel * inward <= 0.0) {
             return false;
         }
@@ -314,7 +345,7 @@ impl ParticleStepper {
         let out = rule::wall_bounce(velocity, e);
         let push_in = accel * inward;
         p.last_collision[a] = time;
-        if push_in > 0.0 && 2.0 * out.abs() <= push_in * self.settings.contact_time {
+        if push_in > 0.0 && 2.0 * out.abs() <= push_in * return_window {
             self.rest_on_wall(p, acceleration, a, wall, tau);
         } else if wall < 2 {
             shift(p, a, (out - velocity, 0.0), tau);
@@ -325,7 +356,8 @@ impl ParticleStepper {
     }
 
     /// The wall carries the particle for the rest of the sub-step: its wall-normal
-    /// velocity and acceleration vanish from `tau` on.
+    /// velocity and acceleration vanish from `tau` on, and a centre found inside the wall
+    /// is put back at contact (the only position correction of the model).
     fn rest_on_wall(
         &mut self,
         p: &mut Particles,
@@ -335,12 +367,25 @@ impl ParticleStepper {
         tau: f64,
     ) {
         let acc = acceleration.of(a, self.flags[a]);
+        let r = self.properties.radius();
+        let (low, high) = if wall < 2 {
+            (r, self.container.width - r)
+        } else {
+            (r, self.container.height - r)
+        };
+        let keep_out = |s: f64| {
+            if wall.is_multiple_of(2) {
+                s.max(low)
+            } else {
+                s.min(high)
+            }
+        };
         if wall < 2 {
-            p.x[a] += (p.vx[a] + 0.5 * acc.0 * tau) * tau;
+            p.x[a] = keep_out(p.x[a] + (p.vx[a] + 0.5 * acc.0 * tau) * tau);
             p.vx[a] = 0.0;
             self.flags[a] |= RESTS_X;
         } else {
-            p.y[a] += (p.vy[a] + 0.5 * acc.1 * tau) * tau;
+            p.y[a] = keep_out(p.y[a] + (p.vy[a] + 0.5 * acc.1 * tau) * tau);
             p.vy[a] = 0.0;
             self.flags[a] |= RESTS_Y;
         }
