@@ -32,6 +32,21 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&temporary, path)
 }
 
+/// `particles.csv`: one particle a line (`id, x, y, vx, vy`, SI units), full precision.
+pub fn particles_csv(id: &[u32], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64]) -> Vec<u8> {
+    let mut text = String::with_capacity(100 * x.len() + 20);
+    text.push_str("id,x,y,vx,vy\n");
+    for k in 0..x.len() {
+        use std::fmt::Write as _;
+        let _ = writeln!(
+            text,
+            "{},{:e},{:e},{:e},{:e}",
+            id[k], x[k], y[k], vx[k], vy[k]
+        );
+    }
+    text.into_bytes()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -51,19 +66,4 @@ mod tests {
         assert_eq!(names.len(), 1, "{names:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
-}
-
-/// `particles.csv`: one particle a line (`id, x, y, vx, vy`, SI units), full precision.
-pub fn particles_csv(id: &[u32], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64]) -> Vec<u8> {
-    let mut text = String::with_capacity(100 * x.len() + 20);
-    text.push_str("id,x,y,vx,vy\n");
-    for k in 0..x.len() {
-        use std::fmt::Write as _;
-        let _ = writeln!(
-            text,
-            "{},{:e},{:e},{:e},{:e}",
-            id[k], x[k], y[k], vx[k], vy[k]
-        );
-    }
-    text.into_bytes()
 }

@@ -95,7 +95,7 @@ impl Recorder {
                 });
             }
         }
-        if self.vtk_stride > 0 && self.outputs % self.vtk_stride == 0 {
+        if self.vtk_stride > 0 && self.outputs.is_multiple_of(self.vtk_stride) {
             self.write_vtk(simulation)?;
         }
         self.outputs += 1;
