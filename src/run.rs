@@ -165,7 +165,8 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     series.write(&last).map_err(io_error(&series_path))?;
     while simulation.steps() < total_steps {
         simulation.step()?;
-        if simulation.steps().is_multiple_of(steps_per_output) || simulation.steps() == total_steps {
+        if simulation.steps().is_multiple_of(steps_per_output) || simulation.steps() == total_steps
+        {
             last = observe(&mut simulation, analysis.as_mut(), &mut recorder)?;
             series.write(&last).map_err(io_error(&series_path))?;
             tally.add(&last);
