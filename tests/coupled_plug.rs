@@ -1,0 +1,99 @@
+//! The paper's case end to end (SPEC §4-5; issue "two-way coupling", items 2 and 4).
+//!
+//! `plug_forms_and_fills_the_cross_section` is the short run of the default suite:
+//! from the packed bed at rest, the gas at U_g = 2.9 m/s lifts the bed as one plug
+//! that fills the pipe's width and moves up. The long validations (statistically
+//! steady plug flow against the 1-D model and the paper) are `#[ignore]`d: run them
+//! with `cargo test --release --test coupled_plug -- --ignored` (several minutes).
+
+use plugflow::analysis::conveying::ConveyingAnalysis;
+use plugflow::analysis::plugs::PlugSettings;
+use plugflow::case::{build, Case};
+use plugflow::simulation::Simulation;
+
+fn paper_case(overrides: &[&str]) -> Case {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Case::from_toml_with_overrides("", &o).unwrap()
+}
+
+#[test]
+fn plug_forms_and_fills_the_cross_section() {
+    let case = paper_case(&[]);
+    let mut sim = Simulation::new(&build::setup(&case)).unwrap();
+    let d = case.particles.diameter;
+    let mut analysis = ConveyingAnalysis::new(
+        case.pipe.width,
+        case.pipe.height,
+        d,
+        PlugSettings::for_particle_diameter(d),
+    )
+    .unwrap();
+    let steps_per_output = 1000;
+    let mut last = None;
+    for _ in 0..15 {
+        for _ in 0..steps_per_output {
+            sim.step().unwrap();
+        }
+        let p = sim.particles().unwrap();
+        let g = sim.gas_state().unwrap().driving_gradient;
+        let eps = sim.cell_voidage().unwrap();
+        last = Some(
+            analysis
+                .record(sim.time(), &p.y, &p.vy, Some((sim.grid(), eps, g)))
+                .unwrap(),
+        );
+    }
+    let snapshot = last.unwrap();
+    println!("t = {:.3} s: {:?}", snapshot.time, snapshot.plugs);
+    // One plug, 0.15-0.45 m long (SPEC §5: 20-35 cm), that fills the cross-section:
+    // its bins hold more than 70 % solids by area (random dense disks: ~0.82).
+    assert!(!snapshot.plugs.is_empty(), "no plug at t = {}", snapshot.time);
+    let plug = snapshot.plugs.iter().max_by(|a, b| a.length.total_cmp(&b.length)).unwrap();
+    assert!(plug.length > 0.15 && plug.length < 0.45, "plug length {}", plug.length);
+    assert!(plug.solids_fraction > 0.7, "plug solids fraction {}", plug.solids_fraction);
+    // It is being conveyed upward: its particles move up at more than 1 m/s.
+    assert!(plug.mean_velocity > 1.0, "plug particles' velocity {}", plug.mean_velocity);
+    let stats = analysis
+        .statistics(plugflow::analysis::tracking::WindowStart::Given(0.05))
+        .unwrap();
+    println!("{stats:?}");
+    assert!(stats.plug_velocity > 1.0, "tracked plug velocity {}", stats.plug_velocity);
+    // Overlaps stay small: the hard spheres do not interpenetrate.
+    let row = sim.sample();
+    assert!(row.max_overlap < 0.05, "largest overlap {} d_p", row.max_overlap);
+}
+
+/// Runs the paper's case for `duration` seconds and returns its summary.
+fn run_summary(overrides: &[&str], name: &str) -> plugflow::run::Summary {
+    let case = paper_case(overrides);
+    let dir = std::env::temp_dir().join(format!("plugflow-long-{}-{name}", std::process::id()));
+    let options = plugflow::run::RunOptions {
+        dir: dir.clone(),
+        overwrite: true,
+        progress: false,
+    };
+    let summary = plugflow::run::run(&case, &options).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    summary
+}
+
+/// Statistically steady plug flow, N = 2700, U_g = 2.9 m/s (SPEC §5; PHYSICS-NOTES §2.2):
+/// - fewer than 10 % of the particles between plugs;
+/// - U_p within 15 % of the frictionless 1-D model with the run's own plug voidage and
+///   mean solids fraction, and within 20 % of the paper's 2.8 m/s;
+/// - the mean G balances the weight of particles and gas within 10 %
+///   (N m g / (W H d_p) = 2080.3 Pa/m, gas 11.8 Pa/m times the mean voidage).
+#[test]
+#[ignore = "long validation (minutes): cargo test --release --test coupled_plug -- --ignored"]
+fn steady_plug_flow_matches_the_plug_model_and_the_paper() {
+    let s = run_summary(&["time.duration=4.0", "output.vtk_every=0"], "steady");
+    println!("{}", serde_json::to_string_pretty(&s).unwrap());
+    let up = s.plug_velocity.unwrap();
+    let model = s.plug_velocity_model.unwrap();
+    assert!(s.particles_between_plugs.unwrap() < 0.10);
+    assert!((up - model).abs() / model < 0.15, "U_p {up} vs 1-D model {model}");
+    assert!((up - 2.8).abs() / 2.8 < 0.20, "U_p {up} vs the paper's 2.8");
+    let weight = 2080.3 + 11.8 * s.mean_voidage.unwrap();
+    let g = s.pressure_gradient.unwrap();
+    assert!((g - weight).abs() / weight < 0.10, "G {g} vs weight {weight}");
+}
