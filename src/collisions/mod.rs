@@ -15,10 +15,22 @@
 //!
 //! Inelastic collapse is prevented by the TC model (Luding & McNamara 1998): a
 //! collision within `contact_time` of either partner's previous one is elastic. A
-//! particle that would bounce off a wall and return within `contact_time` rests on it
-//! for the rest of the step instead (its wall-normal velocity and acceleration vanish),
-//! and the event-driven scheme stops after `max_events_per_particle * N` events in a
-//! step (counted in [`StepStats::event_limit_hits`]), so no step can hang.
+//! particle that would bounce off a wall and return within `contact_time` (event-driven)
+//! or before the end of the step (simplified) rests on it for the rest of the step
+//! instead (its wall-normal velocity and acceleration vanish), and the event-driven
+//! scheme stops after `max_events_per_particle * N` events in a step (counted in
+//! [`StepStats::event_limit_hits`]), so no step can hang. The simplified scheme's work
+//! is bounded by construction: `collision_passes` passes, each at most one pair
+//! collision per particle (plus its walls).
+//!
+//! Overlaps: the simplified scheme can miss a second contact within a step; pairs found
+//! overlapping at the start of a step are resolved first (earliest past contact first)
+//! and, with `separate_overlaps`, pushed back to contact along `k` (positions only).
+//! [`StepStats::max_overlap`] reports the largest overlap found, / d_p.
+//!
+//! Known limitation: a hard-sphere bed under gravity carries its weight by impulses
+//! every step, so particles `r` rows deep keep speeds ~ `r g dt`; in a 1000-particle bed
+//! the simplified scheme also keeps overlaps of about 2 % d_p (tests/particles_settling.rs).
 
 mod event_driven;
 mod rule;

@@ -236,13 +236,21 @@ impl ParticleStepper {
         let slots = self.cells.sorted_slots();
         let exact = self.cells.half_stencil_exact();
         let (mut forward, mut neighbours) = ([0usize; 4], [0usize; 9]);
+        let columns = self.cells.columns;
         for cell in 0..self.cells.cell_count() {
+            let span = self.cells.span(cell);
+            if span.is_empty() {
+                continue;
+            }
+            // Cells are row-major: avoid two integer divisions per cell when possible.
+            let row = cell / columns;
+            let column = cell - row * columns;
             let count = if exact {
-                self.cells.forward_neighbourhood(cell, &mut forward)
+                self.cells
+                    .forward_neighbourhood_at(column, row, &mut forward)
             } else {
                 self.cells.neighbourhood(cell, &mut neighbours)
             };
-            let span = self.cells.span(cell);
             for i in span.clone() {
                 let a = slots[i] as usize;
                 self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {

@@ -10,7 +10,10 @@
 use super::event_driven::Queued;
 use super::simplified::Candidate;
 use super::{rule, CollisionScheme, CollisionSettings, Flight};
-use crate::particles::{CellList, Container, ParticleProperties, Particles};
+use crate::particles::{
+    kinetic_energy, mean_velocity, CellList, Container, GranularSample, ParticleProperties,
+    Particles,
+};
 use std::collections::BinaryHeap;
 
 /// Accelerations the caller gives for one step [m/s^2] (gravity, gas forces).
@@ -45,6 +48,25 @@ impl StepStats {
     /// All collisions, pairs plus walls.
     pub fn collisions(&self) -> u64 {
         self.pair_collisions + self.wall_collisions
+    }
+
+    /// The granular time-series row of the step that ended at `time` with `particles`.
+    pub fn sample(
+        &self,
+        time: f64,
+        particles: &Particles,
+        properties: &ParticleProperties,
+    ) -> GranularSample {
+        let (mean_vx, mean_vy) = mean_velocity(particles);
+        GranularSample {
+            time,
+            mean_vx,
+            mean_vy,
+            kinetic_energy: kinetic_energy(particles, properties),
+            pair_collisions: self.pair_collisions,
+            wall_collisions: self.wall_collisions,
+            max_overlap: self.max_overlap,
+        }
     }
 }
 

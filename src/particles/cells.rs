@@ -158,7 +158,18 @@ impl CellList {
     /// adjacent cells is visited once when [`Self::half_stencil_exact`].
     #[inline]
     pub fn forward_neighbourhood(&self, c: usize, out: &mut [usize; 4]) -> usize {
-        let (column, row) = (c % self.columns, c / self.columns);
+        self.forward_neighbourhood_at(c % self.columns, c / self.columns, out)
+    }
+
+    /// [`Self::forward_neighbourhood`] of the cell at `(column, row)`.
+    #[inline]
+    pub fn forward_neighbourhood_at(
+        &self,
+        column: usize,
+        row: usize,
+        out: &mut [usize; 4],
+    ) -> usize {
+        let c = row * self.columns + column;
         let mut count = 0;
         if column + 1 < self.columns {
             out[count] = c + 1;

@@ -1,0 +1,135 @@
+//! Initial layouts (reproducible, non-overlapping, typed errors) and bit-identical
+//! continuation from a copy of the particle state (checkpoints).
+
+use plugflow::collisions::{CollisionSettings, Forcing, ParticleStepper};
+use plugflow::particles::{
+    initial_particles, lattice_particles, Axial, Container, InitialLayout, LayoutError,
+    ParticleProperties, Particles,
+};
+
+fn smallest_distance(p: &Particles, container: &Container) -> f64 {
+    let mut smallest = f64::INFINITY;
+    for a in 0..p.len() {
+        for b in a + 1..p.len() {
+            let dy = container.nearest_image(p.y[a] - p.y[b]);
+            smallest = smallest.min((p.x[a] - p.x[b]).hypot(dy));
+        }
+    }
+    smallest
+}
+
+#[test]
+fn layouts_are_reproducible_and_do_not_overlap() {
+    let properties = ParticleProperties::paper();
+    let container = Container::paper();
+    for layout in [InitialLayout::PackedBottom, InitialLayout::Random] {
+        let a = initial_particles(1500, &properties, &container, layout, 0.3, 9).unwrap();
+        let b = initial_particles(1500, &properties, &container, layout, 0.3, 9).unwrap();
+        let c = initial_particles(1500, &properties, &container, layout, 0.3, 10).unwrap();
+        assert_eq!(a, b, "{layout:?}: same seed, same particles");
+        assert_ne!(a.vx, c.vx, "{layout:?}: another seed, other velocities");
+        assert!(
+            smallest_distance(&a, &container) >= properties.diameter,
+            "{layout:?}"
+        );
+        let r = properties.radius();
+        assert!(a.x.iter().all(|&x| x >= r && x <= container.width - r));
+        // Speeds are exactly initial_speed.
+        assert!((0..a.len()).all(|k| (a.vx[k].hypot(a.vy[k]) - 0.3).abs() < 1e-12));
+    }
+}
+
+#[test]
+fn packed_bottom_rows_hold_19_and_18_in_twenty_diameters() {
+    // W = 20 d_p: touching rows would hold 20; with the tiny gap they hold 19, and the
+    // shifted rows 18; rows are d_p sqrt(3)/2 apart (hexagonal packing).
+    let properties = ParticleProperties::paper();
+    let p = initial_particles(
+        37,
+        &properties,
+        &Container::paper(),
+        InitialLayout::PackedBottom,
+        0.0,
+        1,
+    )
+    .unwrap();
+    let first_row = p.y.iter().filter(|&&y| (y - p.y[0]).abs() < 1e-12).count();
+    assert_eq!(first_row, 19);
+    let row_pitch = p.y[19] - p.y[0];
+    assert!((row_pitch / (properties.diameter * 0.75f64.sqrt()) - 1.0).abs() < 1e-5);
+    assert!((p.y[36] - p.y[19]).abs() < 1e-15, "second row holds 18");
+}
+
+#[test]
+fn too_many_particles_give_typed_errors() {
+    let properties = ParticleProperties::paper();
+    let closed = Container {
+        width: 0.06,
+        height: 0.03,
+        axial: Axial::Closed,
+    };
+    // Ten hexagonal rows of 19/18 fit in 0.03 m: at most 185 particles.
+    match initial_particles(
+        500,
+        &properties,
+        &closed,
+        InitialLayout::PackedBottom,
+        0.0,
+        1,
+    ) {
+        Err(LayoutError::DoesNotFit {
+            requested: 500,
+            capacity,
+        }) => assert!(capacity < 500 && capacity > 150),
+        other => panic!("expected DoesNotFit, got {other:?}"),
+    }
+    assert!(matches!(
+        initial_particles(180, &properties, &closed, InitialLayout::Random, 0.0, 1),
+        Err(LayoutError::RandomPlacementFailed { .. })
+    ));
+    assert!(matches!(
+        lattice_particles(5000, &properties, &Container::paper(), 18, 0.5, 1),
+        Err(LayoutError::DoesNotFit { capacity: 4860, .. })
+    ));
+    let narrow = Container {
+        width: 0.002,
+        ..closed
+    };
+    assert!(matches!(
+        initial_particles(1, &properties, &narrow, InitialLayout::Random, 0.0, 1),
+        Err(LayoutError::PipeTooNarrow { .. })
+    ));
+    assert!(matches!(
+        initial_particles(1, &properties, &closed, InitialLayout::Random, f64::NAN, 1),
+        Err(LayoutError::InvalidParameter {
+            name: "initial_speed",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn continuing_from_a_copy_is_bit_identical() {
+    // Everything a run needs to continue is in `Particles`: a fresh stepper started
+    // from a copy taken after 200 steps reproduces the next 300 steps bit for bit.
+    let properties = ParticleProperties::paper();
+    let container = Container::paper();
+    let mut p = lattice_particles(2700, &properties, &container, 18, 0.5, 4).unwrap();
+    let settings = CollisionSettings::default();
+    let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
+    let gravity = Forcing::Uniform { ax: 0.0, ay: -9.81 };
+    let dt = 1e-5;
+    for s in 0..200 {
+        stepper.step(&mut p, gravity, dt, s as f64 * dt);
+    }
+    let mut copy = p.clone();
+    let mut fresh = ParticleStepper::new(properties, container, settings, copy.len());
+    for s in 200..500 {
+        let t = s as f64 * dt;
+        assert_eq!(
+            stepper.step(&mut p, gravity, dt, t),
+            fresh.step(&mut copy, gravity, dt, t)
+        );
+    }
+    assert_eq!(p, copy);
+}
