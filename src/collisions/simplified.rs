@@ -317,6 +317,9 @@ impl ParticleStepper {
             self.container.nearest_image(state_a[1] - state_b[1]),
         );
         let r2 = r.0 * r.0 + r.1 * r.1;
+        if r2 > self.reach_squared {
+            return; // too far apart to touch within the sub-step
+        }
         if r2 < d * d {
             *min_distance_squared = min_distance_squared.min(r2);
             overlapping.push((a, b));

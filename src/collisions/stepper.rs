@@ -115,6 +115,9 @@ pub struct ParticleStepper {
     pub(super) last_tau: Vec<f64>,
     /// Simplified scheme: x, y, v_x, v_y gathered in cell order for the pair search.
     pub(super) sorted: Vec<[f64; 4]>,
+    /// Square of the largest centre distance at which a pair can touch within the
+    /// sub-step, `(d_p + 2 v_max h)^2` [m^2] (cheap first test of the pair search).
+    pub(super) reach_squared: f64,
     pub(super) queue: BinaryHeap<Queued>,
     pub(super) counts: Vec<u32>,
 }
@@ -142,6 +145,7 @@ impl ParticleStepper {
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
             sorted: vec![[0.0; 4]; if event_driven { 0 } else { count }],
+            reach_squared: f64::INFINITY,
             last_tau: vec![
                 0.0;
                 if settings.collision_passes > 1 {
@@ -203,8 +207,9 @@ impl ParticleStepper {
                 Acceleration::PerParticle(ax, ay)
             }
         };
-        let substeps = self.substeps(particles, acceleration, dt);
+        let (substeps, fastest) = self.substeps(particles, acceleration, dt);
         let h = dt / substeps as f64;
+        self.reach_squared = (self.properties.diameter + 2.0 * fastest * h).powi(2);
         let mut stats = StepStats {
             substeps,
             ..StepStats::default()
@@ -232,7 +237,13 @@ impl ParticleStepper {
 
     /// Sub-steps so that two particles close in by at most half the cell margin, with a
     /// factor 2 for speeds raised by collisions: `4 (|v| + |a| h) h <= margin`.
-    fn substeps(&self, particles: &Particles, acceleration: Acceleration<'_>, dt: f64) -> u32 {
+    /// Also returns the largest `|v_x| + |v_y| + (|a_x| + |a_y|) dt` [m/s].
+    fn substeps(
+        &self,
+        particles: &Particles,
+        acceleration: Acceleration<'_>,
+        dt: f64,
+    ) -> (u32, f64) {
         let mut fastest = 0.0f64;
         for k in 0..particles.len() {
             let (ax, ay) = acceleration.of(k, 0);
@@ -241,11 +252,12 @@ impl ParticleStepper {
         }
         let margin = self.cells.range() - self.properties.diameter;
         let needed = (4.0 * fastest * dt / margin).ceil();
-        if needed.is_finite() {
+        let substeps = if needed.is_finite() {
             needed.clamp(1.0, 1.0e6) as u32
         } else {
             1
-        }
+        };
+        (substeps, fastest)
     }
 
     fn collision_substep(
