@@ -247,3 +247,42 @@ fn bouncing_ball_kick_drift_first_order_in_dt() {
         "h = {height}, v = {speed}"
     );
 }
+
+#[test]
+fn pair_across_the_periodic_boundary_collides() {
+    // Axial periodicity: a particle just below y = H moving up meets one just above
+    // y = 0 moving down through the boundary; head-on with e = 0.9 gives -/+ 0.9.
+    for scheme in [CollisionScheme::Simplified, CollisionScheme::EventDriven] {
+        let container = Container {
+            width: 0.06,
+            height: 0.9,
+            axial: Axial::Periodic,
+        };
+        let mut p = Particles::default();
+        p.push(0.03, 0.9 - 0.0016, 0.0, 1.0);
+        p.push(0.03, 0.0016, 0.0, -1.0);
+        let mut stepper = ParticleStepper::new(
+            properties(E),
+            container,
+            settings(scheme, Flight::KickDrift),
+            2,
+        );
+        let mut collisions = 0;
+        for s in 0..100 {
+            collisions += stepper
+                .step(
+                    &mut p,
+                    Forcing::Uniform { ax: 0.0, ay: 0.0 },
+                    1e-5,
+                    s as f64 * 1e-5,
+                )
+                .pair_collisions;
+        }
+        assert_eq!(collisions, 1, "{scheme:?}");
+        assert!(
+            (p.vy[0] + 0.9).abs() < 1e-12 && (p.vy[1] - 0.9).abs() < 1e-12,
+            "{scheme:?}"
+        );
+        assert!(p.y.iter().all(|&y| (0.0..0.9).contains(&y)));
+    }
+}

@@ -237,6 +237,7 @@ impl ParticleStepper {
         let exact = self.cells.half_stencil_exact();
         let (mut forward, mut neighbours) = ([0usize; 4], [0usize; 9]);
         let columns = self.cells.columns;
+        let height = self.container.height;
         for cell in 0..self.cells.cell_count() {
             let span = self.cells.span(cell);
             if span.is_empty() {
@@ -270,23 +271,26 @@ impl ParticleStepper {
                     }
                 });
                 let state_a = sorted[i];
-                let mut visit = |others: std::ops::Range<usize>| {
+                // `shift`: axial period added to b across y = H (forward cells with a lower
+                // index are the wrapped row); the full stencil uses the minimum image.
+                let mut visit = |others: std::ops::Range<usize>, shift: Option<f64>| {
                     for j in others {
                         if !exact && slots[j] as usize <= a {
                             continue;
                         }
                         let found = (&mut candidates, &mut overlapping, &mut min_distance_squared);
-                        self.test_pair(&state_a, &sorted[j], (a as u32, slots[j]), h, found);
+                        self.test_pair(&state_a, &sorted[j], shift, (a as u32, slots[j]), h, found);
                     }
                 };
                 if exact {
-                    visit(i + 1..span.end);
+                    visit(i + 1..span.end, Some(0.0));
                     for &cell_b in &forward[..count] {
-                        visit(self.cells.span(cell_b));
+                        let shift = if cell_b < cell { height } else { 0.0 };
+                        visit(self.cells.span(cell_b), Some(shift));
                     }
                 } else {
                     for &cell_b in &neighbours[..count] {
-                        visit(self.cells.span(cell_b));
+                        visit(self.cells.span(cell_b), None);
                     }
                 }
             }
@@ -302,20 +306,23 @@ impl ParticleStepper {
     /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
     /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn test_pair(
         &self,
         state_a: &[f64; 4],
         state_b: &[f64; 4],
+        shift: Option<f64>,
         (a, b): (u32, u32),
         h: f64,
         found: (&mut Vec<Candidate>, &mut Vec<(u32, u32)>, &mut f64),
     ) {
         let (candidates, overlapping, min_distance_squared) = found;
         let d = self.properties.diameter;
-        let r = (
-            state_a[0] - state_b[0],
-            self.container.nearest_image(state_a[1] - state_b[1]),
-        );
+        let dy = match shift {
+            Some(shift) => state_a[1] - (state_b[1] + shift),
+            None => self.container.nearest_image(state_a[1] - state_b[1]),
+        };
+        let r = (state_a[0] - state_b[0], dy);
         let r2 = r.0 * r.0 + r.1 * r.1;
         if r2 > self.reach_squared {
             return; // too far apart to touch within the sub-step
