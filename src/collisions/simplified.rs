@@ -66,7 +66,7 @@ impl ParticleStepper {
                 p.x[a] - p.x[b],
                 self.container.nearest_image(p.y[a] - p.y[b]),
             );
-            let distance = k.0.hypot(k.1);
+            let distance = (k.0 * k.0 + k.1 * k.1).sqrt();
             if distance >= d || distance == 0.0 {
                 continue;
             }
