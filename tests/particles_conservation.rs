@@ -115,3 +115,28 @@ fn elastic_gas_conserves_energy_and_axial_momentum() {
         assert!(max_overlap < bound, "{scheme:?}: overlap {max_overlap} d");
     }
 }
+
+#[test]
+fn per_particle_forcing_equal_to_uniform_gives_identical_steps() {
+    // The gas coupling will pass one acceleration per particle: with every entry equal
+    // to gravity it must reproduce the uniform forcing bit for bit, in both flights.
+    let properties = ParticleProperties::paper();
+    for flight in [Flight::KickDrift, Flight::Ballistic] {
+        let settings = CollisionSettings {
+            flight,
+            ..CollisionSettings::default()
+        };
+        let mut a = lattice_particles(900, &properties, &paper_pipe(), 18, 0.5, 3).unwrap();
+        let mut b = a.clone();
+        let (ax, ay) = (vec![0.0; 900], vec![-9.81; 900]);
+        let mut uniform = ParticleStepper::new(properties, paper_pipe(), settings, 900);
+        let mut per_particle = ParticleStepper::new(properties, paper_pipe(), settings, 900);
+        for s in 0..300 {
+            let t = s as f64 * 1e-5;
+            let sa = uniform.step(&mut a, Forcing::Uniform { ax: 0.0, ay: -9.81 }, 1e-5, t);
+            let sb = per_particle.step(&mut b, Forcing::PerParticle { ax: &ax, ay: &ay }, 1e-5, t);
+            assert_eq!(sa, sb);
+        }
+        assert_eq!(a, b, "{flight:?}");
+    }
+}
