@@ -145,10 +145,11 @@ fn thousand_particles_settle_into_a_dense_bed_with_bounded_work() {
 }
 
 #[test]
-#[ignore = "known failure, slow (~2 min): KE plateaus near 1e-4 of its start and overlaps reach 2 % of d_p; run with --ignored"]
+#[ignore = "known failure, ~1 min: measured KE/KE0 = 5e-3 after 1 s and overlaps up to 10 % of d_p (7 % at rest); run with --ignored"]
 fn thousand_particles_settle_to_brief_targets() {
     // The brief's targets for test 5: KE below 1e-6 of its start and overlaps below
-    // 1 % of d_p, with the paper's scheme (one collision per particle per step).
+    // 1 % of d_p, with the paper's scheme (one collision per particle per step). With 4
+    // passes (test above) the same bed reaches KE/KE0 = 1.4e-4..2e-4 and 1.7 % overlap.
     let s = settle(CollisionScheme::Simplified, 1, 1000, 0.25, 1e-5, 1.0);
     report("simplified x1", &s);
     assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
