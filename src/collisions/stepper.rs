@@ -197,17 +197,19 @@ impl ParticleStepper {
             );
         }
         self.fit_workspaces(n);
-        let acceleration = match (self.settings.flight, forcing) {
-            (Flight::KickDrift, _) => {
-                kick(particles, forcing, dt);
-                Acceleration::Zero
+        // Suspension kick (kick-drift) fused with the search for the fastest particle.
+        let (acceleration, fastest) = match (self.settings.flight, forcing) {
+            (Flight::KickDrift, _) => (Acceleration::Zero, kick(particles, forcing, dt)),
+            (Flight::Ballistic, Forcing::Uniform { ax, ay }) => {
+                let acceleration = Acceleration::Uniform(ax, ay);
+                (acceleration, fastest_speed(particles, acceleration, dt))
             }
-            (Flight::Ballistic, Forcing::Uniform { ax, ay }) => Acceleration::Uniform(ax, ay),
             (Flight::Ballistic, Forcing::PerParticle { ax, ay }) => {
-                Acceleration::PerParticle(ax, ay)
+                let acceleration = Acceleration::PerParticle(ax, ay);
+                (acceleration, fastest_speed(particles, acceleration, dt))
             }
         };
-        let (substeps, fastest) = self.substeps(particles, acceleration, dt);
+        let substeps = self.substeps(fastest, dt);
         let h = dt / substeps as f64;
         self.reach_squared = (self.properties.diameter + 2.0 * fastest * h).powi(2);
         let mut stats = StepStats {
@@ -236,28 +238,16 @@ impl ParticleStepper {
     }
 
     /// Sub-steps so that two particles close in by at most half the cell margin, with a
-    /// factor 2 for speeds raised by collisions: `4 (|v| + |a| h) h <= margin`.
-    /// Also returns the largest `|v_x| + |v_y| + (|a_x| + |a_y|) dt` [m/s].
-    fn substeps(
-        &self,
-        particles: &Particles,
-        acceleration: Acceleration<'_>,
-        dt: f64,
-    ) -> (u32, f64) {
-        let mut fastest = 0.0f64;
-        for k in 0..particles.len() {
-            let (ax, ay) = acceleration.of(k, 0);
-            let speed = particles.vx[k].abs() + particles.vy[k].abs() + (ax.abs() + ay.abs()) * dt;
-            fastest = fastest.max(speed);
-        }
+    /// factor 2 for speeds raised by collisions: `4 fastest h <= margin`, where
+    /// `fastest` bounds `|v_x| + |v_y| + (|a_x| + |a_y|) dt` [m/s].
+    fn substeps(&self, fastest: f64, dt: f64) -> u32 {
         let margin = self.cells.range() - self.properties.diameter;
         let needed = (4.0 * fastest * dt / margin).ceil();
-        let substeps = if needed.is_finite() {
+        if needed.is_finite() {
             needed.clamp(1.0, 1.0e6) as u32
         } else {
             1
-        };
-        (substeps, fastest)
+        }
     }
 
     fn collision_substep(
@@ -268,8 +258,7 @@ impl ParticleStepper {
         start: f64,
         stats: &mut StepStats,
     ) {
-        self.cells.build(particles);
-        self.flags.iter_mut().for_each(|f| *f = 0);
+        self.cells.build(particles); // flags are all zero here (finish_substep clears them)
         let overlap = match self.settings.scheme {
             CollisionScheme::Simplified => {
                 self.simplified(particles, acceleration, h, start, stats)
@@ -283,9 +272,11 @@ impl ParticleStepper {
     }
 
     /// Virtual start state -> real state at the end of the sub-step; `y` wraps.
-    fn finish_substep(&self, p: &mut Particles, acceleration: Acceleration<'_>, h: f64) {
+    /// Also clears the per-sub-step flags.
+    fn finish_substep(&mut self, p: &mut Particles, acceleration: Acceleration<'_>, h: f64) {
         for k in 0..p.len() {
             let (ax, ay) = acceleration.of(k, self.flags[k]);
+            self.flags[k] = 0;
             p.x[k] += (p.vx[k] + 0.5 * ax * h) * h;
             p.y[k] = self.container.wrap_y(p.y[k] + (p.vy[k] + 0.5 * ay * h) * h);
             p.vx[k] += ax * h;
@@ -460,16 +451,27 @@ fn shift(p: &mut Particles, k: usize, dv: (f64, f64), tau: f64) {
     p.y[k] -= dv.1 * tau;
 }
 
-/// Suspension sub-step `v += a dt`.
-fn kick(p: &mut Particles, forcing: Forcing<'_>, dt: f64) {
-    match forcing {
-        Forcing::Uniform { ax, ay } => {
-            p.vx.iter_mut().for_each(|v| *v += ax * dt);
-            p.vy.iter_mut().for_each(|v| *v += ay * dt);
-        }
-        Forcing::PerParticle { ax, ay } => {
-            p.vx.iter_mut().zip(ax).for_each(|(v, a)| *v += a * dt);
-            p.vy.iter_mut().zip(ay).for_each(|(v, a)| *v += a * dt);
-        }
+/// Suspension sub-step `v += a dt`; returns the largest `|v_x| + |v_y|` after it [m/s].
+fn kick(p: &mut Particles, forcing: Forcing<'_>, dt: f64) -> f64 {
+    let mut fastest = 0.0f64;
+    for k in 0..p.len() {
+        let (ax, ay) = match forcing {
+            Forcing::Uniform { ax, ay } => (ax, ay),
+            Forcing::PerParticle { ax, ay } => (ax[k], ay[k]),
+        };
+        p.vx[k] += ax * dt;
+        p.vy[k] += ay * dt;
+        fastest = fastest.max(p.vx[k].abs() + p.vy[k].abs());
     }
+    fastest
+}
+
+/// Largest `|v_x| + |v_y| + (|a_x| + |a_y|) dt` over the particles [m/s].
+fn fastest_speed(p: &Particles, acceleration: Acceleration<'_>, dt: f64) -> f64 {
+    let mut fastest = 0.0f64;
+    for k in 0..p.len() {
+        let (ax, ay) = acceleration.of(k, 0);
+        fastest = fastest.max(p.vx[k].abs() + p.vy[k].abs() + (ax.abs() + ay.abs()) * dt);
+    }
+    fastest
 }
