@@ -21,7 +21,10 @@ use crate::coupling::drag::DragLaw;
 use crate::coupling::exchange::{exchange_coefficient, particle_drag, MomentumExchange};
 use crate::coupling::interpolation::{InterpolationWeights, WallTreatment};
 use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
-use crate::gas::{Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource, SolverSettings};
+use crate::gas::{
+    Drive, GasError, GasProperties, GasSolver, GasState, GasStepReport, ParticleSource,
+    SolverSettings,
+};
 use crate::grid::Grid;
 use crate::output::timeseries::Row;
 use crate::particles::{
@@ -90,7 +93,10 @@ pub enum SimulationError {
 impl SimulationError {
     /// Errors that come from the case (the user can fix the input) rather than the run.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, SimulationError::Layout(_) | SimulationError::Coupling(_))
+        matches!(
+            self,
+            SimulationError::Layout(_) | SimulationError::Coupling(_)
+        )
     }
 }
 
@@ -111,8 +117,10 @@ struct ParticlePhase {
     ay: Vec<f64>,
 }
 
-/// Workspaces of the coupling, sized at setup.
-struct Coupler {
+/// The coupling stages 1-3 and 5 of a step, with their workspaces sized at setup.
+///
+/// Public so that `benches/coupling.rs` times exactly the stages a step runs.
+pub struct Coupler {
     setup: CouplingSetup,
     voidage: VoidageCalculator,
     weights: InterpolationWeights,
@@ -167,7 +175,12 @@ impl Simulation {
             None => None,
         };
         let mut coupler = match (&setup.coupling, &particles) {
-            (Some(c), Some(p)) => Some(Coupler::new(&grid, *c, p)?),
+            (Some(c), Some(p)) => Some(Coupler::new(
+                &grid,
+                *c,
+                p.particles.x.len(),
+                p.properties.diameter,
+            )?),
             _ => None,
         };
         let gas = setup.gas.as_ref().map(|g| {
@@ -220,12 +233,26 @@ impl Simulation {
     /// Advances one time step dt.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
-        if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas) {
+        if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas)
+        {
             c.update_voidage(&self.grid, &p.particles);
-            c.update_exchange(&self.grid, &p.particles, &g.state, p.properties.diameter, &mut g.source);
+            c.update_exchange(
+                &self.grid,
+                &p.particles,
+                &g.state,
+                p.properties.diameter,
+                &mut g.source,
+            );
             let report = g.step(&c.cell_voidage, dt, self.time)?;
             self.tally.add_gas(&report);
-            c.particle_forces(&g.solver, p, &g.state, self.gravity);
+            c.particle_forces(
+                &g.solver,
+                &p.particles,
+                &p.properties,
+                &g.state,
+                self.gravity,
+                (&mut p.ax, &mut p.ay),
+            );
             let stats = p.step_with_own_forcing(dt, self.time);
             self.tally.add_particles(&stats);
         } else {
@@ -259,7 +286,10 @@ impl Simulation {
             None => (nan, nan, nan),
         };
         let (g, us) = match &self.gas {
-            Some(g) => (g.state.driving_gradient, g.solver.superficial_velocity(&g.state)),
+            Some(g) => (
+                g.state.driving_gradient,
+                g.solver.superficial_velocity(&g.state),
+            ),
             None => (nan, nan),
         };
         let has_gas_steps = t.gas_steps > 0;
@@ -269,7 +299,11 @@ impl Simulation {
             mean_particle_vy: vy,
             kinetic_energy: ke,
             collisions: t.pair_collisions + t.wall_collisions,
-            max_overlap: if self.particles.is_some() { t.max_overlap } else { nan },
+            max_overlap: if self.particles.is_some() {
+                t.max_overlap
+            } else {
+                nan
+            },
             pair_collisions: t.pair_collisions,
             wall_collisions: t.wall_collisions,
             pressure_gradient: g,
@@ -311,7 +345,12 @@ impl GasPhase {
         }
     }
 
-    fn step(&mut self, voidage: &[f64], dt: f64, time: f64) -> Result<GasStepReport, SimulationError> {
+    fn step(
+        &mut self,
+        voidage: &[f64],
+        dt: f64,
+        time: f64,
+    ) -> Result<GasStepReport, SimulationError> {
         let report = self
             .solver
             .step(&mut self.state, voidage, &self.source, dt)
@@ -338,7 +377,12 @@ impl ParticlePhase {
             setup.initial_speed,
             setup.seed,
         )?;
-        let stepper = ParticleStepper::new(setup.properties, setup.container, setup.collisions, setup.count);
+        let stepper = ParticleStepper::new(
+            setup.properties,
+            setup.container,
+            setup.collisions,
+            setup.count,
+        );
         Ok(ParticlePhase {
             particles,
             stepper,
@@ -358,11 +402,17 @@ impl ParticlePhase {
 }
 
 impl Coupler {
-    fn new(grid: &Grid, setup: CouplingSetup, p: &ParticlePhase) -> Result<Coupler, SimulationError> {
-        let n = p.particles.x.len();
+    /// Workspaces for `particle_count` particles of diameter `diameter` [m] on `grid`.
+    pub fn new(
+        grid: &Grid,
+        setup: CouplingSetup,
+        particle_count: usize,
+        diameter: f64,
+    ) -> Result<Coupler, SimulationError> {
+        let n = particle_count;
         Ok(Coupler {
             setup,
-            voidage: VoidageCalculator::new(grid, p.properties.diameter, setup.voidage)?,
+            voidage: VoidageCalculator::new(grid, diameter, setup.voidage)?,
             weights: InterpolationWeights::new(n, WallTreatment::NoSlip),
             exchange: MomentumExchange::new(grid),
             cell_voidage: vec![1.0; grid.cell_count()],
@@ -379,14 +429,19 @@ impl Coupler {
         })
     }
 
+    /// Cell voidage eps (3-D, floored) of the last [`update_voidage`](Self::update_voidage).
+    pub fn cell_voidage(&self) -> &[f64] {
+        &self.cell_voidage
+    }
+
     /// Stage 1: cell voidage at the current particle positions.
-    fn update_voidage(&mut self, grid: &Grid, particles: &Particles) {
+    pub fn update_voidage(&mut self, grid: &Grid, particles: &Particles) {
         self.voidage
             .update(grid, &particles.x, &particles.y, &mut self.cell_voidage);
     }
 
     /// Stages 2-3: weights, exchange coefficients at the current slip, face sums.
-    fn update_exchange(
+    pub fn update_exchange(
         &mut self,
         grid: &Grid,
         particles: &Particles,
@@ -412,23 +467,39 @@ impl Coupler {
             let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
             self.coefficient[k] = exchange_coefficient(volume, beta, eps);
         }
-        self.exchange
-            .accumulate(&self.weights, &self.coefficient, &particles.vx, &particles.vy);
+        self.exchange.accumulate(
+            &self.weights,
+            &self.coefficient,
+            &particles.vx,
+            &particles.vy,
+        );
         source
             .x_face_coefficient
             .copy_from_slice(self.exchange.x_face_coefficient());
-        source.x_face_momentum.copy_from_slice(self.exchange.x_face_momentum());
+        source
+            .x_face_momentum
+            .copy_from_slice(self.exchange.x_face_momentum());
         source
             .y_face_coefficient
             .copy_from_slice(self.exchange.y_face_coefficient());
-        source.y_face_momentum.copy_from_slice(self.exchange.y_face_momentum());
+        source
+            .y_face_momentum
+            .copy_from_slice(self.exchange.y_face_momentum());
         source.solids_superficial_velocity =
             particles.vy.iter().sum::<f64>() * volume / grid.volume();
     }
 
-    /// Stage 5: drag, pressure-gradient force and gravity as accelerations.
-    fn particle_forces(&mut self, solver: &GasSolver, p: &mut ParticlePhase, gas: &GasState, gravity: f64) {
-        let particles = &p.particles;
+    /// Stage 5: drag, pressure-gradient force and gravity as accelerations `(a_x, a_y)`
+    /// [m/s^2], one per particle.
+    pub fn particle_forces(
+        &mut self,
+        solver: &GasSolver,
+        particles: &Particles,
+        properties: &ParticleProperties,
+        gas: &GasState,
+        gravity: f64,
+        (ax, ay): (&mut [f64], &mut [f64]),
+    ) {
         particle_drag(
             &self.weights,
             &self.coefficient,
@@ -441,14 +512,16 @@ impl Coupler {
         );
         solver.horizontal_pressure_gradient(gas, &mut self.gradient_x);
         solver.axial_pressure_gradient(gas, &mut self.gradient_y);
-        self.weights.interpolate_x_face(&self.gradient_x, &mut self.grad_px);
-        self.weights.interpolate_y_face(&self.gradient_y, &mut self.grad_py);
-        let volume = p.properties.volume();
-        let mass = p.properties.mass();
+        self.weights
+            .interpolate_x_face(&self.gradient_x, &mut self.grad_px);
+        self.weights
+            .interpolate_y_face(&self.gradient_y, &mut self.grad_py);
+        let volume = properties.volume();
+        let mass = properties.mass();
         for k in 0..particles.x.len() {
             // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
-            p.ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
-            p.ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
+            ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
+            ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
         }
     }
 }
