@@ -3,12 +3,14 @@
 //! 6 x 45 grid of the 0.06 m x 0.9 m pipe. A plug (hexagonal lattice over 0.3 m,
 //! eps ~ 0.4 after the floor) holds most particles; the rest are sprinkled over the
 //! remaining 0.6 m. The gas moves up at about U_g / eps with G ~ the particles' weight.
-//! Times are per step; divide by 2700 for ns per particle.
+//! Times are per step; divide by 2700 for ns per particle. They are the thread's CPU
+//! time, not wall time, so that other jobs on a shared machine do not inflate them.
 //! Run: `cargo bench --bench coupling`.
 
 use std::hint::black_box;
 use std::time::Duration;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use plugflow::coupling::drag::DragLaw;
 use plugflow::coupling::interpolation::{InterpolationWeights, WallTreatment};
@@ -17,6 +19,45 @@ use plugflow::gas::{Drive, GasProperties, GasSolver, GasState, ParticleSource, S
 use plugflow::grid::Grid;
 use plugflow::particles::{ParticleProperties, Particles, Random};
 use plugflow::simulation::{Coupler, CouplingSetup};
+
+/// CPU time of the calling thread (`CLOCK_THREAD_CPUTIME_ID`), shown as a duration.
+struct ThreadCpuTime;
+
+fn thread_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write; the clock id is a constant of libc.
+    let status = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(status, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
+static DURATION_FORMAT: WallTime = WallTime;
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        thread_cpu_time()
+    }
+    fn end(&self, start: Duration) -> Duration {
+        thread_cpu_time() - start
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, value: &Duration) -> f64 {
+        value.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        DURATION_FORMAT.formatter()
+    }
+}
 
 const N: usize = 2700;
 const SUPERFICIAL_VELOCITY: f64 = 2.9;
@@ -77,7 +118,7 @@ fn gas(solver: &GasSolver, grid: &Grid, voidage: &[f64], rng: &mut Random) -> Ga
     state
 }
 
-fn bench_coupling(c: &mut Criterion) {
+fn bench_coupling(c: &mut Criterion<ThreadCpuTime>) {
     let grid = Grid::new(6, 45, 0.06, 0.9, 0.003);
     let properties = ParticleProperties::paper();
     let d = properties.diameter;
@@ -140,5 +181,9 @@ fn bench_coupling(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench_coupling);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(ThreadCpuTime);
+    targets = bench_coupling
+}
 criterion_main!(benches);
