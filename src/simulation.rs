@@ -18,7 +18,7 @@
 
 use crate::collisions::{CollisionSettings, Forcing, ParticleStepper, StepStats};
 use crate::coupling::drag::DragLaw;
-use crate::coupling::exchange::{exchange_coefficient, particle_drag, MomentumExchange};
+use crate::coupling::exchange::{drag_force, exchange_coefficient, GasFields, MomentumExchange};
 use crate::coupling::interpolation::{InterpolationWeights, WallTreatment};
 use crate::coupling::voidage::{VoidageCalculator, VoidageSettings};
 use crate::gas::{
@@ -127,19 +127,11 @@ pub struct Coupler {
     exchange: MomentumExchange,
     /// Cell voidage eps (3-D, floored) at the current positions.
     cell_voidage: Vec<f64>,
-    /// Per particle: exchange coefficient c_k [kg/s], gas velocity, voidage there.
+    /// Per particle: exchange coefficient c_k [kg/s] of stage 3, used again in stage 5.
     coefficient: Vec<f64>,
-    gas_u: Vec<f64>,
-    gas_v: Vec<f64>,
-    particle_voidage: Vec<f64>,
-    /// Per particle: drag force [N] and pressure-gradient force [N].
-    drag_x: Vec<f64>,
-    drag_y: Vec<f64>,
     /// Pressure gradient on the faces [Pa/m] (x-faces: dp/dx; y-faces: dp/dy incl. -G).
     gradient_x: Vec<f64>,
     gradient_y: Vec<f64>,
-    grad_px: Vec<f64>,
-    grad_py: Vec<f64>,
 }
 
 /// Tallies between two samples of the time series.
@@ -417,15 +409,8 @@ impl Coupler {
             exchange: MomentumExchange::new(grid),
             cell_voidage: vec![1.0; grid.cell_count()],
             coefficient: vec![0.0; n],
-            gas_u: vec![0.0; n],
-            gas_v: vec![0.0; n],
-            particle_voidage: vec![0.0; n],
-            drag_x: vec![0.0; n],
-            drag_y: vec![0.0; n],
             gradient_x: vec![0.0; grid.x_face_count()],
             gradient_y: vec![0.0; grid.y_face_count()],
-            grad_px: vec![0.0; n],
-            grad_py: vec![0.0; n],
         })
     }
 
@@ -450,10 +435,6 @@ impl Coupler {
         source: &mut ParticleSource,
     ) {
         self.weights.update(grid, &particles.x, &particles.y);
-        self.weights.interpolate_x_face(&gas.u, &mut self.gas_u);
-        self.weights.interpolate_y_face(&gas.v, &mut self.gas_v);
-        self.weights
-            .interpolate_cell(&self.cell_voidage, &mut self.particle_voidage);
         let volume = std::f64::consts::PI * diameter.powi(3) / 6.0;
         let CouplingSetup {
             drag,
@@ -461,17 +442,22 @@ impl Coupler {
             gas_viscosity,
             ..
         } = self.setup;
-        for k in 0..particles.x.len() {
-            let eps = self.particle_voidage[k];
-            let slip = (self.gas_u[k] - particles.vx[k]).hypot(self.gas_v[k] - particles.vy[k]);
+        let fields = GasFields {
+            u: &gas.u,
+            v: &gas.v,
+            voidage: &self.cell_voidage,
+        };
+        // c_k = V_p beta(eps_k, |u^n - v_k^n|) / (1 - eps_k), at the old gas velocity.
+        let coefficient_at = |eps, slip| {
             let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
-            self.coefficient[k] = exchange_coefficient(volume, beta, eps);
-        }
-        self.exchange.accumulate(
+            exchange_coefficient(volume, beta, eps)
+        };
+        self.exchange.accumulate_at_slip(
             &self.weights,
-            &self.coefficient,
-            &particles.vx,
-            &particles.vy,
+            fields,
+            (&particles.vx, &particles.vy),
+            coefficient_at,
+            &mut self.coefficient,
         );
         source
             .x_face_coefficient
@@ -500,28 +486,27 @@ impl Coupler {
         gravity: f64,
         (ax, ay): (&mut [f64], &mut [f64]),
     ) {
-        particle_drag(
-            &self.weights,
-            &self.coefficient,
-            &gas.u,
-            &gas.v,
-            &particles.vx,
-            &particles.vy,
-            &mut self.drag_x,
-            &mut self.drag_y,
-        );
         solver.horizontal_pressure_gradient(gas, &mut self.gradient_x);
         solver.axial_pressure_gradient(gas, &mut self.gradient_y);
-        self.weights
-            .interpolate_x_face(&self.gradient_x, &mut self.grad_px);
-        self.weights
-            .interpolate_y_face(&self.gradient_y, &mut self.grad_py);
         let volume = properties.volume();
         let mass = properties.mass();
-        for k in 0..particles.x.len() {
+        let n = particles.x.len();
+        let (x_face, y_face) = (&self.weights.x_face()[..n], &self.weights.y_face()[..n]);
+        let (c, vx, vy) = (
+            &self.coefficient[..n],
+            &particles.vx[..n],
+            &particles.vy[..n],
+        );
+        let (ax, ay) = (&mut ax[..n], &mut ay[..n]);
+        for k in 0..n {
+            // Drag at the new gas velocity with the weights of stage 2 (SPEC §3.2).
+            let drag_x = drag_force(&x_face[k], c[k], &gas.u, vx[k]);
+            let drag_y = drag_force(&y_face[k], c[k], &gas.v, vy[k]);
+            let grad_px = x_face[k].apply(&self.gradient_x);
+            let grad_py = y_face[k].apply(&self.gradient_y);
             // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
-            ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
-            ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
+            ax[k] = (drag_x - volume * grad_px) / mass;
+            ay[k] = (drag_y - volume * grad_py) / mass - gravity;
         }
     }
 }

@@ -19,6 +19,17 @@
 use super::interpolation::{InterpolationWeights, Stencil};
 use crate::grid::Grid;
 
+/// The gas fields the exchange reads, by where they live.
+#[derive(Debug, Clone, Copy)]
+pub struct GasFields<'a> {
+    /// Gas `u` on the x-faces [m/s].
+    pub u: &'a [f64],
+    /// Gas `v` on the y-faces [m/s].
+    pub v: &'a [f64],
+    /// Cell voidage eps [-].
+    pub voidage: &'a [f64],
+}
+
 /// Face sums of the exchange coefficients and momenta, sized once per grid.
 #[derive(Debug, Clone)]
 pub struct MomentumExchange {
@@ -54,10 +65,7 @@ impl MomentumExchange {
         velocity_x: &[f64],
         velocity_y: &[f64],
     ) {
-        self.x_face_coefficient.fill(0.0);
-        self.x_face_momentum.fill(0.0);
-        self.y_face_coefficient.fill(0.0);
-        self.y_face_momentum.fill(0.0);
+        self.clear();
         spread(
             weights.x_face(),
             coefficient,
@@ -72,6 +80,57 @@ impl MomentumExchange {
             &mut self.y_face_coefficient,
             &mut self.y_face_momentum,
         );
+    }
+
+    /// Stage 3 of a step in one pass over the particles: the gas `u`, `v` and voidage at
+    /// particle `k` from its stencils, `c_k = coefficient_at(eps_k, |u_k - v_k|)` (the
+    /// drag law, written to `coefficient`), then `K_f`, `M_f` as [`accumulate`]. The
+    /// same sums in the same particle order as `interpolate_*`, the drag law and
+    /// [`accumulate`] one after the other, with each particle's data read once.
+    ///
+    /// [`accumulate`]: Self::accumulate
+    pub fn accumulate_at_slip(
+        &mut self,
+        weights: &InterpolationWeights,
+        gas: GasFields,
+        (velocity_x, velocity_y): (&[f64], &[f64]),
+        coefficient_at: impl Fn(f64, f64) -> f64,
+        coefficient: &mut [f64],
+    ) {
+        let n = weights.len();
+        assert!(
+            coefficient.len() == n && velocity_x.len() == n && velocity_y.len() == n,
+            "one c_k and velocity per particle"
+        );
+        self.clear();
+        let (x_face, y_face, cell) = (weights.x_face(), weights.y_face(), weights.cell());
+        for k in 0..n {
+            let (sx, sy, vx, vy) = (&x_face[k], &y_face[k], velocity_x[k], velocity_y[k]);
+            let slip = slip_speed(sx.apply(gas.u) - vx, sy.apply(gas.v) - vy);
+            let c = coefficient_at(cell[k].apply(gas.voidage), slip);
+            coefficient[k] = c;
+            spread_one(
+                sx,
+                c,
+                vx,
+                &mut self.x_face_coefficient,
+                &mut self.x_face_momentum,
+            );
+            spread_one(
+                sy,
+                c,
+                vy,
+                &mut self.y_face_coefficient,
+                &mut self.y_face_momentum,
+            );
+        }
+    }
+
+    fn clear(&mut self) {
+        self.x_face_coefficient.fill(0.0);
+        self.x_face_momentum.fill(0.0);
+        self.y_face_coefficient.fill(0.0);
+        self.y_face_momentum.fill(0.0);
     }
 
     /// K_f on the x-faces [kg/s] (index `Grid::x_face`).
@@ -122,10 +181,30 @@ fn spread(
     assert_eq!(stencils.len(), coefficient.len(), "one c_k per particle");
     assert_eq!(stencils.len(), velocity.len(), "one velocity per particle");
     for ((stencil, &c), &vk) in stencils.iter().zip(coefficient).zip(velocity) {
-        for (&f, &w) in stencil.index.iter().zip(&stencil.weight) {
-            face_coefficient[f] += w * c;
-            face_momentum[f] += w * c * vk;
-        }
+        spread_one(stencil, c, vk, face_coefficient, face_momentum);
+    }
+}
+
+/// `|u - v| = sqrt(du^2 + dv^2)` [m/s]. Not `f64::hypot`, whose guard against overflow
+/// (pointless for speeds) cost as much as the rest of the exchange; the two differ by
+/// at most an ulp.
+#[inline]
+fn slip_speed(du: f64, dv: f64) -> f64 {
+    (du * du + dv * dv).sqrt()
+}
+
+/// One particle's share: `K_f += w_kf c_k`, `M_f += w_kf c_k v_k`.
+#[inline]
+fn spread_one(
+    stencil: &Stencil,
+    c: f64,
+    vk: f64,
+    face_coefficient: &mut [f64],
+    face_momentum: &mut [f64],
+) {
+    for (&f, &w) in stencil.index.iter().zip(&stencil.weight) {
+        face_coefficient[f] += w * c;
+        face_momentum[f] += w * c * vk;
     }
 }
 
@@ -163,9 +242,16 @@ pub fn particle_drag(
     );
     for k in 0..n {
         let c = coefficient[k];
-        drag_x[k] = c * (weights.x_face()[k].apply(u) - velocity_x[k]);
-        drag_y[k] = c * (weights.y_face()[k].apply(v) - velocity_y[k]);
+        drag_x[k] = drag_force(&weights.x_face()[k], c, u, velocity_x[k]);
+        drag_y[k] = drag_force(&weights.y_face()[k], c, v, velocity_y[k]);
     }
+}
+
+/// One component of the drag on one particle, `c_k (sum_f w_kf u_f - v_k)` [N], from its
+/// stencil, coefficient `c_k` [kg/s], the gas face velocities and its velocity [m/s].
+#[inline]
+pub fn drag_force(stencil: &Stencil, coefficient: f64, gas_velocity: &[f64], velocity: f64) -> f64 {
+    coefficient * (stencil.apply(gas_velocity) - velocity)
 }
 
 /// Exchange coefficient of one particle, `c_k = V_p beta_k / (1 - eps_k)` [kg/s], from

@@ -30,6 +30,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::{floor_index, periodic_index, wrap_axial};
 use crate::grid::Grid;
 
 /// How the `u` stencil treats the wall faces.
@@ -73,21 +74,21 @@ struct Pair {
 }
 
 /// Nodes at `(n + offset) h`, `n = 0..count`, periodic with period `count h`.
+#[inline]
 fn periodic_pair(position: f64, spacing: f64, offset: f64, count: usize) -> Pair {
     let s = position / spacing - offset;
-    let n = s.floor();
-    let fraction = s - n;
-    let n = n as isize;
-    let count = count as isize;
+    let n = floor_index(s);
+    let fraction = s - n as f64;
     Pair {
-        first: n.rem_euclid(count) as usize,
-        second: (n + 1).rem_euclid(count) as usize,
+        first: periodic_index(n, count),
+        second: periodic_index(n + 1, count),
         fraction,
     }
 }
 
 /// Nodes at `(n + 1/2) h`, `n = 0..count`, bounded by walls at `0` and `count h`:
 /// constant extrapolation in the half cells next to the walls.
+#[inline]
 fn centred_bounded_pair(position: f64, spacing: f64, count: usize) -> Pair {
     let s = position / spacing - 0.5;
     let last = (count - 1) as f64;
@@ -105,22 +106,25 @@ fn centred_bounded_pair(position: f64, spacing: f64, count: usize) -> Pair {
             fraction: 0.0,
         };
     }
-    let n = s.floor();
+    // 0 < s < count - 1 here, so the truncating cast is the floor.
+    let n = s as usize;
     Pair {
-        first: n as usize,
-        second: n as usize + 1,
-        fraction: s - n,
+        first: n,
+        second: n + 1,
+        fraction: s - n as f64,
     }
 }
 
 /// Nodes at `n h`, `n = 0..=count` (the x-faces, walls included).
+#[inline]
 fn face_bounded_pair(position: f64, spacing: f64, count: usize, wall: WallTreatment) -> Pair {
     let s = (position / spacing).clamp(0.0, count as f64);
-    let n = s.floor().min((count - 1) as f64);
+    // 0 <= s here, so the truncating cast is the floor.
+    let n = (s as usize).min(count - 1);
     let mut pair = Pair {
-        first: n as usize,
-        second: n as usize + 1,
-        fraction: s - n,
+        first: n,
+        second: n + 1,
+        fraction: s - n as f64,
     };
     if wall == WallTreatment::Extrapolate && count >= 2 {
         pair.first = pair.first.max(1);
@@ -148,25 +152,57 @@ fn bilinear(px: Pair, py: Pair, node: impl Fn(usize, usize) -> usize) -> Stencil
     }
 }
 
+/// The four axis pairs of a particle, from which its three stencils are built: one
+/// wrap of `y` and four floors instead of three wraps and six floors.
+struct AxisPairs {
+    /// Along x to the x-faces `i dx`.
+    x_face: Pair,
+    /// Along x to the column centres `(i + 1/2) dx`.
+    x_centre: Pair,
+    /// Along y to the row centres `(j + 1/2) dy` (u and cell-centred values).
+    y_centre: Pair,
+    /// Along y to the y-faces `j dy`.
+    y_face: Pair,
+}
+
+impl AxisPairs {
+    #[inline]
+    fn new(grid: &Grid, x: f64, y: f64, wall: WallTreatment) -> Self {
+        let y = wrap_axial(grid, y);
+        AxisPairs {
+            x_face: face_bounded_pair(x, grid.dx, grid.nx, wall),
+            x_centre: centred_bounded_pair(x, grid.dx, grid.nx),
+            y_centre: periodic_pair(y, grid.dy, 0.5, grid.ny),
+            y_face: periodic_pair(y, grid.dy, 0.0, grid.ny),
+        }
+    }
+    #[inline]
+    fn x_face_stencil(&self, grid: &Grid) -> Stencil {
+        bilinear(self.x_face, self.y_centre, |i, j| grid.x_face(i, j))
+    }
+    #[inline]
+    fn y_face_stencil(&self, grid: &Grid) -> Stencil {
+        bilinear(self.x_centre, self.y_face, |i, j| grid.y_face(i, j))
+    }
+    #[inline]
+    fn cell_stencil(&self, grid: &Grid) -> Stencil {
+        bilinear(self.x_centre, self.y_centre, |i, j| grid.cell(i, j))
+    }
+}
+
 /// Stencil from a particle at `(x, y)` to the x-faces (gas `u`).
 pub fn x_face_stencil(grid: &Grid, x: f64, y: f64, wall: WallTreatment) -> Stencil {
-    let px = face_bounded_pair(x, grid.dx, grid.nx, wall);
-    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.5, grid.ny);
-    bilinear(px, py, |i, j| grid.x_face(i, j))
+    AxisPairs::new(grid, x, y, wall).x_face_stencil(grid)
 }
 
 /// Stencil from a particle at `(x, y)` to the y-faces (gas `v`).
 pub fn y_face_stencil(grid: &Grid, x: f64, y: f64) -> Stencil {
-    let px = centred_bounded_pair(x, grid.dx, grid.nx);
-    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.0, grid.ny);
-    bilinear(px, py, |i, j| grid.y_face(i, j))
+    AxisPairs::new(grid, x, y, WallTreatment::NoSlip).y_face_stencil(grid)
 }
 
 /// Stencil from a particle at `(x, y)` to the cell centres (voidage, pressure).
 pub fn cell_stencil(grid: &Grid, x: f64, y: f64) -> Stencil {
-    let px = centred_bounded_pair(x, grid.dx, grid.nx);
-    let py = periodic_pair(grid.wrap_y(y), grid.dy, 0.5, grid.ny);
-    bilinear(px, py, |i, j| grid.cell(i, j))
+    AxisPairs::new(grid, x, y, WallTreatment::NoSlip).cell_stencil(grid)
 }
 
 /// The three stencils of every particle, recomputed each step in place.
@@ -197,10 +233,16 @@ impl InterpolationWeights {
         self.x_face.resize(n, Stencil::default());
         self.y_face.resize(n, Stencil::default());
         self.cell.resize(n, Stencil::default());
-        for k in 0..n {
-            self.x_face[k] = x_face_stencil(grid, x[k], y[k], self.wall);
-            self.y_face[k] = y_face_stencil(grid, x[k], y[k]);
-            self.cell[k] = cell_stencil(grid, x[k], y[k]);
+        let stencils = self
+            .x_face
+            .iter_mut()
+            .zip(&mut self.y_face)
+            .zip(&mut self.cell);
+        for (((x_face, y_face), cell), (&xk, &yk)) in stencils.zip(x.iter().zip(y)) {
+            let pairs = AxisPairs::new(grid, xk, yk, self.wall);
+            *x_face = pairs.x_face_stencil(grid);
+            *y_face = pairs.y_face_stencil(grid);
+            *cell = pairs.cell_stencil(grid);
         }
     }
 

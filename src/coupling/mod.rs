@@ -21,6 +21,43 @@ pub mod voidage;
 
 use thiserror::Error;
 
+use crate::grid::Grid;
+
+/// `y` wrapped into `[0, H)`, as [`Grid::wrap_y`] but without its `rem_euclid` (a
+/// division) for the positions already inside, which is nearly all of them.
+#[inline]
+pub(crate) fn wrap_axial(grid: &Grid, y: f64) -> f64 {
+    if (0.0..grid.height).contains(&y) {
+        y
+    } else {
+        grid.wrap_y(y)
+    }
+}
+
+/// `floor(s)` as an integer, for finite `|s| < 2^52`: a truncating cast, one less for
+/// negative non-integers. `f64::floor` is a library call on the x86-64 baseline (no
+/// SSE4.1), and the stencils and the area split take several per particle.
+#[inline]
+pub(crate) fn floor_index(s: f64) -> isize {
+    let n = s as isize;
+    if (n as f64) > s {
+        n - 1
+    } else {
+        n
+    }
+}
+
+/// Row or column `n` wrapped into `0..count`, as `n.rem_euclid(count)` but without
+/// the integer division for the `n` already inside.
+#[inline]
+pub(crate) fn periodic_index(n: isize, count: usize) -> usize {
+    if (0..count as isize).contains(&n) {
+        n as usize
+    } else {
+        n.rem_euclid(count as isize) as usize
+    }
+}
+
 /// Errors raised when the coupling is set up with values it cannot handle.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CouplingError {

@@ -19,7 +19,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::CouplingError;
+use super::{floor_index, periodic_index, wrap_axial, CouplingError};
 use crate::grid::Grid;
 
 /// How a particle's area is given to cells.
@@ -172,7 +172,13 @@ pub struct CellShares {
 /// segment): `b sqrt(r^2 - b^2) + r^2 asin(b / r) + pi r^2 / 2`.
 pub fn disk_area_below(radius: f64, b: f64) -> f64 {
     let t = b.clamp(-radius, radius);
-    2.0 * chord_primitive(radius, t) + 0.5 * PI * radius * radius
+    segment_from_chord(radius, chord_primitive(radius, t))
+}
+
+/// [`disk_area_below`] from `S(t)`, `t = clamp(b, -r, r)`: `2 S(t) + pi r^2 / 2`.
+#[inline]
+fn segment_from_chord(radius: f64, chord_t: f64) -> f64 {
+    2.0 * chord_t + 0.5 * PI * radius * radius
 }
 
 /// Area of the disk of radius `r` centred at the origin with `x < a` and `y < b`.
@@ -181,8 +187,15 @@ pub fn disk_area_below(radius: f64, b: f64) -> f64 {
 /// evaluated in closed form with a continuous primitive of `clamp(b, -s, s)`.
 pub fn disk_area_quadrant(radius: f64, a: f64, b: f64) -> f64 {
     let t = a.clamp(-radius, radius);
-    let clamped = clamp_primitive(radius, b, t) - clamp_primitive(radius, b, -radius);
-    let lower_half = chord_primitive(radius, t) - chord_primitive(radius, -radius);
+    quadrant_from_chord(radius, t, b, chord_primitive(radius, t))
+}
+
+/// [`disk_area_quadrant`] at `t = clamp(a, -r, r)` given `S(t)` (shared with the
+/// segment left of `a` in [`split_disk_area`], so a corner costs one `atan2` less).
+/// `S(-r) = -pi r^2 / 4` needs none.
+fn quadrant_from_chord(radius: f64, t: f64, b: f64, chord_t: f64) -> f64 {
+    let clamped = clamp_primitive(radius, b, t, chord_t) - clamp_primitive_at_start(radius, b);
+    let lower_half = chord_t - chord_primitive_at_start(radius);
     clamped + lower_half
 }
 
@@ -197,28 +210,45 @@ fn chord_primitive(radius: f64, x: f64) -> f64 {
     0.5 * (x * s + radius * radius * x.atan2(s))
 }
 
+/// `S(-r) = r^2 atan2(-r, 0) / 2 = -pi r^2 / 4`, written as [`chord_primitive`] would
+/// round it (`atan2(-r, 0)` is exactly `-pi/2` in floating point).
+#[inline]
+fn chord_primitive_at_start(radius: f64) -> f64 {
+    0.5 * (radius * radius * -std::f64::consts::FRAC_PI_2)
+}
+
 /// `sqrt(r^2 - x^2)` as `sqrt((r - x)(r + x))`, 0 outside `[-r, r]`.
 #[inline]
 fn half_chord(radius: f64, x: f64) -> f64 {
     ((radius - x) * (radius + x)).max(0.0).sqrt()
 }
 
-/// A continuous primitive of `clamp(c, -s(x), s(x))` on `[-r, r]`: equal to `c` where
-/// `|x| < x_c = sqrt(r^2 - c^2)`, to `sign(c) s(x)` outside.
-fn clamp_primitive(radius: f64, c: f64, x: f64) -> f64 {
+/// A continuous primitive of `clamp(c, -s(x), s(x))` on `[-r, r]`, at `x` with
+/// `chord_x = S(x)`: equal to `c` where `|x| < x_c = sqrt(r^2 - c^2)`, to `sign(c) s(x)`
+/// outside. `S` is odd, so `S(-x_c) = -S(x_c)` costs one `atan2`.
+fn clamp_primitive(radius: f64, c: f64, x: f64, chord_x: f64) -> f64 {
     let sign = if c < 0.0 { -1.0 } else { 1.0 };
     if c.abs() >= radius {
-        return sign * chord_primitive(radius, x);
+        return sign * chord_x;
     }
     let xc = half_chord(radius, c);
-    let base = sign * chord_primitive(radius, -xc);
     if x <= -xc {
-        sign * chord_primitive(radius, x)
-    } else if x < xc {
+        return sign * chord_x;
+    }
+    let chord_xc = chord_primitive(radius, xc);
+    let base = -sign * chord_xc;
+    if x < xc {
         base + c * (x + xc)
     } else {
-        base + 2.0 * c * xc + sign * (chord_primitive(radius, x) - chord_primitive(radius, xc))
+        base + 2.0 * c * xc + sign * (chord_x - chord_xc)
     }
+}
+
+/// [`clamp_primitive`] at `x = -r`: always on the `sign(c) s(x)` branch, `sign(c) S(-r)`.
+#[inline]
+fn clamp_primitive_at_start(radius: f64, c: f64) -> f64 {
+    let sign = if c < 0.0 { -1.0 } else { 1.0 };
+    sign * chord_primitive_at_start(radius)
 }
 
 /// Exact split of one disk's area over the cells it overlaps.
@@ -229,27 +259,43 @@ fn clamp_primitive(radius: f64, c: f64, x: f64) -> f64 {
 /// they add up to `pi r^2` to round-off.
 pub fn split_disk_area(grid: &Grid, radius: f64, x: f64, y: f64) -> CellShares {
     let xc = x.clamp(radius, (grid.width - radius).max(radius));
-    let yc = grid.wrap_y(y);
+    let yc = wrap_axial(grid, y);
     let total = PI * radius * radius;
 
-    let i_low = (((xc - radius) / grid.dx).floor().max(0.0) as usize).min(grid.nx - 1);
+    // The saturating cast is `floor(.).max(0)`: no library floor.
+    let i_low = (((xc - radius) / grid.dx) as usize).min(grid.nx - 1);
     let x_face = (i_low + 1) as f64 * grid.dx;
     let x_split = i_low + 1 < grid.nx && xc + radius > x_face;
-    let i_high = if x_split { i_low + 1 } else { i_low };
 
-    let j_raw = ((yc - radius) / grid.dy).floor() as isize;
+    let j_raw = floor_index((yc - radius) / grid.dy);
     let y_face = (j_raw + 1) as f64 * grid.dy;
     let y_split = yc + radius > y_face;
-    let ny = grid.ny as isize;
-    let j_low = j_raw.rem_euclid(ny) as usize;
+    let j_low = periodic_index(j_raw, grid.ny);
+
+    if !(x_split || y_split) {
+        // Most disks (cells are 3.3 x 6.7 diameters): the whole area to one cell.
+        let cell = grid.cell(i_low, j_low);
+        return CellShares {
+            cells: [cell; 4],
+            areas: [total, 0.0, 0.0, 0.0],
+        };
+    }
+    let i_high = if x_split { i_low + 1 } else { i_low };
     let j_high = if y_split {
-        (j_raw + 1).rem_euclid(ny) as usize
+        periodic_index(j_raw + 1, grid.ny)
     } else {
         j_low
     };
 
+    // S(t) at the clamped face offsets, shared by the segments and the quadrant.
+    let tx = (x_face - xc).clamp(-radius, radius);
+    let chord_x = if x_split {
+        chord_primitive(radius, tx)
+    } else {
+        0.0
+    };
     let left = if x_split {
-        disk_area_below(radius, x_face - xc)
+        segment_from_chord(radius, chord_x)
     } else {
         total
     };
@@ -259,7 +305,7 @@ pub fn split_disk_area(grid: &Grid, radius: f64, x: f64, y: f64) -> CellShares {
         total
     };
     let lower_left = match (x_split, y_split) {
-        (true, true) => disk_area_quadrant(radius, x_face - xc, y_face - yc),
+        (true, true) => quadrant_from_chord(radius, tx, y_face - yc, chord_x),
         (true, false) => left,
         (false, true) => bottom,
         (false, false) => total,
@@ -282,8 +328,9 @@ pub fn split_disk_area(grid: &Grid, radius: f64, x: f64, y: f64) -> CellShares {
 
 /// The whole disk area to the cell holding the centre.
 pub fn count_disk_by_centre(grid: &Grid, radius: f64, x: f64, y: f64) -> CellShares {
-    let i = ((x / grid.dx).floor().max(0.0) as usize).min(grid.nx - 1);
-    let j = ((grid.wrap_y(y) / grid.dy).floor() as usize).min(grid.ny - 1);
+    // Saturating casts of non-negative values: `floor(.).max(0)`.
+    let i = ((x / grid.dx) as usize).min(grid.nx - 1);
+    let j = ((wrap_axial(grid, y) / grid.dy) as usize).min(grid.ny - 1);
     let cell = grid.cell(i, j);
     CellShares {
         cells: [cell; 4],
@@ -368,8 +415,11 @@ impl VoidageCalculator {
         self.solid_area.fill(0.0);
         for (&xk, &yk) in x.iter().zip(y) {
             let shares = self.shares(grid, xk, yk);
+            // Empty slots (a disk in one cell has three) add exactly 0: skip them.
             for (&cell, &area) in shares.cells.iter().zip(&shares.areas) {
-                self.solid_area[cell] += area;
+                if area != 0.0 {
+                    self.solid_area[cell] += area;
+                }
             }
         }
         let cell_area = grid.dx * grid.dy;
