@@ -73,10 +73,13 @@ struct Pair {
     fraction: f64,
 }
 
+// The pairs take the position in units of the spacing, `scaled = position / h`, which
+// the four pairs of a particle share (two divisions instead of four).
+
 /// Nodes at `(n + offset) h`, `n = 0..count`, periodic with period `count h`.
 #[inline]
-fn periodic_pair(position: f64, spacing: f64, offset: f64, count: usize) -> Pair {
-    let s = position / spacing - offset;
+fn periodic_pair(scaled: f64, offset: f64, count: usize) -> Pair {
+    let s = scaled - offset;
     let n = floor_index(s);
     let fraction = s - n as f64;
     Pair {
@@ -89,8 +92,8 @@ fn periodic_pair(position: f64, spacing: f64, offset: f64, count: usize) -> Pair
 /// Nodes at `(n + 1/2) h`, `n = 0..count`, bounded by walls at `0` and `count h`:
 /// constant extrapolation in the half cells next to the walls.
 #[inline]
-fn centred_bounded_pair(position: f64, spacing: f64, count: usize) -> Pair {
-    let s = position / spacing - 0.5;
+fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
+    let s = scaled - 0.5;
     let last = (count - 1) as f64;
     if s <= 0.0 {
         return Pair {
@@ -117,8 +120,8 @@ fn centred_bounded_pair(position: f64, spacing: f64, count: usize) -> Pair {
 
 /// Nodes at `n h`, `n = 0..=count` (the x-faces, walls included).
 #[inline]
-fn face_bounded_pair(position: f64, spacing: f64, count: usize, wall: WallTreatment) -> Pair {
-    let s = (position / spacing).clamp(0.0, count as f64);
+fn face_bounded_pair(scaled: f64, count: usize, wall: WallTreatment) -> Pair {
+    let s = scaled.clamp(0.0, count as f64);
     // 0 <= s here, so the truncating cast is the floor.
     let n = (s as usize).min(count - 1);
     let mut pair = Pair {
@@ -153,7 +156,8 @@ fn bilinear(px: Pair, py: Pair, node: impl Fn(usize, usize) -> usize) -> Stencil
 }
 
 /// The four axis pairs of a particle, from which its three stencils are built: one
-/// wrap of `y` and four floors instead of three wraps and six floors.
+/// wrap of `y`, two divisions and four floors instead of three wraps, six divisions
+/// and six floors.
 struct AxisPairs {
     /// Along x to the x-faces `i dx`.
     x_face: Pair,
@@ -168,12 +172,12 @@ struct AxisPairs {
 impl AxisPairs {
     #[inline]
     fn new(grid: &Grid, x: f64, y: f64, wall: WallTreatment) -> Self {
-        let y = wrap_axial(grid, y);
+        let (sx, sy) = (x / grid.dx, wrap_axial(grid, y) / grid.dy);
         AxisPairs {
-            x_face: face_bounded_pair(x, grid.dx, grid.nx, wall),
-            x_centre: centred_bounded_pair(x, grid.dx, grid.nx),
-            y_centre: periodic_pair(y, grid.dy, 0.5, grid.ny),
-            y_face: periodic_pair(y, grid.dy, 0.0, grid.ny),
+            x_face: face_bounded_pair(sx, grid.nx, wall),
+            x_centre: centred_bounded_pair(sx, grid.nx),
+            y_centre: periodic_pair(sy, 0.5, grid.ny),
+            y_face: periodic_pair(sy, 0.0, grid.ny),
         }
     }
     #[inline]

@@ -415,11 +415,8 @@ impl VoidageCalculator {
         self.solid_area.fill(0.0);
         for (&xk, &yk) in x.iter().zip(y) {
             let shares = self.shares(grid, xk, yk);
-            // Empty slots (a disk in one cell has three) add exactly 0: skip them.
             for (&cell, &area) in shares.cells.iter().zip(&shares.areas) {
-                if area != 0.0 {
-                    self.solid_area[cell] += area;
-                }
+                self.solid_area[cell] += area;
             }
         }
         let cell_area = grid.dx * grid.dy;
