@@ -30,7 +30,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{floor_index, periodic_index, wrap_axial};
+use super::{floor_index, index_to_f64, periodic_index, wrap_axial};
 use crate::grid::Grid;
 
 /// How the `u` stencil treats the wall faces.
@@ -94,7 +94,7 @@ fn periodic_pair(scaled: f64, offset: f64, count: usize) -> Pair {
 #[inline]
 fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
     let s = scaled - 0.5;
-    let last = (count - 1) as f64;
+    let last = index_to_f64(count - 1);
     if s <= 0.0 {
         return Pair {
             first: 0,
@@ -109,11 +109,11 @@ fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
             fraction: 0.0,
         };
     }
-    // 0 < s < count - 1 here, so the truncating cast is the floor.
-    let n = s as usize;
+    // 0 < s < count - 1 here, so the truncating cast is the floor (signed: cheaper).
+    let n = s as isize;
     Pair {
-        first: n,
-        second: n + 1,
+        first: n as usize,
+        second: n as usize + 1,
         fraction: s - n as f64,
     }
 }
@@ -121,12 +121,12 @@ fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
 /// Nodes at `n h`, `n = 0..=count` (the x-faces, walls included).
 #[inline]
 fn face_bounded_pair(scaled: f64, count: usize, wall: WallTreatment) -> Pair {
-    let s = scaled.clamp(0.0, count as f64);
-    // 0 <= s here, so the truncating cast is the floor.
-    let n = (s as usize).min(count - 1);
+    let s = scaled.clamp(0.0, index_to_f64(count));
+    // 0 <= s here, so the truncating cast is the floor (signed: cheaper).
+    let n = (s as isize).min(count as isize - 1);
     let mut pair = Pair {
-        first: n,
-        second: n + 1,
+        first: n as usize,
+        second: n as usize + 1,
         fraction: s - n as f64,
     };
     if wall == WallTreatment::Extrapolate && count >= 2 {
@@ -170,7 +170,8 @@ struct AxisPairs {
 }
 
 impl AxisPairs {
-    #[inline]
+    /// Always inlined, so that the grid's constants leave the loop over particles.
+    #[inline(always)]
     fn new(grid: &Grid, x: f64, y: f64, wall: WallTreatment) -> Self {
         let (sx, sy) = (x / grid.dx, wrap_axial(grid, y) / grid.dy);
         AxisPairs {

@@ -47,6 +47,14 @@ pub(crate) fn floor_index(s: f64) -> isize {
     }
 }
 
+/// A grid index or count as `f64`, through `isize`: one conversion instruction on
+/// x86-64, where `usize as f64` takes five (no unsigned conversion before AVX-512).
+/// Exact for any index below 2^53.
+#[inline]
+pub(crate) fn index_to_f64(i: usize) -> f64 {
+    i as isize as f64
+}
+
 /// Row or column `n` wrapped into `0..count`, as `n.rem_euclid(count)` but without
 /// the integer division for the `n` already inside.
 #[inline]

@@ -19,7 +19,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::{floor_index, periodic_index, wrap_axial, CouplingError};
+use super::{floor_index, index_to_f64, periodic_index, wrap_axial, CouplingError};
 use crate::grid::Grid;
 
 /// How a particle's area is given to cells.
@@ -257,18 +257,19 @@ fn clamp_primitive_at_start(radius: f64, c: f64) -> f64 {
 /// disk overlaps at most two columns and two rows. The four shares are computed from
 /// the areas left of the x-face, below the y-face and in the lower-left quadrant, so
 /// they add up to `pi r^2` to round-off.
+#[inline]
 pub fn split_disk_area(grid: &Grid, radius: f64, x: f64, y: f64) -> CellShares {
     let xc = x.clamp(radius, (grid.width - radius).max(radius));
     let yc = wrap_axial(grid, y);
     let total = PI * radius * radius;
 
-    // The saturating cast is `floor(.).max(0)`: no library floor.
-    let i_low = (((xc - radius) / grid.dx) as usize).min(grid.nx - 1);
-    let x_face = (i_low + 1) as f64 * grid.dx;
+    // The truncating cast clamped at 0 is `floor(.).max(0)`: no library floor.
+    let i_low = (((xc - radius) / grid.dx) as isize).clamp(0, grid.nx as isize - 1) as usize;
+    let x_face = index_to_f64(i_low + 1) * grid.dx;
     let x_split = i_low + 1 < grid.nx && xc + radius > x_face;
 
     let j_raw = floor_index((yc - radius) / grid.dy);
-    let y_face = (j_raw + 1) as f64 * grid.dy;
+    let y_face = (j_raw + 1) as f64 * grid.dy; // isize to f64: one instruction
     let y_split = yc + radius > y_face;
     let j_low = periodic_index(j_raw, grid.ny);
 
@@ -415,8 +416,12 @@ impl VoidageCalculator {
         self.solid_area.fill(0.0);
         for (&xk, &yk) in x.iter().zip(y) {
             let shares = self.shares(grid, xk, yk);
+            // Slots with no area add exactly 0: skipped, which leaves one addition for a
+            // disk inside one cell once `split_disk_area` is inlined here.
             for (&cell, &area) in shares.cells.iter().zip(&shares.areas) {
-                self.solid_area[cell] += area;
+                if area != 0.0 {
+                    self.solid_area[cell] += area;
+                }
             }
         }
         let cell_area = grid.dx * grid.dy;
