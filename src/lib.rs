@@ -12,7 +12,7 @@ pub mod coupling;
 pub mod gas;
 pub mod grid;
 pub mod output;
-pub mod paper;
 pub mod particles;
+pub mod paper;
 pub mod run;
 pub mod simulation;

@@ -10,11 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "plugflow",
-    version,
-    about = "Hard-sphere CFD-DEM simulation of plug conveying in a vertical pipe"
-)]
+#[command(name = "plugflow", version, about = "Hard-sphere CFD-DEM simulation of plug conveying in a vertical pipe")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

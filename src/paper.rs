@@ -21,49 +21,17 @@ pub struct PaperCase {
 /// The five runs behind Table 2 (SPEC §5): Fig. 1 at U_g = 2.9 m/s with N = 2700,
 /// 3600, 4500; Fig. 2a/2b at N = 2700 with U_g = 2.1 and 3.3 m/s.
 pub const PAPER_CASES: [PaperCase; 5] = [
-    PaperCase {
-        label: "fig1-n2700",
-        particles: 2700,
-        gas_velocity: 2.9,
-        paper_plug_velocity: 2.8,
-    },
-    PaperCase {
-        label: "fig1-n3600",
-        particles: 3600,
-        gas_velocity: 2.9,
-        paper_plug_velocity: 2.8,
-    },
-    PaperCase {
-        label: "fig1-n4500",
-        particles: 4500,
-        gas_velocity: 2.9,
-        paper_plug_velocity: 2.8,
-    },
-    PaperCase {
-        label: "fig2a-ug2.1",
-        particles: 2700,
-        gas_velocity: 2.1,
-        paper_plug_velocity: 1.9,
-    },
-    PaperCase {
-        label: "fig2b-ug3.3",
-        particles: 2700,
-        gas_velocity: 3.3,
-        paper_plug_velocity: 3.2,
-    },
+    PaperCase { label: "fig1-n2700", particles: 2700, gas_velocity: 2.9, paper_plug_velocity: 2.8 },
+    PaperCase { label: "fig1-n3600", particles: 3600, gas_velocity: 2.9, paper_plug_velocity: 2.8 },
+    PaperCase { label: "fig1-n4500", particles: 4500, gas_velocity: 2.9, paper_plug_velocity: 2.8 },
+    PaperCase { label: "fig2a-ug2.1", particles: 2700, gas_velocity: 2.1, paper_plug_velocity: 1.9 },
+    PaperCase { label: "fig2b-ug3.3", particles: 2700, gas_velocity: 3.3, paper_plug_velocity: 3.2 },
 ];
 
 /// Runs the five cases of `base` (overrides already applied) into `dir/<label>`, on
 /// every core, and writes `table2.md` and `table2.csv` in `dir`.
-pub fn run_paper(
-    base: &Case,
-    dir: &Path,
-    overwrite: bool,
-) -> Result<Vec<(PaperCase, Summary)>, RunError> {
-    std::fs::create_dir_all(dir).map_err(|source| RunError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+pub fn run_paper(base: &Case, dir: &Path, overwrite: bool) -> Result<Vec<(PaperCase, Summary)>, RunError> {
+    std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.to_path_buf(), source })?;
     let results: Vec<Result<(PaperCase, Summary), RunError>> = PAPER_CASES
         .par_iter()
         .map(|pc| {
@@ -101,10 +69,7 @@ pub fn markdown_table(results: &[(PaperCase, Summary)]) -> String {
     s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (pc, r) in results {
         let ratio = r.plug_velocity.map(|u| 100.0 * u / pc.gas_velocity);
-        let slip_ratio = r
-            .plug_velocity
-            .zip(r.slip_velocity)
-            .map(|(u, s)| 100.0 * s / u);
+        let slip_ratio = r.plug_velocity.zip(r.slip_velocity).map(|(u, s)| 100.0 * s / u);
         let _ = writeln!(
             s,
             "| {} | {} | {:.1} | {:.1} | {} | {} | {} | {} | {} % | {} % | {} | {} | {} | {} | {} |",

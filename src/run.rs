@@ -25,10 +25,7 @@ pub enum RunError {
     #[error(transparent)]
     Simulation(#[from] SimulationError),
     #[error("writing {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
 }
 
 impl RunError {
@@ -110,10 +107,7 @@ impl Summary {
             s.push_str(&format!(", U_p = {up:.3} m/s, plug length {lp:.3} m"));
         }
         if self.particles > 0 {
-            s.push_str(&format!(
-                ", {:.3e} particle-steps/s",
-                self.particle_steps_per_second
-            ));
+            s.push_str(&format!(", {:.3e} particle-steps/s", self.particle_steps_per_second));
         }
         s
     }
@@ -166,14 +160,7 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     }
     progress.finish();
     let wall_time = started.elapsed().as_secs_f64();
-    let summary = summarise(
-        case,
-        &simulation,
-        analysis.as_ref(),
-        &tally,
-        &last,
-        wall_time,
-    );
+    let summary = summarise(case, &simulation, analysis.as_ref(), &tally, &last, wall_time);
     if let Some(p) = simulation.particles() {
         let path = dir.join("particles.csv");
         let csv = crate::output::particles_csv(&p.id, &p.x, &p.y, &p.vx, &p.vy);
@@ -192,13 +179,7 @@ fn plug_analysis(case: &Case) -> Option<ConveyingAnalysis> {
     }
     let mut settings = PlugSettings::for_particle_diameter(case.particles.diameter);
     settings.threshold = case.analysis.threshold;
-    ConveyingAnalysis::new(
-        case.pipe.width,
-        case.pipe.height,
-        case.particles.diameter,
-        settings,
-    )
-    .ok()
+    ConveyingAnalysis::new(case.pipe.width, case.pipe.height, case.particles.diameter, settings).ok()
 }
 
 /// One output: the time-series row, with the plugs of this moment when analysed.
@@ -261,10 +242,7 @@ fn summarise(
     let (plugs, note) = match stats {
         Some(Ok(s)) => (Some(s), None),
         Some(Err(e)) => (None, Some(e.to_string())),
-        None => (
-            None,
-            Some("no plug analysis: needs particles in a periodic pipe".to_string()),
-        ),
+        None => (None, Some("no plug analysis: needs particles in a periodic pipe".to_string())),
     };
     let ug = case.gas.superficial_velocity;
     let run_mean_g = (tally.g_rows > 0).then(|| tally.g_sum / tally.g_rows as f64);
@@ -280,21 +258,17 @@ fn summarise(
         plug_length: plugs.map(|p| p.plug_length),
         plug_count: plugs.map(|p| p.plug_count),
         slip_velocity: plugs.map(|p| ug - p.plug_velocity),
-        pressure_gradient: plugs
-            .and_then(|p| finite(p.pressure_gradient))
-            .or(run_mean_g),
+        pressure_gradient: plugs.and_then(|p| finite(p.pressure_gradient)).or(run_mean_g),
         particles_between_plugs: plugs.map(|p| p.particles_between_plugs),
         plug_voidage: plugs.and_then(|p| finite(p.plug_voidage)),
         mean_voidage: plugs.and_then(|p| finite(p.mean_voidage)),
-        plug_velocity_model: plugs
-            .and_then(|p| plug_model_velocity(case, p.plug_voidage, p.mean_voidage)),
+        plug_velocity_model: plugs.and_then(|p| plug_model_velocity(case, p.plug_voidage, p.mean_voidage)),
         plug_analysis_note: note,
         final_kinetic_energy: finite(last.kinetic_energy),
         collisions: tally.collisions,
         max_overlap: tally.max_overlap,
         wall_time,
-        particle_steps_per_second: particles as f64 * simulation.steps() as f64
-            / wall_time.max(1e-9),
+        particle_steps_per_second: particles as f64 * simulation.steps() as f64 / wall_time.max(1e-9),
     }
 }
 
@@ -317,12 +291,7 @@ fn plug_model_velocity(case: &Case, plug_voidage: f64, mean_voidage: f64) -> Opt
         case.gas.viscosity,
         case.pipe.gravity,
     );
-    Some(plug_velocity(
-        held,
-        case.gas.superficial_velocity,
-        u_mf,
-        1.0 - mean_voidage,
-    ))
+    Some(plug_velocity(held, case.gas.superficial_velocity, u_mf, 1.0 - mean_voidage))
 }
 
 /// The terminal progress bar: simulated time, ETA and the live figures.

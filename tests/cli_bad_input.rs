@@ -27,24 +27,10 @@ fn assert_refused(name: &str, args: &[&str], key: &str) {
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&result.stderr);
-    assert_eq!(
-        result.status.code(),
-        Some(2),
-        "{args:?}: status {:?}, stderr {stderr}",
-        result.status
-    );
-    assert!(
-        stderr.contains(key),
-        "{args:?}: message should name {key:?}: {stderr}"
-    );
-    assert!(
-        !stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"),
-        "{stderr}"
-    );
-    assert!(
-        !out.exists(),
-        "{args:?}: the run folder must not be written"
-    );
+    assert_eq!(result.status.code(), Some(2), "{args:?}: status {:?}, stderr {stderr}", result.status);
+    assert!(stderr.contains(key), "{args:?}: message should name {key:?}: {stderr}");
+    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "{stderr}");
+    assert!(!out.exists(), "{args:?}: the run folder must not be written");
 }
 
 #[test]
@@ -85,12 +71,7 @@ fn a_bad_case_file_exits_2_and_names_the_key() {
 #[test]
 fn print_case_gives_the_resolved_case_with_overrides() {
     let result = plugflow()
-        .args([
-            "run",
-            "--print-case",
-            "--set",
-            "gas.superficial_velocity=2.1",
-        ])
+        .args(["run", "--print-case", "--set", "gas.superficial_velocity=2.1"])
         .output()
         .unwrap();
     assert!(result.status.success());
@@ -107,22 +88,11 @@ fn a_finished_run_is_not_overwritten() {
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("summary.json"), "{}").unwrap();
     let result = plugflow()
-        .args([
-            "run",
-            "--quiet",
-            "--set",
-            "particles.count=0",
-            "--set",
-            "time.duration=1e-4",
-            "--out",
-        ])
+        .args(["run", "--quiet", "--set", "particles.count=0", "--set", "time.duration=1e-4", "--out"])
         .arg(&out)
         .output()
         .unwrap();
     assert_eq!(result.status.code(), Some(2));
-    assert_eq!(
-        std::fs::read_to_string(out.join("summary.json")).unwrap(),
-        "{}"
-    );
+    assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), "{}");
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -54,12 +54,7 @@ pub struct ConveyingAnalysis {
 
 impl ConveyingAnalysis {
     /// For a pipe of width W and periodic length H [m] with particles of diameter d_p.
-    pub fn new(
-        width: f64,
-        height: f64,
-        diameter: f64,
-        settings: PlugSettings,
-    ) -> Result<Self, AnalysisError> {
+    pub fn new(width: f64, height: f64, diameter: f64, settings: PlugSettings) -> Result<Self, AnalysisError> {
         Ok(ConveyingAnalysis {
             detector: PlugDetector::new(width, height, diameter, settings)?,
             tracker: PlugTracker::new(height, TrackerSettings::for_pipe_length(height))?,
@@ -114,10 +109,7 @@ impl ConveyingAnalysis {
                 .map(|(_, g)| *g)
         };
         let mean_of = |f: fn(&GasRecord) -> f64| {
-            let values: Vec<f64> = in_window()
-                .map(|g| f(&g))
-                .filter(|v| v.is_finite())
-                .collect();
+            let values: Vec<f64> = in_window().map(|g| f(&g)).filter(|v| v.is_finite()).collect();
             if values.is_empty() {
                 f64::NAN
             } else {

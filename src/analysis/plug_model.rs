@@ -50,12 +50,7 @@ pub enum HeldFlux {
 /// assert!((plug_velocity(HeldFlux::GasSuperficial, 2.9, 0.730, 0.271) - 2.98).abs() < 0.01);
 /// assert!((plug_velocity(HeldFlux::Mixture, 2.9, 0.730, 0.271) - 2.17).abs() < 0.01);
 /// ```
-pub fn plug_velocity(
-    held: HeldFlux,
-    gas_velocity: f64,
-    minimum_fluidization: f64,
-    solids_fraction: f64,
-) -> f64 {
+pub fn plug_velocity(held: HeldFlux, gas_velocity: f64, minimum_fluidization: f64, solids_fraction: f64) -> f64 {
     match held {
         HeldFlux::GasSuperficial => (gas_velocity - minimum_fluidization) / (1.0 - solids_fraction),
         HeldFlux::Mixture => gas_velocity - minimum_fluidization,
@@ -69,13 +64,7 @@ mod tests {
     #[test]
     fn ergun_minimum_fluidization_matches_notes_table() {
         // PHYSICS-NOTES §1b (Ergun, the paper's parameters).
-        for (eps, expected) in [
-            (0.40, 0.7771),
-            (0.45, 0.9582),
-            (0.50, 1.1500),
-            (0.55, 1.3518),
-            (0.60, 1.5629),
-        ] {
+        for (eps, expected) in [(0.40, 0.7771), (0.45, 0.9582), (0.50, 1.1500), (0.55, 1.3518), (0.60, 1.5629)] {
             let u = minimum_fluidization_velocity(eps, 0.003, 900.0, 1.205, 1.8e-5, 9.81);
             assert!((u - expected).abs() < 1e-4, "eps {eps}: {u} vs {expected}");
         }

@@ -24,8 +24,7 @@ pub fn setup(case: &Case) -> SimulationSetup {
     );
     let gas = case.gas_is_solved().then(|| gas_setup(case));
     let particles = (count > 0).then(|| particle_setup(case));
-    let coupling =
-        (count > 0 && case.gas.coupling == CouplingMode::TwoWay).then(|| coupling_setup(case));
+    let coupling = (count > 0 && case.gas.coupling == CouplingMode::TwoWay).then(|| coupling_setup(case));
     SimulationSetup {
         grid,
         time_step: case.time.step,

@@ -449,11 +449,7 @@ mod tests {
 
     #[test]
     fn printed_case_reads_back_identically() {
-        let c = load(
-            "[gas]\nsuperficial_velocity = 2.1\n",
-            &["particles.count=3600"],
-        )
-        .unwrap();
+        let c = load("[gas]\nsuperficial_velocity = 2.1\n", &["particles.count=3600"]).unwrap();
         let again = load(&c.to_toml(), &[]).unwrap();
         assert_eq!(c, again);
         assert_eq!(again.particles.count, 3600);
@@ -472,10 +468,7 @@ mod tests {
             }
         }
         assert!(seen >= 1);
-        let paper = Case::load(
-            Some(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper.toml")),
-            &[],
-        );
+        let paper = Case::load(Some(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper.toml")), &[]);
         assert_eq!(paper.unwrap(), Case::default());
     }
 
@@ -495,11 +488,7 @@ mod tests {
             ("", &["grid.nx=30"], "nx"),
             ("", &["grid.ny=400"], "ny"),
             ("", &["particles.count=200000"], "count"),
-            (
-                "",
-                &["particles.initial=random", "particles.count=6000"],
-                "count",
-            ),
+            ("", &["particles.initial=random", "particles.count=6000"], "count"),
             ("", &["time.step=1e-3"], "step"),
             ("", &["time.duration=-1"], "duration"),
             ("", &["particles.diameter=0"], "diameter"),
@@ -511,13 +500,9 @@ mod tests {
             ("[grid\n", &[], "case file"),
         ];
         for (text, overrides, key) in cases {
-            let e = load(text, overrides)
-                .expect_err(&format!("{text:?} {overrides:?} should be refused"));
+            let e = load(text, overrides).expect_err(&format!("{text:?} {overrides:?} should be refused"));
             let message = e.to_string();
-            assert!(
-                message.contains(key),
-                "message {message:?} should name {key:?}"
-            );
+            assert!(message.contains(key), "message {message:?} should name {key:?}");
         }
     }
 

@@ -21,9 +21,7 @@ pub fn apply_override(table: &mut toml::Table, argument: &str) -> Result<(), Cas
         .split_once('.')
         .ok_or_else(|| fail("expected section.key=value, e.g. gas.superficial_velocity=2.1"))?;
     if section.is_empty() || key.is_empty() || key.contains('.') {
-        return Err(fail(
-            "expected section.key=value with one section and one key",
-        ));
+        return Err(fail("expected section.key=value with one section and one key"));
     }
     let value = parse_value(raw.trim());
     let entry = table
@@ -39,9 +37,7 @@ pub fn apply_override(table: &mut toml::Table, argument: &str) -> Result<(), Cas
 fn parse_value(raw: &str) -> toml::Value {
     let wrapped = format!("v = {raw}");
     match wrapped.parse::<toml::Table>() {
-        Ok(mut t) => t
-            .remove("v")
-            .unwrap_or(toml::Value::String(raw.to_string())),
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.to_string())),
         Err(_) => toml::Value::String(raw.to_string()),
     }
 }

@@ -13,12 +13,7 @@ pub const HEXAGONAL_AREA_FRACTION: f64 = 0.906_899_682_117_108_9;
 /// addition of disks jams at 0.547 (Feder 1980), and gets slow well before.
 pub const RANDOM_AREA_FRACTION: f64 = 0.45;
 
-fn invalid(
-    section: &'static str,
-    key: &'static str,
-    value: impl ToString,
-    allowed: impl Into<String>,
-) -> CaseError {
+fn invalid(section: &'static str, key: &'static str, value: impl ToString, allowed: impl Into<String>) -> CaseError {
     CaseError::Invalid {
         section,
         key,
@@ -98,12 +93,7 @@ fn check_gas(case: &Case) -> Result<(), CaseError> {
     positive("gas", "pressure", g.pressure)?;
     finite("gas", "pressure_gradient", g.pressure_gradient)?;
     if !(g.tolerance.is_finite() && g.tolerance > 0.0 && g.tolerance <= 1e-3) {
-        return Err(invalid(
-            "gas",
-            "tolerance",
-            g.tolerance,
-            "must lie in (0, 1e-3]",
-        ));
+        return Err(invalid("gas", "tolerance", g.tolerance, "must lie in (0, 1e-3]"));
     }
     if g.max_iterations == 0 {
         return Err(invalid("gas", "max_iterations", 0, "must be at least 1"));
@@ -118,12 +108,7 @@ fn check_particles(case: &Case) -> Result<(), CaseError> {
     restitution("restitution", p.restitution)?;
     restitution("wall_restitution", p.wall_restitution)?;
     if !(p.min_voidage.is_finite() && (0.0..1.0).contains(&p.min_voidage)) {
-        return Err(invalid(
-            "particles",
-            "min_voidage",
-            p.min_voidage,
-            "must lie in [0, 1)",
-        ));
+        return Err(invalid("particles", "min_voidage", p.min_voidage, "must lie in [0, 1)"));
     }
     non_negative("particles", "initial_speed", p.initial_speed)?;
     if p.diameter >= case.pipe.width || p.diameter >= case.pipe.height {
@@ -147,9 +132,7 @@ fn check_particles_fit(case: &Case) -> Result<(), CaseError> {
     let disk_area = std::f64::consts::PI * p.diameter * p.diameter / 4.0;
     let pipe_area = case.pipe.width * case.pipe.height;
     let (limit, layout) = match p.initial {
-        InitialLayoutKind::PackedBottom => {
-            (HEXAGONAL_AREA_FRACTION, "packed-bottom (hexagonal packing)")
-        }
+        InitialLayoutKind::PackedBottom => (HEXAGONAL_AREA_FRACTION, "packed-bottom (hexagonal packing)"),
         InitialLayoutKind::Random => (RANDOM_AREA_FRACTION, "random (non-overlapping)"),
     };
     let most = (limit * pipe_area / disk_area).floor() as usize;
@@ -173,12 +156,7 @@ fn check_grid(case: &Case) -> Result<(), CaseError> {
         return Err(invalid("grid", "nx", 0, "must be at least 1"));
     }
     if g.ny < 3 {
-        return Err(invalid(
-            "grid",
-            "ny",
-            g.ny,
-            "must be at least 3 (periodic lines)",
-        ));
+        return Err(invalid("grid", "ny", g.ny, "must be at least 3 (periodic lines)"));
     }
     let d = case.particles.diameter;
     let dx = case.pipe.width / g.nx as f64;
@@ -225,12 +203,7 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
     positive("time", "step", t.step)?;
     positive("time", "duration", t.duration)?;
     if t.step > t.duration {
-        return Err(invalid(
-            "time",
-            "step",
-            t.step,
-            format!("must not exceed time.duration = {}", t.duration),
-        ));
+        return Err(invalid("time", "step", t.step, format!("must not exceed time.duration = {}", t.duration)));
     }
     let speed = reference_speed(case);
     let d = case.particles.diameter;
@@ -256,9 +229,7 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
             "time",
             "step",
             t.step,
-            format!(
-                "too large for the gas: Courant number above 1; use step <= {courant_step:.3e} s"
-            ),
+            format!("too large for the gas: Courant number above 1; use step <= {courant_step:.3e} s"),
         ));
     }
     Ok(())
@@ -267,12 +238,7 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
 fn check_analysis(case: &Case) -> Result<(), CaseError> {
     let a = &case.analysis;
     if !(a.threshold.is_finite() && a.threshold > 0.0 && a.threshold <= 1.0) {
-        return Err(invalid(
-            "analysis",
-            "threshold",
-            a.threshold,
-            "must lie in (0, 1]",
-        ));
+        return Err(invalid("analysis", "threshold", a.threshold, "must lie in (0, 1]"));
     }
     if let super::WindowStartCase::Time(t) = a.window_start {
         if !(t.is_finite() && t >= 0.0 && t < case.time.duration) {
@@ -280,10 +246,7 @@ fn check_analysis(case: &Case) -> Result<(), CaseError> {
                 "analysis",
                 "window_start",
                 t,
-                format!(
-                    "must be \"auto\" or a time in [0, time.duration = {})",
-                    case.time.duration
-                ),
+                format!("must be \"auto\" or a time in [0, time.duration = {})", case.time.duration),
             ));
         }
     }
@@ -293,12 +256,7 @@ fn check_analysis(case: &Case) -> Result<(), CaseError> {
 fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
     non_negative("collisions", "contact_time", case.collisions.contact_time)?;
     if case.collisions.max_events_per_particle == 0 {
-        return Err(invalid(
-            "collisions",
-            "max_events_per_particle",
-            0,
-            "must be at least 1",
-        ));
+        return Err(invalid("collisions", "max_events_per_particle", 0, "must be at least 1"));
     }
     let o = &case.output;
     positive("output", "every", o.every)?;

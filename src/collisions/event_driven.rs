@@ -95,14 +95,7 @@ impl ParticleStepper {
 
     /// Queues the earliest event of `a` after `now` (if before `h`). Returns the
     /// smallest centre distance squared to a neighbour and the smallest wall gap at `now`.
-    fn predict(
-        &mut self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        a: usize,
-        now: f64,
-        h: f64,
-    ) -> (f64, f64) {
+    fn predict(&mut self, p: &Particles, acceleration: Acceleration<'_>, a: usize, now: f64, h: f64) -> (f64, f64) {
         let d = self.properties.diameter;
         let (mut best_time, mut best_partner) = (f64::INFINITY, 0u32);
         let mut min_wall_gap = f64::INFINITY;
@@ -126,9 +119,7 @@ impl ParticleStepper {
         let sa = state(a);
         let mut min_distance_squared = f64::INFINITY;
         let mut neighbours = [0usize; 9];
-        let count = self
-            .cells
-            .neighbourhood(self.cells.cell_of(a), &mut neighbours);
+        let count = self.cells.neighbourhood(self.cells.cell_of(a), &mut neighbours);
         for &cell_b in &neighbours[..count] {
             for &b in self.cells.members(cell_b) {
                 let b = b as usize;
@@ -147,11 +138,7 @@ impl ParticleStepper {
             }
         }
         if best_time <= h {
-            let count_b = if best_partner < WALL {
-                self.counts[best_partner as usize]
-            } else {
-                0
-            };
+            let count_b = if best_partner < WALL { self.counts[best_partner as usize] } else { 0 };
             self.queue.push(Queued {
                 time: best_time,
                 a: a as u32,

@@ -90,12 +90,7 @@ pub fn pair_contact_time(r: (f64, f64), w: (f64, f64), diameter: f64, horizon: f
 /// assert!((u - (0.2f64 / 9.81).sqrt()).abs() < 1e-15);
 /// ```
 #[inline]
-pub fn wall_contact_time(
-    gap: f64,
-    slope: f64,
-    half_acceleration: f64,
-    horizon: f64,
-) -> Option<f64> {
+pub fn wall_contact_time(gap: f64, slope: f64, half_acceleration: f64, horizon: f64) -> Option<f64> {
     let a = half_acceleration;
     if gap <= 0.0 {
         if slope < 0.0 || (slope == 0.0 && a < 0.0) {

@@ -30,10 +30,7 @@ impl ParticleStepper {
         let overlap = self.find_candidates(p, acceleration, h);
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.sort_unstable_by(|l, r| {
-            l.time
-                .total_cmp(&r.time)
-                .then(l.a.cmp(&r.a))
-                .then(l.b.cmp(&r.b))
+            l.time.total_cmp(&r.time).then(l.a.cmp(&r.a)).then(l.b.cmp(&r.b))
         });
         for c in &candidates {
             let a = c.a as usize;
@@ -48,9 +45,7 @@ impl ParticleStepper {
                 }
             } else {
                 let b = c.b as usize;
-                if self.flags[b] & USED == 0
-                    && self.resolve_pair(p, acceleration, a, b, c.time, time)
-                {
+                if self.flags[b] & USED == 0 && self.resolve_pair(p, acceleration, a, b, c.time, time) {
                     self.flags[a] |= USED;
                     self.flags[b] |= USED;
                     stats.pair_collisions += 1;
@@ -78,11 +73,7 @@ impl ParticleStepper {
                 self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
                     min_wall_gap = min_wall_gap.min(gap);
                     if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
-                        candidates.push(Candidate {
-                            time: u,
-                            a: a as u32,
-                            b: WALL + wall,
-                        });
+                        candidates.push(Candidate { time: u, a: a as u32, b: WALL + wall });
                     }
                 });
                 let (xa, ya, vxa, vya) = (p.x[a], p.y[a], p.vx[a], p.vy[a]);
@@ -96,11 +87,7 @@ impl ParticleStepper {
                         min_distance_squared = min_distance_squared.min(r.0 * r.0 + r.1 * r.1);
                         let w = (vxa - p.vx[b], vya - p.vy[b]);
                         if let Some(u) = rule::pair_contact_time(r, w, d, h) {
-                            candidates.push(Candidate {
-                                time: u,
-                                a: a as u32,
-                                b: b as u32,
-                            });
+                            candidates.push(Candidate { time: u, a: a as u32, b: b as u32 });
                         }
                     }
                 }

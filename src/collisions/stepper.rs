@@ -144,10 +144,7 @@ impl ParticleStepper {
     ) -> StepStats {
         let n = particles.len();
         if let Forcing::PerParticle { ax, ay } = forcing {
-            assert!(
-                ax.len() == n && ay.len() == n,
-                "one acceleration per particle"
-            );
+            assert!(ax.len() == n && ay.len() == n, "one acceleration per particle");
         }
         self.fit_workspaces(n);
         let acceleration = match (self.settings.flight, forcing) {
@@ -156,9 +153,7 @@ impl ParticleStepper {
                 Acceleration::Zero
             }
             (Flight::Ballistic, Forcing::Uniform { ax, ay }) => Acceleration::Uniform(ax, ay),
-            (Flight::Ballistic, Forcing::PerParticle { ax, ay }) => {
-                Acceleration::PerParticle(ax, ay)
-            }
+            (Flight::Ballistic, Forcing::PerParticle { ax, ay }) => Acceleration::PerParticle(ax, ay),
         };
         let substeps = self.substeps(particles, acceleration, dt);
         let h = dt / substeps as f64;
@@ -210,12 +205,8 @@ impl ParticleStepper {
         self.cells.build(particles);
         self.flags.iter_mut().for_each(|f| *f = 0);
         let overlap = match self.settings.scheme {
-            CollisionScheme::Simplified => {
-                self.simplified(particles, acceleration, h, start, stats)
-            }
-            CollisionScheme::EventDriven => {
-                self.event_driven(particles, acceleration, h, start, stats)
-            }
+            CollisionScheme::Simplified => self.simplified(particles, acceleration, h, start, stats),
+            CollisionScheme::EventDriven => self.event_driven(particles, acceleration, h, start, stats),
         };
         stats.max_overlap = stats.max_overlap.max(overlap);
         self.finish_substep(particles, acceleration, h);
@@ -254,10 +245,7 @@ impl ParticleStepper {
         tau: f64,
         time: f64,
     ) -> bool {
-        let (aa, ab) = (
-            acceleration.of(a, self.flags[a]),
-            acceleration.of(b, self.flags[b]),
-        );
+        let (aa, ab) = (acceleration.of(a, self.flags[a]), acceleration.of(b, self.flags[b]));
         let position = |k: usize, acc: (f64, f64)| {
             (
                 p.x[k] + (p.vx[k] + 0.5 * acc.0 * tau) * tau,
@@ -305,12 +293,7 @@ impl ParticleStepper {
         if velocity * inward < 0.0 || (velocity == 0.0 && accel * inward <= 0.0) {
             return false;
         }
-        let e = self.restitution(
-            self.properties.wall_restitution,
-            time,
-            p.last_collision[a],
-            f64::MIN,
-        );
+        let e = self.restitution(self.properties.wall_restitution, time, p.last_collision[a], f64::MIN);
         let out = rule::wall_bounce(velocity, e);
         let push_in = accel * inward;
         p.last_collision[a] = time;
@@ -326,14 +309,7 @@ impl ParticleStepper {
 
     /// The wall carries the particle for the rest of the sub-step: its wall-normal
     /// velocity and acceleration vanish from `tau` on.
-    fn rest_on_wall(
-        &mut self,
-        p: &mut Particles,
-        acceleration: Acceleration<'_>,
-        a: usize,
-        wall: u32,
-        tau: f64,
-    ) {
+    fn rest_on_wall(&mut self, p: &mut Particles, acceleration: Acceleration<'_>, a: usize, wall: u32, tau: f64) {
         let acc = acceleration.of(a, self.flags[a]);
         if wall < 2 {
             p.x[a] += (p.vx[a] + 0.5 * acc.0 * tau) * tau;

@@ -9,18 +9,11 @@ use std::path::Path;
 /// Writes `contents` to `path` atomically: a temporary file in the same folder,
 /// flushed to disk, then renamed over the target.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "no file name"))?;
-    let temporary = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let temporary = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
     {
         let mut file = std::fs::File::create(&temporary)?;
         file.write_all(contents)?;
@@ -41,10 +34,7 @@ mod tests {
         write_atomic(&path, b"first").unwrap();
         write_atomic(&path, b"second").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
-        let names: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names.len(), 1, "{names:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -56,11 +46,7 @@ pub fn particles_csv(id: &[u32], x: &[f64], y: &[f64], vx: &[f64], vy: &[f64]) -
     text.push_str("id,x,y,vx,vy\n");
     for k in 0..x.len() {
         use std::fmt::Write as _;
-        let _ = writeln!(
-            text,
-            "{},{:e},{:e},{:e},{:e}",
-            id[k], x[k], y[k], vx[k], vy[k]
-        );
+        let _ = writeln!(text, "{},{:e},{:e},{:e},{:e}", id[k], x[k], y[k], vx[k], vy[k]);
     }
     text.into_bytes()
 }

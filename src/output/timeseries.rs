@@ -55,13 +55,7 @@ pub struct Row {
 
 impl Row {
     fn fields(&self) -> [String; 14] {
-        let f = |x: f64| {
-            if x.is_nan() {
-                String::new()
-            } else {
-                format!("{x:.10e}")
-            }
-        };
+        let f = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.10e}") };
         [
             format!("{:.8}", self.time),
             f(self.mean_particle_vx),

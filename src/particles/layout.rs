@@ -46,10 +46,7 @@ fn check_positive(name: &'static str, value: f64) -> Result<(), LayoutError> {
     }
 }
 
-fn check_geometry(
-    properties: &ParticleProperties,
-    container: &Container,
-) -> Result<(), LayoutError> {
+fn check_geometry(properties: &ParticleProperties, container: &Container) -> Result<(), LayoutError> {
     check_positive("diameter", properties.diameter)?;
     check_positive("density", properties.density)?;
     check_positive("width", container.width)?;
@@ -161,15 +158,9 @@ fn random_positions(
     let (y_low, y_high) = if container.is_periodic() {
         (0.0, container.height)
     } else {
-        (
-            r * (1.0 + PACKING_GAP),
-            container.height - r * (1.0 + PACKING_GAP),
-        )
+        (r * (1.0 + PACKING_GAP), container.height - r * (1.0 + PACKING_GAP))
     };
-    let (x_low, x_high) = (
-        r * (1.0 + PACKING_GAP),
-        container.width - r * (1.0 + PACKING_GAP),
-    );
+    let (x_low, x_high) = (r * (1.0 + PACKING_GAP), container.width - r * (1.0 + PACKING_GAP));
     if y_high <= y_low && count > 0 {
         return Err(LayoutError::DoesNotFit {
             requested: count,
@@ -178,10 +169,7 @@ fn random_positions(
     }
     let columns = ((container.width / d).floor() as usize).max(1);
     let rows = ((container.height / d).floor() as usize).max(1);
-    let (cell_w, cell_h) = (
-        container.width / columns as f64,
-        container.height / rows as f64,
-    );
+    let (cell_w, cell_h) = (container.width / columns as f64, container.height / rows as f64);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); columns * rows];
     let mut particles = Particles::with_capacity(count);
     let mut attempts = 0usize;
@@ -201,9 +189,7 @@ fn random_positions(
         let row = ((y / cell_h) as usize).min(rows - 1);
         let mut free = true;
         'search: for dr in [rows - 1, 0, 1] {
-            if !container.is_periodic()
-                && ((row == 0 && dr == rows - 1) || (row + 1 == rows && dr == 1))
-            {
+            if !container.is_periodic() && ((row == 0 && dr == rows - 1) || (row + 1 == rows && dr == 1)) {
                 continue;
             }
             let nr = (row + dr) % rows;
@@ -258,12 +244,7 @@ pub fn lattice_particles(
         let (i, j) = (k % columns, k / columns);
         let vx = random.uniform(-speed, speed);
         let vy = random.uniform(-speed, speed);
-        particles.push(
-            (i as f64 + 0.5) * spacing,
-            (j as f64 + 0.5) * spacing,
-            vx,
-            vy,
-        );
+        particles.push((i as f64 + 0.5) * spacing, (j as f64 + 0.5) * spacing, vx, vy);
     }
     Ok(particles)
 }

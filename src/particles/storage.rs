@@ -57,12 +57,11 @@ impl Particles {
     }
     /// Bytes of heap memory held per particle by this storage (capacity included).
     pub fn bytes_per_particle(&self) -> f64 {
-        let bytes = 8
-            * (self.x.capacity()
-                + self.y.capacity()
-                + self.vx.capacity()
-                + self.vy.capacity()
-                + self.last_collision.capacity())
+        let bytes = 8 * (self.x.capacity()
+            + self.y.capacity()
+            + self.vx.capacity()
+            + self.vy.capacity()
+            + self.last_collision.capacity())
             + 4 * self.id.capacity();
         bytes as f64 / self.len().max(1) as f64
     }
