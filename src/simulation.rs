@@ -394,7 +394,7 @@ impl ParticlePhase {
 }
 
 impl Coupler {
-    /// Workspaces for `particle_count` particles of diameter `diameter` [m] on `grid`.
+    /// Workspaces for `particle_count` particles of diameter `diameter` \[m\] on `grid`.
     pub fn new(
         grid: &Grid,
         setup: CouplingSetup,

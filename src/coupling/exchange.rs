@@ -247,7 +247,7 @@ pub fn particle_drag(
     }
 }
 
-/// One component of the drag on one particle, `c_k (sum_f w_kf u_f - v_k)` [N], from its
+/// One component of the drag on one particle, `c_k (sum_f w_kf u_f - v_k)` \[N\], from its
 /// stencil, coefficient `c_k` [kg/s], the gas face velocities and its velocity [m/s].
 #[inline]
 pub fn drag_force(stencil: &Stencil, coefficient: f64, gas_velocity: &[f64], velocity: f64) -> f64 {

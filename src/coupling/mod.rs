@@ -2,7 +2,7 @@
 //! grid, and the interphase momentum exchange (SPEC §3.2, §3.4).
 //!
 //! The kernels take plain slices (particle positions `x`, `y`, velocities) and the
-//! [`Grid`](crate::grid::Grid), so they depend on neither the particle store nor the
+//! [`Grid`], so they depend on neither the particle store nor the
 //! gas solver. One set of interpolation weights per particle serves both directions
 //! (gas to particle and particle to gas), which makes the exchange obey Newton's third
 //! law to round-off (see [`exchange`]).
