@@ -18,7 +18,7 @@
 
 use crate::collisions::{CollisionSettings, Forcing, ParticleStepper, StepStats};
 use crate::coupling::drag::DragLaw;
-use crate::coupling::exchange::{exchange_coefficient, particle_drag, MomentumExchange};
+use crate::coupling::exchange::{drag_force, exchange_coefficient, GasFields, MomentumExchange};
 use crate::coupling::interpolation::{
     cell_stencil, x_face_stencil, y_face_stencil, InterpolationWeights, WallTreatment,
 };
@@ -122,27 +122,21 @@ struct ParticlePhase {
     ay: Vec<f64>,
 }
 
-/// Workspaces of the coupling, sized at setup.
-struct Coupler {
+/// The coupling stages 1-3 and 5 of a step, with their workspaces sized at setup.
+///
+/// Public so that `benches/coupling.rs` times exactly the stages a step runs.
+pub struct Coupler {
     setup: CouplingSetup,
     voidage: VoidageCalculator,
     weights: InterpolationWeights,
     exchange: MomentumExchange,
     /// Cell voidage eps (3-D, floored) at the current positions.
     cell_voidage: Vec<f64>,
-    /// Per particle: exchange coefficient c_k [kg/s], gas velocity, voidage there.
+    /// Per particle: exchange coefficient c_k [kg/s] of stage 3, used again in stage 5.
     coefficient: Vec<f64>,
-    gas_u: Vec<f64>,
-    gas_v: Vec<f64>,
-    particle_voidage: Vec<f64>,
-    /// Per particle: drag force [N] and pressure-gradient force [N].
-    drag_x: Vec<f64>,
-    drag_y: Vec<f64>,
     /// Pressure gradient on the faces [Pa/m] (x-faces: dp/dx; y-faces: dp/dy incl. -G).
     gradient_x: Vec<f64>,
     gradient_y: Vec<f64>,
-    grad_px: Vec<f64>,
-    grad_py: Vec<f64>,
 }
 
 /// Axial (y) forces of the last coupled step [N]: the gas's (evaluated at the end of
@@ -221,7 +215,12 @@ impl Simulation {
             None => None,
         };
         let mut coupler = match (&setup.coupling, &particles) {
-            (Some(c), Some(p)) => Some(Coupler::new(&grid, *c, p)?),
+            (Some(c), Some(p)) => Some(Coupler::new(
+                &grid,
+                *c,
+                p.particles.x.len(),
+                p.properties.diameter,
+            )?),
             _ => None,
         };
         let gas = match &setup.gas {
@@ -341,7 +340,14 @@ impl Simulation {
                 g.step_alone(dt, self.time)?
             };
             self.tally.add_gas(&report);
-            let particle_forces = c.particle_forces(&g.solver, p, &g.state, self.gravity);
+            let particle_forces = c.particle_forces(
+                &g.solver,
+                &p.particles,
+                &p.properties,
+                &g.state,
+                self.gravity,
+                (&mut p.ax, &mut p.ay),
+            );
             self.budget = Some(AxialBudget {
                 gas: g.solver.axial_forces(&g.state, &g.source),
                 ..particle_forces
@@ -497,39 +503,39 @@ impl ParticlePhase {
 }
 
 impl Coupler {
-    fn new(
+    /// Workspaces for `particle_count` particles of diameter `diameter` \[m\] on `grid`.
+    pub fn new(
         grid: &Grid,
         setup: CouplingSetup,
-        p: &ParticlePhase,
+        particle_count: usize,
+        diameter: f64,
     ) -> Result<Coupler, SimulationError> {
-        let n = p.particles.x.len();
+        let n = particle_count;
         Ok(Coupler {
             setup,
-            voidage: VoidageCalculator::new(grid, p.properties.diameter, setup.voidage)?,
+            voidage: VoidageCalculator::new(grid, diameter, setup.voidage)?,
             weights: InterpolationWeights::new(n, WallTreatment::NoSlip),
             exchange: MomentumExchange::new(grid),
             cell_voidage: vec![1.0; grid.cell_count()],
             coefficient: vec![0.0; n],
-            gas_u: vec![0.0; n],
-            gas_v: vec![0.0; n],
-            particle_voidage: vec![0.0; n],
-            drag_x: vec![0.0; n],
-            drag_y: vec![0.0; n],
             gradient_x: vec![0.0; grid.x_face_count()],
             gradient_y: vec![0.0; grid.y_face_count()],
-            grad_px: vec![0.0; n],
-            grad_py: vec![0.0; n],
         })
     }
 
+    /// Cell voidage eps (3-D, floored) of the last [`update_voidage`](Self::update_voidage).
+    pub fn cell_voidage(&self) -> &[f64] {
+        &self.cell_voidage
+    }
+
     /// Stage 1: cell voidage at the current particle positions.
-    fn update_voidage(&mut self, grid: &Grid, particles: &Particles) {
+    pub fn update_voidage(&mut self, grid: &Grid, particles: &Particles) {
         self.voidage
             .update(grid, &particles.x, &particles.y, &mut self.cell_voidage);
     }
 
     /// Stages 2-3: weights, exchange coefficients at the current slip, face sums.
-    fn update_exchange(
+    pub fn update_exchange(
         &mut self,
         grid: &Grid,
         particles: &Particles,
@@ -538,10 +544,6 @@ impl Coupler {
         source: &mut ParticleSource,
     ) {
         self.weights.update(grid, &particles.x, &particles.y);
-        self.weights.interpolate_x_face(&gas.u, &mut self.gas_u);
-        self.weights.interpolate_y_face(&gas.v, &mut self.gas_v);
-        self.weights
-            .interpolate_cell(&self.cell_voidage, &mut self.particle_voidage);
         let volume = std::f64::consts::PI * diameter.powi(3) / 6.0;
         let CouplingSetup {
             drag,
@@ -549,17 +551,22 @@ impl Coupler {
             gas_viscosity,
             ..
         } = self.setup;
-        for k in 0..particles.x.len() {
-            let eps = self.particle_voidage[k];
-            let slip = (self.gas_u[k] - particles.vx[k]).hypot(self.gas_v[k] - particles.vy[k]);
+        let fields = GasFields {
+            u: &gas.u,
+            v: &gas.v,
+            voidage: &self.cell_voidage,
+        };
+        // c_k = V_p beta(eps_k, |u^n - v_k^n|) / (1 - eps_k), at the old gas velocity.
+        let coefficient_at = |eps, slip| {
             let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
-            self.coefficient[k] = exchange_coefficient(volume, beta, eps);
-        }
-        self.exchange.accumulate(
+            exchange_coefficient(volume, beta, eps)
+        };
+        self.exchange.accumulate_at_slip(
             &self.weights,
-            &self.coefficient,
-            &particles.vx,
-            &particles.vy,
+            fields,
+            (&particles.vx, &particles.vy),
+            coefficient_at,
+            &mut self.coefficient,
         );
         source
             .x_face_coefficient
@@ -577,42 +584,42 @@ impl Coupler {
             particles.vy.iter().sum::<f64>() * volume / grid.volume();
     }
 
-    /// Stage 5: drag, pressure-gradient force and gravity as accelerations; returns
-    /// their axial sums (the gas part of the budget left empty).
-    fn particle_forces(
+    /// Stage 5: drag, pressure-gradient force and gravity as accelerations `(a_x, a_y)`
+    /// [m/s^2], one per particle; returns their axial sums (the gas part of the budget
+    /// left empty).
+    pub fn particle_forces(
         &mut self,
         solver: &GasSolver,
-        p: &mut ParticlePhase,
+        particles: &Particles,
+        properties: &ParticleProperties,
         gas: &GasState,
         gravity: f64,
+        (ax, ay): (&mut [f64], &mut [f64]),
     ) -> AxialBudget {
-        let particles = &p.particles;
-        particle_drag(
-            &self.weights,
-            &self.coefficient,
-            &gas.u,
-            &gas.v,
-            &particles.vx,
-            &particles.vy,
-            &mut self.drag_x,
-            &mut self.drag_y,
-        );
         solver.horizontal_pressure_gradient(gas, &mut self.gradient_x);
         solver.axial_pressure_gradient(gas, &mut self.gradient_y);
-        self.weights
-            .interpolate_x_face(&self.gradient_x, &mut self.grad_px);
-        self.weights
-            .interpolate_y_face(&self.gradient_y, &mut self.grad_py);
-        let volume = p.properties.volume();
-        let mass = p.properties.mass();
+        let volume = properties.volume();
+        let mass = properties.mass();
         let n = particles.x.len();
+        let (x_face, y_face) = (&self.weights.x_face()[..n], &self.weights.y_face()[..n]);
+        let (c, vx, vy) = (
+            &self.coefficient[..n],
+            &particles.vx[..n],
+            &particles.vy[..n],
+        );
+        let (ax, ay) = (&mut ax[..n], &mut ay[..n]);
         let (mut drag, mut pressure) = (0.0, 0.0);
         for k in 0..n {
+            // Drag at the new gas velocity with the weights of stage 2 (SPEC §3.2).
+            let drag_x = drag_force(&x_face[k], c[k], &gas.u, vx[k]);
+            let drag_y = drag_force(&y_face[k], c[k], &gas.v, vy[k]);
+            let grad_px = x_face[k].apply(&self.gradient_x);
+            let grad_py = y_face[k].apply(&self.gradient_y);
             // m dv/dt = m g + c_k (u - v) - V_p grad p   (SPEC §2)
-            p.ax[k] = (self.drag_x[k] - volume * self.grad_px[k]) / mass;
-            p.ay[k] = (self.drag_y[k] - volume * self.grad_py[k]) / mass - gravity;
-            drag += self.drag_y[k];
-            pressure -= volume * self.grad_py[k];
+            ax[k] = (drag_x - volume * grad_px) / mass;
+            ay[k] = (drag_y - volume * grad_py) / mass - gravity;
+            drag += drag_y;
+            pressure -= volume * grad_py;
         }
         let driving = n as f64 * volume * gas.driving_gradient;
         AxialBudget {

@@ -2,7 +2,7 @@
 //! grid, and the interphase momentum exchange (SPEC §3.2, §3.4).
 //!
 //! The kernels take plain slices (particle positions `x`, `y`, velocities) and the
-//! [`Grid`](crate::grid::Grid), so they depend on neither the particle store nor the
+//! [`Grid`], so they depend on neither the particle store nor the
 //! gas solver. One set of interpolation weights per particle serves both directions
 //! (gas to particle and particle to gas), which makes the exchange obey Newton's third
 //! law to round-off (see [`exchange`]).
@@ -20,6 +20,51 @@ pub mod interpolation;
 pub mod voidage;
 
 use thiserror::Error;
+
+use crate::grid::Grid;
+
+/// `y` wrapped into `[0, H)`, as [`Grid::wrap_y`] but without its `rem_euclid` (a
+/// division) for the positions already inside, which is nearly all of them.
+#[inline]
+pub(crate) fn wrap_axial(grid: &Grid, y: f64) -> f64 {
+    if (0.0..grid.height).contains(&y) {
+        y
+    } else {
+        grid.wrap_y(y)
+    }
+}
+
+/// `floor(s)` as an integer, for finite `|s| < 2^52`: a truncating cast, one less for
+/// negative non-integers. `f64::floor` is a library call on the x86-64 baseline (no
+/// SSE4.1), and the stencils and the area split take several per particle.
+#[inline]
+pub(crate) fn floor_index(s: f64) -> isize {
+    let n = s as isize;
+    if (n as f64) > s {
+        n - 1
+    } else {
+        n
+    }
+}
+
+/// A grid index or count as `f64`, through `isize`: one conversion instruction on
+/// x86-64, where `usize as f64` takes five (no unsigned conversion before AVX-512).
+/// Exact for any index below 2^53.
+#[inline]
+pub(crate) fn index_to_f64(i: usize) -> f64 {
+    i as isize as f64
+}
+
+/// Row or column `n` wrapped into `0..count`, as `n.rem_euclid(count)` but without
+/// the integer division for the `n` already inside.
+#[inline]
+pub(crate) fn periodic_index(n: isize, count: usize) -> usize {
+    if (0..count as isize).contains(&n) {
+        n as usize
+    } else {
+        n.rem_euclid(count as isize) as usize
+    }
+}
 
 /// Errors raised when the coupling is set up with values it cannot handle.
 #[derive(Debug, Clone, PartialEq, Error)]
