@@ -131,3 +131,51 @@ fn steady_plug_flow_matches_the_plug_model_and_the_paper() {
         "G {g} vs weight {weight}"
     );
 }
+
+/// The mean driving gradient balances the weight of particles and gas (SPEC §3.3;
+/// PHYSICS-NOTES §1f), and what remains is the 2-D/3-D volume mismatch, quantified
+/// from the run's own momentum budget: averaged over the steady window,
+///   G (sum eps_f V + N V_p) + F_p'(gas) + F_p'(particles) + F_wall = N m g + rho_g g sum eps_f V
+/// closes to 1 % (the axial momentum does not drift), while G alone is within 10 % of
+/// (N m g + rho_g g <eps> V) / V.
+#[test]
+#[ignore = "long validation (minutes): cargo test --release --test coupled_plug -- --ignored"]
+fn mean_driving_gradient_balances_the_weight_and_the_mismatch_is_the_voidage_map() {
+    let case = paper_case(&[]);
+    let mut sim = Simulation::new(&build::setup(&case)).unwrap();
+    let (start, end) = (1.0, 3.0);
+    let steps = |t: f64| (t / case.time.step).round() as usize;
+    for _ in 0..steps(start) {
+        sim.step().unwrap();
+    }
+    let volume = sim.grid().volume();
+    let (mut g_sum, mut eps_volume, mut pressure, mut wall, mut weight, mut n) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for _ in steps(start)..steps(end) {
+        sim.step().unwrap();
+        let b = sim.axial_budget().unwrap();
+        let g = sim.gas_state().unwrap().driving_gradient;
+        g_sum += g;
+        eps_volume += b.gas.driving / g; // sum eps_f V
+        pressure += b.gas.pressure_voidage + b.particle_pressure_perturbation;
+        wall += b.gas.wall_shear;
+        weight += -(b.gas.gravity + b.particle_gravity);
+        n += 1.0;
+    }
+    let (g, eps_volume, pressure, wall, weight) =
+        (g_sum / n, eps_volume / n, pressure / n, wall / n, weight / n);
+    let solids_volume = case.particles.count as f64 * case.particle_volume();
+    let driving = g * (eps_volume + solids_volume);
+    let closure = (driving + pressure + wall - weight) / weight;
+    let naive = weight / volume;
+    println!(
+        "G = {g:.1} Pa/m; weight/V = {naive:.1} Pa/m ({:+.2} %); driving volume / V = {:.4}; \
+         p' forces = {:.3} % of the weight; wall = {:.4} %; closure {closure:.2e}",
+        100.0 * (g - naive) / naive,
+        (eps_volume + solids_volume) / volume,
+        100.0 * pressure / weight,
+        100.0 * wall / weight
+    );
+    assert!(closure.abs() < 0.01, "time-averaged budget open by {closure:e}");
+    assert!((g - naive).abs() / naive < 0.10, "G {g} vs weight {naive}");
+}
