@@ -140,7 +140,8 @@ pub struct Gas {
     pub drive: DriveKind,
     /// Mean driving gradient G [Pa/m] for `drive = "pressure-gradient"`.
     pub pressure_gradient: f64,
-    /// Relative tolerance of the pressure-velocity iteration in each step.
+    /// Relative tolerance of the pressure-velocity iteration in each step: the largest
+    /// cell mass imbalance over `dx d_p` times the largest face superficial speed.
     pub tolerance: f64,
     /// Most pressure-velocity (outer) iterations in one step.
     pub max_iterations: usize,
@@ -309,7 +310,7 @@ impl Default for Gas {
             coupling: CouplingMode::TwoWay,
             drive: DriveKind::SuperficialVelocity,
             pressure_gradient: 0.0,
-            tolerance: 1e-10,
+            tolerance: 1e-8,
             max_iterations: 50,
         }
     }
