@@ -1,7 +1,8 @@
 //! The `plugflow` command line.
 //!
 //! Exit status: 0 success; 1 the simulation failed (e.g. a solver did not converge);
-//! 2 bad input (case file, `--set`, command-line usage, an occupied run folder).
+//! 2 bad input (case file, `--set`, command-line usage, an occupied run folder, a
+//! checkpoint that `resume` refuses).
 
 use clap::{Parser, Subcommand};
 use plugflow::case::Case;
@@ -38,6 +39,14 @@ enum Command {
         /// Replace a finished run already in the run folder.
         #[arg(long)]
         overwrite: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Continue a run that stopped or was killed, from its newest valid checkpoint.
+    Resume {
+        /// Run folder (holds case.toml, timeseries.csv and checkpoints/).
+        dir: PathBuf,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -99,6 +108,15 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
+        Command::Resume { dir, quiet } => match run::resume(&dir, !quiet) {
+            Ok(summary) => {
+                if !quiet {
+                    println!("{}", summary.brief());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(&e),
+        },
         Command::Paper {
             case,
             overrides,

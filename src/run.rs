@@ -7,14 +7,21 @@ use crate::analysis::plug_model::{minimum_fluidization_velocity, plug_velocity, 
 use crate::analysis::plugs::PlugSettings;
 use crate::analysis::tracking::WindowStart;
 use crate::case::{AxialBoundary, Case, CaseError, DriveKind, WindowStartCase};
+use crate::output::checkpoint::CheckpointError;
 use crate::output::pictures::PlugLine;
 use crate::output::recorder::Recorder;
-use crate::output::timeseries::{Row, TimeSeriesWriter};
+use crate::output::timeseries::Row;
 use crate::output::write_atomic;
 use crate::simulation::{Simulation, SimulationError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use session::Session;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+
+mod resume;
+mod session;
+
+pub use resume::resume;
+pub use session::RunState;
 
 /// Why a run did not finish.
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +33,12 @@ pub enum RunError {
     Occupied(PathBuf),
     #[error(transparent)]
     Simulation(#[from] SimulationError),
+    /// A checkpoint that cannot be resumed from.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// The run folder's time series does not go as far as its checkpoint.
+    #[error("cannot resume: {path} does not fit the checkpoint: {reason}")]
+    SeriesMismatch { path: PathBuf, reason: String },
     #[error("writing {path}: {source}")]
     Io {
         path: PathBuf,
@@ -37,7 +50,10 @@ impl RunError {
     /// Exit status: 2 for bad input, 1 for a failure during the run.
     pub fn exit_status(&self) -> u8 {
         match self {
-            RunError::Case(_) | RunError::Occupied(_) => 2,
+            RunError::Case(_)
+            | RunError::Occupied(_)
+            | RunError::Checkpoint(_)
+            | RunError::SeriesMismatch { .. } => 2,
             RunError::Simulation(e) if e.is_bad_input() => 2,
             RunError::Simulation(_) | RunError::Io { .. } => 1,
         }
@@ -140,70 +156,35 @@ fn prepare_folder(options: &RunOptions) -> Result<(), RunError> {
 
 /// Runs a checked case to the end and writes its run folder.
 pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
+    let mut session = start(case, options)?;
+    let total = session.schedule.total_steps;
+    let progress = Progress::new(options.progress, total);
+    session.advance(total, &progress)?;
+    progress.finish();
+    session.finish()
+}
+
+/// Runs a checked case up to step `stop` only and leaves a checkpoint there, as a
+/// run stopped at that moment would (continue it with [`resume`]).
+pub fn run_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), RunError> {
+    let mut session = start(case, options)?;
+    let progress = Progress::new(options.progress, session.schedule.total_steps);
+    session.advance(stop, &progress)?;
+    progress.finish();
+    session.save_checkpoint()
+}
+
+/// Builds the simulation, then prepares the folder and writes `case.toml` and the
+/// first row.
+fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunError> {
     // Build everything before touching the folder: a case that cannot start writes nothing.
-    let mut simulation = Simulation::new(&crate::case::build::setup(case))?;
-    let mut analysis = plug_analysis(case);
+    let simulation = Simulation::new(&crate::case::build::setup(case))?;
+    let analysis = plug_analysis(case);
     prepare_folder(options)?;
     let dir = &options.dir;
     let case_path = dir.join("case.toml");
     write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
-    let series_path = dir.join("timeseries.csv");
-    let mut series = TimeSeriesWriter::create(&series_path).map_err(io_error(&series_path))?;
-
-    let total_steps = (case.time.duration / case.time.step).round() as u64;
-    let steps_per_output = ((case.output.every / case.time.step).round() as u64).max(1);
-    let progress = Progress::new(options.progress, total_steps);
-    let started = Instant::now();
-    let mut tally = RunTally::default();
-    let vtk_stride = if case.output.vtk_every > 0.0 {
-        ((case.output.vtk_every / case.output.every).round() as u64).max(1)
-    } else {
-        0
-    };
-    let mut recorder = Recorder::new(dir, case.time.duration, vtk_stride);
-    let mut last = observe(&mut simulation, analysis.as_mut(), &mut recorder)?;
-    series.write(&last).map_err(io_error(&series_path))?;
-    while simulation.steps() < total_steps {
-        simulation.step()?;
-        if simulation.steps().is_multiple_of(steps_per_output) || simulation.steps() == total_steps
-        {
-            last = observe(&mut simulation, analysis.as_mut(), &mut recorder)?;
-            series.write(&last).map_err(io_error(&series_path))?;
-            tally.add(&last);
-            progress.update(simulation.steps(), &last);
-        }
-    }
-    progress.finish();
-    let wall_time = started.elapsed().as_secs_f64();
-    let summary = summarise(
-        case,
-        &simulation,
-        analysis.as_ref(),
-        &tally,
-        &last,
-        wall_time,
-    );
-    let line = analysis.as_ref().and_then(|a| plug_line(a, &summary));
-    recorder
-        .write_pictures(
-            case.pipe.width,
-            case.pipe.height,
-            simulation.particle_diameter(),
-            line,
-        )
-        .map_err(|e| RunError::Io {
-            path: dir.clone(),
-            source: std::io::Error::other(e.to_string()),
-        })?;
-    if let Some(p) = simulation.particles() {
-        let path = dir.join("particles.csv");
-        let csv = crate::output::particles_csv(&p.id, &p.x, &p.y, &p.vx, &p.vy);
-        write_atomic(&path, &csv).map_err(io_error(&path))?;
-    }
-    let summary_path = dir.join("summary.json");
-    let json = serde_json::to_string_pretty(&summary).expect("summary serializes");
-    write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
-    Ok(summary)
+    Session::start(case, dir, simulation, analysis)
 }
 
 /// Plug analysis for runs with particles in a periodic pipe.
@@ -304,7 +285,7 @@ fn plug_line(analysis: &ConveyingAnalysis, summary: &Summary) -> Option<PlugLine
 }
 
 /// Tallies over the whole run.
-#[derive(Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct RunTally {
     g_sum: f64,
     g_rows: usize,
@@ -422,6 +403,14 @@ impl Progress {
             bar
         });
         Progress { bar }
+    }
+
+    /// A resumed run's bar starts where the run stopped.
+    fn start_at(&self, steps: u64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(steps);
+            bar.reset_eta();
+        }
     }
 
     fn update(&self, steps: u64, row: &Row) {

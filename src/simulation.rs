@@ -33,6 +33,7 @@ use crate::particles::{
     initial_particles, kinetic_energy, mean_velocity, momentum, Container, InitialLayout,
     LayoutError, ParticleProperties, Particles,
 };
+use serde::{Deserialize, Serialize};
 
 /// The gas half of a simulation's set-up.
 #[derive(Debug, Clone)]
@@ -93,6 +94,9 @@ pub enum SimulationError {
     Coupling(#[from] crate::coupling::CouplingError),
     #[error("gas solver at t = {time:.6} s: {source}")]
     Gas { time: f64, source: GasError },
+    /// A saved state (checkpoint) that does not fit this simulation's set-up.
+    #[error("saved state does not fit this simulation: {0}")]
+    StateMismatch(String),
 }
 
 impl SimulationError {
@@ -100,7 +104,9 @@ impl SimulationError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            SimulationError::Layout(_) | SimulationError::Coupling(_)
+            SimulationError::Layout(_)
+                | SimulationError::Coupling(_)
+                | SimulationError::StateMismatch(_)
         )
     }
 }
@@ -188,7 +194,7 @@ pub struct ParticleProbe {
 }
 
 /// Tallies between two samples of the time series.
-#[derive(Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct Tally {
     pair_collisions: u64,
     wall_collisions: u64,
@@ -196,6 +202,29 @@ struct Tally {
     gas_steps: u64,
     gas_iterations: u64,
     mass_residual: f64,
+}
+
+/// What a simulation needs to continue bit-identically from where it is (a
+/// checkpoint): the clock, the particles (with their last-collision times), the gas
+/// state (with the extrapolation history of its first guess and the drive's G), the
+/// cell voidage and the tallies since the last sample.
+///
+/// Not in it, because each step rebuilds them before reading them: the collision
+/// stepper's cell list, flags and queues (reset at every sub-step), the coupling's
+/// stencils, exchange coefficients and forces, the gas solver's workspaces, and the
+/// particle source and axial budget of the last step. No random generator is used
+/// after set-up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimulationState {
+    /// Simulated time t [s].
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    pub particles: Option<Particles>,
+    pub gas: Option<GasState>,
+    /// Cell voidage eps at the start of the last step (coupled runs) [-].
+    pub cell_voidage: Option<Vec<f64>>,
+    tally: Tally,
 }
 
 /// A running simulation: its state, its workspaces and its clock.
@@ -321,6 +350,63 @@ impl Simulation {
         gas + particles
     }
 
+    /// A copy of the state needed to continue from here ([`SimulationState`]).
+    pub fn state(&self) -> SimulationState {
+        SimulationState {
+            time: self.time,
+            steps: self.steps,
+            particles: self.particles.as_ref().map(|p| p.particles.clone()),
+            gas: self.gas.as_ref().map(|g| g.state.clone()),
+            cell_voidage: self.coupler.as_ref().map(|c| c.cell_voidage.clone()),
+            tally: self.tally.clone(),
+        }
+    }
+
+    /// Continues from a saved state: after this the simulation steps exactly as the
+    /// one that saved it. Refuses a state of another set-up (phases, counts, grid).
+    pub fn restore(&mut self, state: SimulationState) -> Result<(), SimulationError> {
+        self.check_fits(&state)
+            .map_err(SimulationError::StateMismatch)?;
+        self.time = state.time;
+        self.steps = state.steps;
+        if let (Some(p), Some(saved)) = (&mut self.particles, state.particles) {
+            p.particles = saved;
+        }
+        if let (Some(g), Some(saved)) = (&mut self.gas, state.gas) {
+            g.state = saved;
+        }
+        if let (Some(c), Some(saved)) = (&mut self.coupler, state.cell_voidage) {
+            c.cell_voidage = saved;
+        }
+        self.tally = state.tally;
+        Ok(())
+    }
+
+    fn check_fits(&self, state: &SimulationState) -> Result<(), String> {
+        let expected_time = state.steps as f64 * self.time_step;
+        if state.time.to_bits() != expected_time.to_bits() {
+            return Err(format!(
+                "time {} s is not {} steps of {} s",
+                state.time, state.steps, self.time_step
+            ));
+        }
+        match (&self.particles, &state.particles) {
+            (Some(p), Some(s)) => check_particles(&p.particles, s)?,
+            (None, None) => {}
+            _ => return Err("particles present in one and not the other".into()),
+        }
+        match (&self.gas, &state.gas) {
+            (Some(g), Some(s)) => check_gas(&g.state, s)?,
+            (None, None) => {}
+            _ => return Err("gas present in one and not the other".into()),
+        }
+        match (&self.coupler, &state.cell_voidage) {
+            (Some(c), Some(s)) if c.cell_voidage.len() == s.len() => Ok(()),
+            (None, None) => Ok(()),
+            _ => Err("cell voidage does not fit the coupling".into()),
+        }
+    }
+
     /// Advances one time step dt.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
@@ -411,6 +497,54 @@ impl Simulation {
             mean_plug_length: nan,
         }
     }
+}
+
+/// Saved particles must have every array one entry per particle of the set-up.
+fn check_particles(current: &Particles, saved: &Particles) -> Result<(), String> {
+    let n = current.len();
+    let lengths = [
+        saved.x.len(),
+        saved.y.len(),
+        saved.vx.len(),
+        saved.vy.len(),
+        saved.id.len(),
+        saved.last_collision.len(),
+    ];
+    if lengths.iter().all(|&l| l == n) {
+        Ok(())
+    } else {
+        Err(format!(
+            "particle arrays {lengths:?}, the set-up has {n} particles"
+        ))
+    }
+}
+
+/// Saved gas fields must have the lengths of the set-up's grid.
+fn check_gas(current: &GasState, saved: &GasState) -> Result<(), String> {
+    let fields = [
+        ("u", current.u.len(), saved.u.len()),
+        ("v", current.v.len(), saved.v.len()),
+        ("pressure", current.pressure.len(), saved.pressure.len()),
+        ("voidage", current.voidage.len(), saved.voidage.len()),
+        (
+            "previous_u",
+            current.previous_u.len(),
+            saved.previous_u.len(),
+        ),
+        (
+            "previous_v",
+            current.previous_v.len(),
+            saved.previous_v.len(),
+        ),
+    ];
+    for (name, expected, found) in fields {
+        if expected != found {
+            return Err(format!(
+                "gas {name} has {found} entries, the grid needs {expected}"
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Tally {

@@ -47,20 +47,48 @@ fn plug_forms_and_fills_the_cross_section() {
     println!("t = {:.3} s: {:?}", snapshot.time, snapshot.plugs);
     // One plug, 0.15-0.45 m long (SPEC §5: 20-35 cm), that fills the cross-section:
     // its bins hold more than 70 % solids by area (random dense disks: ~0.82).
-    assert!(!snapshot.plugs.is_empty(), "no plug at t = {}", snapshot.time);
-    let plug = snapshot.plugs.iter().max_by(|a, b| a.length.total_cmp(&b.length)).unwrap();
-    assert!(plug.length > 0.15 && plug.length < 0.45, "plug length {}", plug.length);
-    assert!(plug.solids_fraction > 0.7, "plug solids fraction {}", plug.solids_fraction);
+    assert!(
+        !snapshot.plugs.is_empty(),
+        "no plug at t = {}",
+        snapshot.time
+    );
+    let plug = snapshot
+        .plugs
+        .iter()
+        .max_by(|a, b| a.length.total_cmp(&b.length))
+        .unwrap();
+    assert!(
+        plug.length > 0.15 && plug.length < 0.45,
+        "plug length {}",
+        plug.length
+    );
+    assert!(
+        plug.solids_fraction > 0.7,
+        "plug solids fraction {}",
+        plug.solids_fraction
+    );
     // It is being conveyed upward: its particles move up at more than 1 m/s.
-    assert!(plug.mean_velocity > 1.0, "plug particles' velocity {}", plug.mean_velocity);
+    assert!(
+        plug.mean_velocity > 1.0,
+        "plug particles' velocity {}",
+        plug.mean_velocity
+    );
     let stats = analysis
         .statistics(plugflow::analysis::tracking::WindowStart::Given(0.05))
         .unwrap();
     println!("{stats:?}");
-    assert!(stats.plug_velocity > 1.0, "tracked plug velocity {}", stats.plug_velocity);
+    assert!(
+        stats.plug_velocity > 1.0,
+        "tracked plug velocity {}",
+        stats.plug_velocity
+    );
     // Overlaps stay small: the hard spheres do not interpenetrate.
     let row = sim.sample();
-    assert!(row.max_overlap < 0.05, "largest overlap {} d_p", row.max_overlap);
+    assert!(
+        row.max_overlap < 0.05,
+        "largest overlap {} d_p",
+        row.max_overlap
+    );
 }
 
 /// Runs the paper's case for `duration` seconds and returns its summary.
@@ -91,9 +119,15 @@ fn steady_plug_flow_matches_the_plug_model_and_the_paper() {
     let up = s.plug_velocity.unwrap();
     let model = s.plug_velocity_model.unwrap();
     assert!(s.particles_between_plugs.unwrap() < 0.10);
-    assert!((up - model).abs() / model < 0.15, "U_p {up} vs 1-D model {model}");
+    assert!(
+        (up - model).abs() / model < 0.15,
+        "U_p {up} vs 1-D model {model}"
+    );
     assert!((up - 2.8).abs() / 2.8 < 0.20, "U_p {up} vs the paper's 2.8");
     let weight = 2080.3 + 11.8 * s.mean_voidage.unwrap();
     let g = s.pressure_gradient.unwrap();
-    assert!((g - weight).abs() / weight < 0.10, "G {g} vs weight {weight}");
+    assert!(
+        (g - weight).abs() / weight < 0.10,
+        "G {g} vs weight {weight}"
+    );
 }

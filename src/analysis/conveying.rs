@@ -52,7 +52,43 @@ pub struct ConveyingAnalysis {
     gas: Vec<GasRecord>,
 }
 
+/// What a [`ConveyingAnalysis`] has gathered, to continue it after a restart: the
+/// detector's settings (its profile workspace is recomputed at every output), the
+/// tracker and the gas records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConveyingAnalysisState {
+    pub settings: PlugSettings,
+    tracker: PlugTracker,
+    times: Vec<f64>,
+    gas: Vec<GasRecord>,
+}
+
 impl ConveyingAnalysis {
+    /// A copy of what has been gathered so far.
+    pub fn state(&self) -> ConveyingAnalysisState {
+        ConveyingAnalysisState {
+            settings: self.detector.settings(),
+            tracker: self.tracker.clone(),
+            times: self.times.clone(),
+            gas: self.gas.clone(),
+        }
+    }
+
+    /// Continues an analysis from a saved state, for the same pipe and particles.
+    pub fn from_state(
+        width: f64,
+        height: f64,
+        diameter: f64,
+        state: ConveyingAnalysisState,
+    ) -> Result<Self, AnalysisError> {
+        Ok(ConveyingAnalysis {
+            detector: PlugDetector::new(width, height, diameter, state.settings)?,
+            tracker: state.tracker,
+            times: state.times,
+            gas: state.gas,
+        })
+    }
+
     /// For a pipe of width W and periodic length H [m] with particles of diameter d_p.
     pub fn new(
         width: f64,

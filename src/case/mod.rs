@@ -279,6 +279,9 @@ pub struct Output {
     pub every: f64,
     /// Interval between ParaView files [s] (rounded to whole outputs; 0: none).
     pub vtk_every: f64,
+    /// Interval between checkpoints [s] of simulated time (rounded to whole steps;
+    /// 0: only at the end), for `plugflow resume`.
+    pub checkpoint_every: f64,
 }
 
 impl Default for Pipe {
@@ -368,6 +371,7 @@ impl Default for Output {
             dir: "out".to_string(),
             every: 0.01,
             vtk_every: 0.1,
+            checkpoint_every: 0.5,
         }
     }
 }

@@ -319,6 +319,7 @@ fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
         ));
     }
     non_negative("output", "vtk_every", o.vtk_every)?;
+    non_negative("output", "checkpoint_every", o.checkpoint_every)?;
     if o.dir.trim().is_empty() {
         return Err(invalid("output", "dir", "\"\"", "must name a folder"));
     }

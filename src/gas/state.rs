@@ -1,6 +1,7 @@
 //! Gas-phase inputs, state and step report.
 
 use crate::grid::Grid;
+use serde::{Deserialize, Serialize};
 
 /// Physical properties of the (incompressible) gas.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,7 +67,7 @@ impl Default for SolverSettings {
 }
 
 /// Everything needed to continue a gas run bit-identically (a checkpoint).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GasState {
     /// Horizontal velocity u on the x-faces [m/s] (walls included, always 0).
     pub u: Vec<f64>,

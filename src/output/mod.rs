@@ -1,6 +1,8 @@
 //! Everything written to a run folder. Each whole file is written to a temporary
 //! name and renamed, so a run killed at any moment leaves no half-written file.
 
+pub mod binary;
+pub mod checkpoint;
 pub mod pictures;
 pub mod recorder;
 pub mod timeseries;

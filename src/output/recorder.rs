@@ -8,6 +8,7 @@ use super::pictures::{
 };
 use super::vtk::{write_gas_vtr, write_particles_vtp, GasFields, PvdCollection};
 use crate::simulation::Simulation;
+use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -15,6 +16,7 @@ use std::path::{Path, PathBuf};
 pub const SNAPSHOT_FRAMES: usize = 6;
 
 /// Particle positions and axial velocities at one moment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Frame {
     time: f64,
     x: Vec<f64>,
@@ -40,7 +42,54 @@ pub struct Recorder {
     plug_velocity: Vec<f64>,
 }
 
+/// What a [`Recorder`] has collected, to continue it after a restart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecorderState {
+    outputs: u64,
+    particles_pvd: PvdCollection,
+    gas_pvd: PvdCollection,
+    frames: Vec<Frame>,
+    times: Vec<f64>,
+    profiles: Vec<f64>,
+    bin_height: f64,
+    pressure_gradient: Vec<f64>,
+    plug_velocity: Vec<f64>,
+}
+
 impl Recorder {
+    /// A copy of what has been collected so far.
+    pub fn state(&self) -> RecorderState {
+        RecorderState {
+            outputs: self.outputs,
+            particles_pvd: self.particles_pvd.clone(),
+            gas_pvd: self.gas_pvd.clone(),
+            frames: self.frames.clone(),
+            times: self.times.clone(),
+            profiles: self.profiles.clone(),
+            bin_height: self.bin_height,
+            pressure_gradient: self.pressure_gradient.clone(),
+            plug_velocity: self.plug_velocity.clone(),
+        }
+    }
+
+    /// Goes on from a saved state (the folder, duration and stride stay this one's).
+    pub fn restore(&mut self, state: RecorderState) {
+        self.outputs = state.outputs;
+        self.particles_pvd = state.particles_pvd;
+        self.gas_pvd = state.gas_pvd;
+        self.frames = state.frames;
+        self.times = state.times;
+        self.profiles = state.profiles;
+        self.bin_height = state.bin_height;
+        self.pressure_gradient = state.pressure_gradient;
+        self.plug_velocity = state.plug_velocity;
+    }
+
+    /// Outputs observed so far.
+    pub fn outputs(&self) -> u64 {
+        self.outputs
+    }
+
     /// For a run of `duration` seconds writing ParaView files every `vtk_stride` outputs.
     pub fn new(dir: &Path, duration: f64, vtk_stride: u64) -> Self {
         let frame_times = (1..=SNAPSHOT_FRAMES)

@@ -1,5 +1,6 @@
 //! `timeseries.csv`: one row per output interval, appended in whole lines.
 
+use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -24,7 +25,7 @@ pub const COLUMNS: &[&str] = &[
 
 /// One row of the time series. Quantities of a phase that is not simulated are NaN
 /// (written as empty fields).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Simulated time t [s].
     pub time: f64,
@@ -84,28 +85,58 @@ impl Row {
 /// Appends rows to `timeseries.csv`; each row is written and flushed whole.
 pub struct TimeSeriesWriter {
     file: BufWriter<File>,
+    /// Bytes in the file so far (header and rows).
+    length: u64,
 }
 
 impl TimeSeriesWriter {
     /// Creates the file with its header (replacing any old one).
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let mut file = BufWriter::new(File::create(path)?);
-        writeln!(file, "{}", COLUMNS.join(","))?;
+        let header = format!("{}\n", COLUMNS.join(","));
+        file.write_all(header.as_bytes())?;
         file.flush()?;
-        Ok(TimeSeriesWriter { file })
+        Ok(TimeSeriesWriter {
+            file,
+            length: header.len() as u64,
+        })
     }
 
     /// Opens an existing file to append to.
     pub fn append(path: &Path) -> std::io::Result<Self> {
         let file = OpenOptions::new().append(true).open(path)?;
+        let length = file.metadata()?.len();
         Ok(TimeSeriesWriter {
             file: BufWriter::new(file),
+            length,
         })
     }
 
+    /// Opens an existing file cut back to its first `length` bytes (rows written
+    /// after a checkpoint by a run that was then killed), to append to.
+    pub fn resume(path: &Path, length: u64) -> std::io::Result<Self> {
+        let file = OpenOptions::new().write(true).open(path)?;
+        file.set_len(length)?;
+        file.sync_all()?;
+        drop(file);
+        Self::append(path)
+    }
+
     pub fn write(&mut self, row: &Row) -> std::io::Result<()> {
-        let line = row.fields().join(",");
-        writeln!(self.file, "{line}")?;
-        self.file.flush()
+        let line = format!("{}\n", row.fields().join(","));
+        self.file.write_all(line.as_bytes())?;
+        self.file.flush()?;
+        self.length += line.len() as u64;
+        Ok(())
+    }
+
+    /// Bytes in the file so far.
+    pub fn len(&self) -> u64 {
+        self.length
+    }
+
+    /// Whether nothing, not even the header, has been written.
+    pub fn is_empty(&self) -> bool {
+        self.length == 0
     }
 }
