@@ -84,7 +84,7 @@ macro_rules! serialize_number {
     )*};
 }
 
-impl<'a> ser::Serializer for &'a mut Serializer {
+impl ser::Serializer for &mut Serializer {
     type Ok = ();
     type Error = BinaryError;
     type SerializeSeq = Self;
@@ -189,7 +189,7 @@ impl<'a> ser::Serializer for &'a mut Serializer {
 
 macro_rules! compound {
     ($($trait:ident :: $method:ident),*) => {$(
-        impl<'a> ser::$trait for &'a mut Serializer {
+        impl ser::$trait for &mut Serializer {
             type Ok = ();
             type Error = BinaryError;
             fn $method<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<()> {
@@ -209,7 +209,7 @@ compound!(
     SerializeTupleVariant::serialize_field
 );
 
-impl<'a> ser::SerializeMap for &'a mut Serializer {
+impl ser::SerializeMap for &mut Serializer {
     type Ok = ();
     type Error = BinaryError;
     fn serialize_key<T: Serialize + ?Sized>(&mut self, key: &T) -> Result<()> {
@@ -225,7 +225,7 @@ impl<'a> ser::SerializeMap for &'a mut Serializer {
 
 macro_rules! compound_struct {
     ($($trait:ident),*) => {$(
-        impl<'a> ser::$trait for &'a mut Serializer {
+        impl ser::$trait for &mut Serializer {
             type Ok = ();
             type Error = BinaryError;
             fn serialize_field<T: Serialize + ?Sized>(

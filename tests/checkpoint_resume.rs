@@ -1,0 +1,186 @@
+//! Checkpoint and resume continue a run bit-identically (issue "What users look at
+//! and rely on": checkpoints).
+//!
+//! The hard-sphere collisions and the SIMPLER iteration are chaotic in their inputs:
+//! one flipped bit in a position, a last-collision time, the gas's extrapolation
+//! history or the drive's G grows to a visible difference within a few hundred
+//! steps. So a resumed run that matches an uninterrupted one bit for bit after
+//! thousands of steps carries the whole state.
+
+use plugflow::case::Case;
+use plugflow::output::{binary, checkpoint};
+use plugflow::run::{self, RunOptions, RunState};
+use plugflow::simulation::Simulation;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plugflow-ckpt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A short coupled plug-conveying case: 300 particles, 0.04 s (4000 steps).
+fn small_case() -> Case {
+    let set: Vec<String> = [
+        "particles.count=300",
+        "time.duration=0.04",
+        "output.every=0.002",
+        "output.vtk_every=0.01",
+        "output.checkpoint_every=0.007",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    Case::from_toml_with_overrides("", &set).unwrap()
+}
+
+fn options(dir: &Path) -> RunOptions {
+    RunOptions {
+        dir: dir.to_path_buf(),
+        overwrite: false,
+        progress: false,
+    }
+}
+
+/// The state in the newest checkpoint of a run folder, wall time cleared.
+fn final_state(dir: &Path) -> RunState {
+    let case_path = dir.join("case.toml");
+    let case = Case::load(Some(&case_path), &[]).unwrap();
+    let newest = checkpoint::list(dir).unwrap()[0].clone();
+    let c = checkpoint::read(&newest, &case.to_toml(), &case_path).unwrap();
+    let mut state: RunState = binary::from_bytes(&c.payload).unwrap();
+    state.wall_time = 0.0;
+    state
+}
+
+/// Every file of a run folder but the checkpoints and summary.json, by relative path.
+fn output_files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    let mut folders = vec![dir.to_path_buf()];
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            let relative = path.strip_prefix(dir).unwrap().to_path_buf();
+            if path.is_dir() {
+                if relative != Path::new("checkpoints") {
+                    folders.push(path);
+                }
+            } else if relative != Path::new("summary.json") {
+                files.insert(relative, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    files
+}
+
+fn summary_without_timing(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let map = summary.as_object_mut().unwrap();
+    map.remove("wall_time").unwrap();
+    map.remove("particle_steps_per_second").unwrap();
+    summary
+}
+
+#[test]
+fn stopped_and_resumed_run_writes_the_same_outputs_as_a_straight_run() {
+    let case = small_case();
+    let straight = scratch("straight");
+    run::run(&case, &options(&straight)).unwrap();
+
+    // Stop between two outputs and off the checkpoint interval, so that the
+    // simulation's tallies since the last row and the run's tallies carry over.
+    let resumed = scratch("resumed");
+    let stop = 2000 + 37;
+    run::run_until(&case, &options(&resumed), stop).unwrap();
+    assert!(!resumed.join("summary.json").exists());
+    assert_eq!(final_state(&resumed).simulation.steps, stop);
+    run::resume(&resumed, false).unwrap();
+
+    let (a, b) = (final_state(&straight), final_state(&resumed));
+    assert_eq!(a.simulation.steps, 4000);
+    // Bit for bit: the binary encoding writes each f64 as its 8 bytes.
+    same_bits(
+        &a.simulation.particles,
+        &b.simulation.particles,
+        "final particles",
+    );
+    same_bits(&a.simulation.gas, &b.simulation.gas, "final gas");
+    same_bits(&a, &b, "whole run state (analysis, recorder, tallies)");
+
+    let (fa, fb) = (output_files(&straight), output_files(&resumed));
+    assert_eq!(
+        fa.keys().collect::<Vec<_>>(),
+        fb.keys().collect::<Vec<_>>(),
+        "same files"
+    );
+    for (name, bytes) in &fa {
+        assert!(bytes == &fb[name], "{} differs", name.display());
+    }
+    assert!(fa.contains_key(Path::new("timeseries.csv")));
+    assert_eq!(
+        summary_without_timing(&straight),
+        summary_without_timing(&resumed)
+    );
+    let _ = std::fs::remove_dir_all(&straight);
+    let _ = std::fs::remove_dir_all(&resumed);
+}
+
+/// The library API alone: a simulation restored from another's state steps exactly
+/// as the original, for both collision schemes and both flights.
+#[test]
+fn restored_simulation_steps_bit_identically() {
+    for scheme in [
+        [
+            "collisions.scheme=simplified",
+            "collisions.flight=kick-drift",
+        ],
+        [
+            "collisions.scheme=event-driven",
+            "collisions.flight=ballistic",
+        ],
+    ] {
+        let mut set: Vec<String> = scheme.iter().map(|s| s.to_string()).collect();
+        set.push("particles.count=300".into());
+        let case = Case::from_toml_with_overrides("", &set).unwrap();
+        let setup = plugflow::case::build::setup(&case);
+        let mut original = Simulation::new(&setup).unwrap();
+        for _ in 0..300 {
+            original.step().unwrap();
+        }
+        let mut copy = Simulation::new(&setup).unwrap();
+        copy.restore(original.state()).unwrap();
+        for _ in 0..300 {
+            original.step().unwrap();
+            copy.step().unwrap();
+        }
+        let what = format!("{scheme:?}");
+        same_bits(&original.state(), &copy.state(), &what);
+        same_bits(&original.sample(), &copy.sample(), &what);
+    }
+}
+
+#[test]
+fn state_of_another_set_up_is_refused() {
+    let case =
+        |n: &str| Case::from_toml_with_overrides("", &[format!("particles.count={n}")]).unwrap();
+    let small = Simulation::new(&plugflow::case::build::setup(&case("200"))).unwrap();
+    let mut large = Simulation::new(&plugflow::case::build::setup(&case("300"))).unwrap();
+    let e = large.restore(small.state()).unwrap_err();
+    assert!(e.is_bad_input());
+    assert!(e.to_string().contains("300 particles"), "{e}");
+}
+
+/// Asserts that two values have the same bytes in the checkpoint encoding, which
+/// writes every f64 as its 8 IEEE bytes (so NaN equals NaN, and 0.0 differs from -0.0).
+fn same_bits<T: serde::Serialize>(a: &T, b: &T, what: &str) {
+    let (a, b) = (binary::to_bytes(a).unwrap(), binary::to_bytes(b).unwrap());
+    let first = a.iter().zip(&b).position(|(x, y)| x != y);
+    assert!(
+        a.len() == b.len() && first.is_none(),
+        "{what}: {} and {} bytes, first difference at byte {first:?}",
+        a.len(),
+        b.len()
+    );
+}
