@@ -182,6 +182,8 @@ fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunErr
     let analysis = plug_analysis(case);
     prepare_folder(options)?;
     let dir = &options.dir;
+    let folder = crate::output::checkpoint::folder(dir);
+    crate::output::checkpoint::remove_all(dir).map_err(io_error(&folder))?;
     let case_path = dir.join("case.toml");
     write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
     Session::start(case, dir, simulation, analysis)

@@ -184,3 +184,24 @@ fn same_bits<T: serde::Serialize>(a: &T, b: &T, what: &str) {
         b.len()
     );
 }
+
+/// A new run over an old one (`--overwrite`) removes the old run's checkpoints, so
+/// `resume` cannot pick up a later state of the run it replaced.
+#[test]
+fn overwriting_run_leaves_none_of_the_old_checkpoints() {
+    let case = small_case();
+    let dir = scratch("overwrite");
+    run::run_until(&case, &options(&dir), 2500).unwrap();
+    let replacing = RunOptions {
+        overwrite: true,
+        ..options(&dir)
+    };
+    run::run_until(&case, &replacing, 800).unwrap();
+    assert_eq!(final_state(&dir).simulation.steps, 800);
+    for path in checkpoint::list(&dir).unwrap() {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let step: u64 = name[5..17].parse().unwrap();
+        assert!(step <= 800, "old checkpoint {name} left");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

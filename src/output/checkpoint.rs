@@ -228,6 +228,15 @@ pub fn save(run_dir: &Path, checkpoint: &Checkpoint) -> std::io::Result<PathBuf>
     Ok(path)
 }
 
+/// Removes every checkpoint of a run folder (a new run replacing an old one must
+/// not leave the old run's checkpoints for `resume` to find).
+pub fn remove_all(run_dir: &Path) -> std::io::Result<()> {
+    for path in list(run_dir)? {
+        std::fs::remove_file(path)?;
+    }
+    Ok(())
+}
+
 /// The checkpoint files of a run folder, newest (highest step) first.
 pub fn list(run_dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     let dir = folder(run_dir);
