@@ -216,7 +216,7 @@ struct Tally {
 /// after set-up.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimulationState {
-    /// Simulated time t [s].
+    /// Simulated time t \[s\].
     pub time: f64,
     /// Steps taken.
     pub steps: u64,

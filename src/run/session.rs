@@ -27,7 +27,7 @@ pub struct RunState {
     last: Row,
     /// Bytes of `timeseries.csv` written up to this state.
     pub series_length: u64,
-    /// Wall time spent on the run so far [s].
+    /// Wall time spent on the run so far \[s\].
     pub wall_time: f64,
 }
 
