@@ -162,8 +162,13 @@ fn mean_driving_gradient_balances_the_weight_and_the_mismatch_is_the_voidage_map
         weight += -(b.gas.gravity + b.particle_gravity);
         n += 1.0;
     }
-    let (g, eps_volume, pressure, wall, weight) =
-        (g_sum / n, eps_volume / n, pressure / n, wall / n, weight / n);
+    let (g, eps_volume, pressure, wall, weight) = (
+        g_sum / n,
+        eps_volume / n,
+        pressure / n,
+        wall / n,
+        weight / n,
+    );
     let solids_volume = case.particles.count as f64 * case.particle_volume();
     let driving = g * (eps_volume + solids_volume);
     let closure = (driving + pressure + wall - weight) / weight;
@@ -176,6 +181,9 @@ fn mean_driving_gradient_balances_the_weight_and_the_mismatch_is_the_voidage_map
         100.0 * pressure / weight,
         100.0 * wall / weight
     );
-    assert!(closure.abs() < 0.01, "time-averaged budget open by {closure:e}");
+    assert!(
+        closure.abs() < 0.01,
+        "time-averaged budget open by {closure:e}"
+    );
     assert!((g - naive).abs() / naive < 0.10, "G {g} vs weight {naive}");
 }
