@@ -51,6 +51,19 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Redraw a run's pictures from its newest checkpoint (while it runs, or after).
+    Plot {
+        /// Run folder.
+        dir: PathBuf,
+    },
+    /// Recompute a run's plug statistics and summary.json from its newest checkpoint.
+    Analyze {
+        /// Run folder.
+        dir: PathBuf,
+        /// Analysis window [s] (default: the case's `analysis.window_start` to the end).
+        #[arg(long, num_args = 2, value_names = ["T0", "T1"])]
+        window: Option<Vec<f64>>,
+    },
     /// Run the paper's five cases in parallel and print its Table 2 beside plugflow's.
     Paper {
         /// Base case (TOML); N and U_g are set per case.
@@ -103,6 +116,20 @@ fn main() -> ExitCode {
                     if !quiet {
                         println!("{}", summary.brief());
                     }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e),
+            }
+        }
+        Command::Plot { dir } => match run::plot(&dir) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(&e),
+        },
+        Command::Analyze { dir, window } => {
+            let window = window.map(|w| (w[0], w[1]));
+            match run::analyze(&dir, window) {
+                Ok(stats) => {
+                    println!("{}", serde_json::to_string_pretty(&stats).expect("serializes"));
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(&e),

@@ -17,9 +17,11 @@ use serde::{Deserialize, Serialize};
 use session::Session;
 use std::path::{Path, PathBuf};
 
+mod inspect;
 mod resume;
 mod session;
 
+pub use inspect::{analyze, plot};
 pub use resume::resume;
 pub use session::RunState;
 
@@ -39,6 +41,9 @@ pub enum RunError {
     /// The run folder's time series does not go as far as its checkpoint.
     #[error("cannot resume: {path} does not fit the checkpoint: {reason}")]
     SeriesMismatch { path: PathBuf, reason: String },
+    /// The plug statistics asked for cannot be computed.
+    #[error("plug analysis: {reason}")]
+    Analysis { reason: String },
     #[error("writing {path}: {source}")]
     Io {
         path: PathBuf,
@@ -53,7 +58,8 @@ impl RunError {
             RunError::Case(_)
             | RunError::Occupied(_)
             | RunError::Checkpoint(_)
-            | RunError::SeriesMismatch { .. } => 2,
+            | RunError::SeriesMismatch { .. }
+            | RunError::Analysis { .. } => 2,
             RunError::Simulation(e) if e.is_bad_input() => 2,
             RunError::Simulation(_) | RunError::Io { .. } => 1,
         }
@@ -272,7 +278,11 @@ fn plug_row(simulation: &mut Simulation, analysis: Option<&mut ConveyingAnalysis
 /// The measured U_p drawn through the longest plug track, at its first point inside
 /// the analysis window.
 fn plug_line(analysis: &ConveyingAnalysis, summary: &Summary) -> Option<PlugLine> {
-    let (velocity, window) = (summary.plug_velocity?, summary.analysis_window?);
+    plug_line_through(analysis, summary.plug_velocity?, summary.analysis_window?)
+}
+
+/// A line of slope `velocity` through the longest track at its first point in `window`.
+fn plug_line_through(analysis: &ConveyingAnalysis, velocity: f64, window: [f64; 2]) -> Option<PlugLine> {
     let track = analysis
         .tracker()
         .tracks()

@@ -150,13 +150,22 @@ impl ConveyingAnalysis {
     /// Statistics over the window from `start` (a time, or the detected end of the
     /// start-up transient) to the last output.
     pub fn statistics(&self, start: WindowStart) -> Result<ConveyingStatistics, AnalysisError> {
-        let plugs = self.tracker.statistics(start)?;
+        self.statistics_until(start, None)
+    }
+
+    /// Statistics over the window from `start` to `end` (the last output if `None`).
+    pub fn statistics_until(
+        &self,
+        start: WindowStart,
+        end: Option<f64>,
+    ) -> Result<ConveyingStatistics, AnalysisError> {
+        let plugs = self.tracker.statistics_until(start, end)?;
         let window = [plugs.window_start, plugs.window_end];
         let in_window = || {
             self.times
                 .iter()
                 .zip(&self.gas)
-                .filter(move |(t, _)| **t >= window[0])
+                .filter(move |(t, _)| **t >= window[0] && **t <= window[1])
                 .map(|(_, g)| *g)
         };
         let mean_of = |f: fn(&GasRecord) -> f64| {

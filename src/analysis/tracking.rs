@@ -249,8 +249,18 @@ impl PlugTracker {
 
     /// Statistics over the window from `start` to the last snapshot.
     pub fn statistics(&self, start: WindowStart) -> Result<PlugStatistics, AnalysisError> {
+        self.statistics_until(start, None)
+    }
+
+    /// Statistics over the window from `start` to `end` (the last snapshot if `None`).
+    pub fn statistics_until(
+        &self,
+        start: WindowStart,
+        end: Option<f64>,
+    ) -> Result<PlugStatistics, AnalysisError> {
         let window_start = self.window_start(start);
-        let window_end = self.history.last().map_or(window_start, |s| s.time);
+        let last = self.history.last().map_or(window_start, |s| s.time);
+        let window_end = end.map_or(last, |e| e.min(last));
         let no_data = |reason| AnalysisError::NotEnoughData {
             start: window_start,
             end: window_end,
@@ -259,7 +269,7 @@ impl PlugTracker {
         let in_window: Vec<&SnapshotSummary> = self
             .history
             .iter()
-            .filter(|s| s.time >= window_start)
+            .filter(|s| s.time >= window_start && s.time <= window_end)
             .collect();
         if in_window.is_empty() {
             return Err(no_data("no snapshot in the window"));
