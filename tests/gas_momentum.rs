@@ -4,8 +4,8 @@
 //! in y, zero normal flux at the walls), leaving
 //!   d/dt sum rho eps_f v_f V = G sum eps_f V - rho g sum eps_f V + wall shear
 //!                              + sum (K_f w_f - K_f v_f) + sum eps_f A (p'_S - p'_N)
-//! up to sum v_P R_P, R_P the continuity residual of the momentum control volumes
-//! (the power-law convection is written in Patankar's non-conservative form).
+//! (the momentum equations are in the conservative form, so this holds to round-off plus
+//! the neglected neighbour corrections of the last SIMPLER iteration).
 
 mod gas_support;
 

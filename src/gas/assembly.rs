@@ -1,15 +1,35 @@
 //! Finite-volume coefficients of the gas momentum and pressure equations.
 //!
-//! Momentum in Patankar's non-conservative form (continuity subtracted, Patankar 1980
-//! eq. 5.57-5.62), power-law convection `A(P) = max(0, (1 - 0.1 |P|)^5)`, backward Euler:
+//! Momentum in the conservative form (Patankar 1980, eq. 5.52-5.56 before continuity is
+//! used to drop the net outflow), power-law convection `A(P) = max(0, (1 - 0.1 |P|)^5)`,
+//! backward Euler:
 //!
 //! ```text
 //!   a_P v_P = sum a_nb v_nb + b + eps_f A_f (p_S - p_N)
 //!   a_nb = D_nb A(|F_nb / D_nb|) + max(-+F_nb, 0)
-//!   a_P  = sum a_nb + rho eps_f^old V / dt + K_f (+ wall conductance)
+//!   a_P  = sum a_nb + rho eps_f V / dt + dF + K_f (+ wall conductance)
 //!   b    = rho eps_f^old V v^old / dt + K_f w_f + eps_f V (G - rho g) + (transposed + bulk stress, lagged)
 //! ```
 //!
+//! with `dF = F_n - F_s + F_e - F_w` the net mass outflow of the control volume. Every
+//! face flux `F v_face - D (v_nb - v_P)` is then the same number seen from both sides, so
+//! the sum of the equations over the pipe telescopes: `d/dt sum rho eps_f v_f V` equals
+//! the sum of the forces to round-off whatever the control volumes' continuity residual
+//! (it is not zero: the mapped voidage does not conserve its sum, and the pressure
+//! equations remove the mean imbalance).
+//!
+//! Stability: `a_P - sum a_nb = rho eps_f V / dt + dF + K_f + wall`. At dt = 1e-5 s the
+//! transient part is ~1e3 times any `|dF|`, so the equations stay strongly diagonally
+//! dominant. At long steps (steady tests, dt up to 1e6 s) a net inflow `-dF` of an
+//! unconverged iterate can exceed the transient part; the implicit part of
+//! `rho eps_f V / dt + dF` is then held at half the transient term and the rest,
+//! `-(dF + rho eps_f V / (2 dt))`, multiplies the latest iterate on the right-hand side
+//! (deferred correction; kept apart from `b` in [`FivePointSystem::deferred`], the
+//! solver adds it). So `a_P - sum a_nb` is at least `rho eps_f V / (2 dt)` always, and a
+//! converged solution is the conservative one. Only steps in which some control
+//! volume's net inflow exceeds half its transient term are conservative merely to the
+//! outer tolerance instead of to round-off ([`crate::gas::GasStepReport::deferred_faces`]).
+
 //! Control volumes of a face span the two cells beside it; their mass fluxes are the
 //! averages of the two cells' face fluxes, so a staggered volume's continuity is the mean
 //! of its two cells' continuity. Voidage at a face is the mean of the two cells beside it,
@@ -36,6 +56,20 @@ pub fn power_law(peclet: f64) -> f64 {
 #[inline]
 fn neighbour(conductance: f64, outflow: f64) -> f64 {
     conductance * power_law(outflow / conductance) + (-outflow).max(0.0)
+}
+
+/// Implicit part of the transient plus net-outflow term `rho eps V / dt + dF` and the
+/// deferred remainder (coefficient of the latest iterate in `b`): implicit as long as
+/// `dF >= -rho eps V / (2 dt)`, else held at `rho eps V / (2 dt)` (see the module doc).
+#[inline]
+fn transient_outflow(transient: f64, net_outflow: f64) -> (f64, f64) {
+    let conservative = transient + net_outflow;
+    let floor = 0.5 * transient;
+    if conservative >= floor {
+        (conservative, 0.0)
+    } else {
+        (floor, floor - conservative)
+    }
 }
 
 /// Fields an assembly reads.
@@ -79,9 +113,11 @@ pub fn divergence(grid: &Grid, u: &[f64], v: &[f64], out: &mut [f64]) {
 }
 
 /// Assembles the v equations (y-faces) into `system` (same indexing as the y-faces);
-/// `system.b` excludes the pressure term. One pass per face computes its four neighbour
+/// `system.b` excludes the pressure term and the deferred outflow term
+/// `system.deferred * v` (see [`FivePointSystem::deferred`]). One pass per face computes its four neighbour
 /// coefficients, wall conductances and lagged stress together, which is why this hot
 /// loop is long: splitting it would re-read every neighbour field once per part.
+/// Returns the number of faces whose net outflow was partly deferred (0 at small dt).
 pub fn assemble_v(
     f: &Fields,
     c: &Constants,
@@ -89,7 +125,7 @@ pub fn assemble_v(
     coefficient: &[f64],
     momentum: &[f64],
     system: &mut FivePointSystem,
-) {
+) -> usize {
     let g = f.grid;
     let (nx, dx, dy) = (g.nx, g.dx, g.dy);
     let ax = dy * g.depth;
@@ -97,6 +133,7 @@ pub fn assemble_v(
     let volume = g.cell_volume();
     let (rho, mu, lam) = (c.density, c.viscosity, c.dilatational_viscosity);
     let eps = f.voidage;
+    let mut deferred_faces = 0;
     for j in 0..g.ny {
         let (js, jn) = (g.south(j), g.north(j));
         for i in 0..nx {
@@ -116,12 +153,14 @@ pub fn assemble_v(
                 * ay;
             let wall = mu * f.y_voidage[k] * ax / (0.5 * dx);
             let (mut a_e, mut a_w) = (0.0, 0.0);
+            let mut net_outflow = flux_n - flux_s;
             if i + 1 < nx {
                 let corner = 0.25
                     * (eps[below] + eps[here] + eps[g.cell(i + 1, js)] + eps[g.cell(i + 1, j)]);
                 let (east_below, east) = (g.x_face(i + 1, js), g.x_face(i + 1, j));
                 let flux_e = rho * ax * 0.5 * (epsu(east_below) + epsu(east));
                 a_e = neighbour(mu * corner * ax / dx, flux_e);
+                net_outflow += flux_e;
                 extra += corner * mu * (f.u[east] - f.u[east_below]) / dy * ax;
             } else {
                 a_p += wall;
@@ -132,34 +171,40 @@ pub fn assemble_v(
                 let (west_below, west) = (g.x_face(i, js), g.x_face(i, j));
                 let flux_w = rho * ax * 0.5 * (epsu(west_below) + epsu(west));
                 a_w = neighbour(mu * corner * ax / dx, -flux_w);
+                net_outflow -= flux_w;
                 extra -= corner * mu * (f.u[west] - f.u[west_below]) / dy * ax;
             } else {
                 a_p += wall;
             }
-            let transient = rho * f.y_voidage_old[k] * volume / c.dt;
+            let (implicit, deferred) =
+                transient_outflow(rho * f.y_voidage[k] * volume / c.dt, net_outflow);
             system.a_e[k] = a_e;
             system.a_w[k] = a_w;
             system.a_n[k] = a_n;
             system.a_s[k] = a_s;
-            system.a_p[k] = a_p + a_e + a_w + transient + coefficient[k];
-            system.b[k] = transient * f.v_old[k]
+            system.a_p[k] = a_p + a_e + a_w + implicit + coefficient[k];
+            system.deferred[k] = deferred;
+            deferred_faces += usize::from(deferred > 0.0);
+            system.b[k] = rho * f.y_voidage_old[k] * volume / c.dt * f.v_old[k]
                 + momentum[k]
                 + f.y_voidage[k] * volume * (driving_gradient - rho * c.gravity)
                 + extra;
         }
     }
+    deferred_faces
 }
 
 /// Assembles the u equations of the interior x-faces `i = 1..nx` into `system`
-/// (index `j (nx - 1) + i - 1`); `system.b` excludes the pressure term. One pass per
-/// face, as [`assemble_v`].
+/// (index `j (nx - 1) + i - 1`); `system.b` excludes the pressure term and the deferred
+/// outflow term, as in [`assemble_v`]. One pass per face, as [`assemble_v`]. Returns the
+/// number of deferred faces.
 pub fn assemble_u(
     f: &Fields,
     c: &Constants,
     coefficient: &[f64],
     momentum: &[f64],
     system: &mut FivePointSystem,
-) {
+) -> usize {
     let g = f.grid;
     let (nx, dx, dy) = (g.nx, g.dx, g.dy);
     let ax = dy * g.depth;
@@ -168,6 +213,7 @@ pub fn assemble_u(
     let (rho, mu, lam) = (c.density, c.viscosity, c.dilatational_viscosity);
     let eps = f.voidage;
     let columns = nx - 1;
+    let mut deferred_faces = 0;
     for j in 0..g.ny {
         let (js, jn) = (g.south(j), g.north(j));
         for i in 1..nx {
@@ -198,16 +244,23 @@ pub fn assemble_u(
                     - corner_s * mu * (f.v[g.y_face(i, j)] - f.v[g.y_face(i - 1, j)]))
                     / dx
                     * ay;
-            let transient = rho * f.x_voidage_old[k] * volume / c.dt;
+            let (implicit, deferred) = transient_outflow(
+                rho * f.x_voidage[k] * volume / c.dt,
+                flux_e - flux_w + flux_n - flux_s,
+            );
             // Wall neighbours (u = 0) stay in a_P but leave the system.
             system.a_e[row] = if i + 1 < nx { a_e } else { 0.0 };
             system.a_w[row] = if i > 1 { a_w } else { 0.0 };
             system.a_n[row] = a_n;
             system.a_s[row] = a_s;
-            system.a_p[row] = a_e + a_w + a_n + a_s + transient + coefficient[k];
-            system.b[row] = transient * f.u_old[k] + momentum[k] + extra;
+            system.a_p[row] = a_e + a_w + a_n + a_s + implicit + coefficient[k];
+            system.deferred[row] = deferred;
+            deferred_faces += usize::from(deferred > 0.0);
+            system.b[row] =
+                rho * f.x_voidage_old[k] * volume / c.dt * f.u_old[k] + momentum[k] + extra;
         }
     }
+    deferred_faces
 }
 
 /// Face voidages: x-faces from the two cells beside them (walls: the adjacent cell),

@@ -151,6 +151,10 @@ pub struct FivePointSystem {
     pub a_n: Vec<f64>,
     pub a_s: Vec<f64>,
     pub b: Vec<f64>,
+    /// Coefficient `d` of a deferred term `d x*` (x* the latest iterate) that the caller
+    /// adds to `b` before solving; the momentum assembly puts there the part of the net
+    /// mass outflow it keeps out of `a_P` (see [`crate::gas::assembly`]). Zero otherwise.
+    pub deferred: Vec<f64>,
     residual: Vec<f64>,
     row_lines: Vec<Tridiagonal>,
     column_lines: Vec<CyclicTridiagonal>,
@@ -178,6 +182,7 @@ impl FivePointSystem {
             a_n: vec![0.0; n],
             a_s: vec![0.0; n],
             b: vec![0.0; n],
+            deferred: vec![0.0; n],
             residual: vec![0.0; n],
             row_lines: (0..rows).map(|_| Tridiagonal::new(columns)).collect(),
             column_lines: (0..columns).map(|_| CyclicTridiagonal::new(rows)).collect(),

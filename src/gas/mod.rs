@@ -15,9 +15,15 @@
 //! - **Face voidage**: mean of the two cells beside the face; at the corners of a
 //!   momentum control volume, the mean of the four cells around it. The continuity
 //!   equation uses the same face voidage, so a moving packed region conserves gas mass.
-//! - **Convection**: Patankar's power law; momentum in the non-conservative form
-//!   (continuity subtracted). The staggered control volumes' fluxes are means of the
-//!   cells' face fluxes, so their continuity is the mean of the two cells' continuity.
+//! - **Convection**: Patankar's power law; momentum in the conservative form (net mass
+//!   outflow kept in `a_P`, new-level voidage in the transient term), so the face fluxes
+//!   telescope and `d/dt sum rho eps_f v_f V` equals the sum of the forces to round-off
+//!   even where continuity is not met (the mean imbalance of a non-conserved voidage
+//!   sum). At long steps the part of a net inflow beyond half the transient term is
+//!   deferred to the latest iterate to keep `a_P > sum a_nb` ([`assembly`]). The
+//!   staggered control volumes' fluxes are means of the cells' face fluxes.
+//! - **Stored pressure**: `p` of the SIMPLER pressure equation plus the last correction
+//!   `p'` (with its `dG` part), the pressure the final velocities were corrected with.
 //! - **Stress**: `div(eps mu grad u)` implicit; the transposed-gradient and bulk
 //!   (`lambda - 2/3 mu`) parts lagged to the latest iterate (converged within the step).
 //! - **Drag**: implicit through [`ParticleSource`]: `K_f` joins `a_P`, `K_f w_f` joins `b`.

@@ -64,6 +64,7 @@ pub struct GasSolver {
 
 struct IterationOutcome {
     linear_iterations: usize,
+    deferred_faces: usize,
     velocity_change: f64,
     removed_imbalance: f64,
 }
@@ -177,12 +178,12 @@ impl GasSolver {
         }
         let mut linear_iterations = 0;
         let mut outer = 0;
-        let removed_imbalance = loop {
+        let (removed_imbalance, deferred_faces) = loop {
             outer += 1;
             let outcome = self.iterate(state, source, dt, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
-                break outcome.removed_imbalance;
+                break (outcome.removed_imbalance, outcome.deferred_faces);
             }
             if outer >= self.settings.max_outer_iterations {
                 return Err(GasError::NotConverged {
@@ -201,6 +202,7 @@ impl GasSolver {
             superficial_velocity: self.superficial_velocity(state),
             driving_gradient: state.driving_gradient,
             removed_imbalance,
+            deferred_faces,
         })
     }
 
@@ -324,7 +326,7 @@ impl GasSolver {
     ) -> Result<IterationOutcome, GasError> {
         let constants = self.constants(dt);
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
-        self.assemble_momentum(state, source, &constants);
+        let deferred_faces = self.assemble_momentum(state, source, &constants);
         self.pseudo_velocities(state);
         assembly::assemble_pressure(
             &self.grid,
@@ -371,8 +373,18 @@ impl GasSolver {
         };
         state.driving_gradient += gradient_change;
         let change = self.correct_velocities(state, gradient_change);
+        // Keep the pressure the velocities were corrected with, p + p': the momentum
+        // equations of the final velocities then hold with the stored p and G up to the
+        // neglected neighbour corrections (SIMPLE's approximation), so the axial budget
+        // closes to round-off (7e-11 of the driving force without it, at dt = 1e-4 s).
+        // The next iteration's pressure solve starts from it.
+        for (p, correction) in state.pressure.iter_mut().zip(&self.correction) {
+            *p += correction;
+        }
+        remove_mean(&mut state.pressure);
         Ok(IterationOutcome {
             linear_iterations: linear,
+            deferred_faces,
             velocity_change: change / scale,
             removed_imbalance,
         })
@@ -386,12 +398,14 @@ impl GasSolver {
         }
     }
 
+    /// Assembles u and v with the deferred outflow terms in `b`; returns the number of
+    /// deferred faces.
     fn assemble_momentum(
         &mut self,
         state: &GasState,
         source: &ParticleSource,
         constants: &Constants,
-    ) {
+    ) -> usize {
         let fields = Fields {
             grid: &self.grid,
             voidage: &self.voidage_new,
@@ -405,7 +419,7 @@ impl GasSolver {
             v_old: &self.v_old,
             divergence: &self.divergence,
         };
-        assembly::assemble_v(
+        let deferred_v = assembly::assemble_v(
             &fields,
             constants,
             state.driving_gradient,
@@ -413,13 +427,31 @@ impl GasSolver {
             &source.y_face_momentum,
             &mut self.v_system,
         );
-        assembly::assemble_u(
+        let deferred_u = assembly::assemble_u(
             &fields,
             constants,
             &source.x_face_coefficient,
             &source.x_face_momentum,
             &mut self.u_system,
         );
+        // The deferred part of the net outflow acts on the latest iterate.
+        let g = &self.grid;
+        for (b, (d, v)) in self
+            .v_system
+            .b
+            .iter_mut()
+            .zip(self.v_system.deferred.iter().zip(&state.v))
+        {
+            *b += d * v;
+        }
+        let columns = g.nx - 1;
+        for j in 0..g.ny {
+            for i in 1..g.nx {
+                let row = j * columns + i - 1;
+                self.u_system.b[row] += self.u_system.deferred[row] * state.u[g.x_face(i, j)];
+            }
+        }
+        deferred_u + deferred_v
     }
 
     /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.

@@ -149,6 +149,12 @@ pub struct GasStepReport {
     /// `sum (eps - eps_old) V / dt` [m^3/s] (non-zero when the voidage field does not
     /// conserve its sum).
     pub removed_imbalance: f64,
+    /// Momentum control volumes (u and v) whose net mass outflow was partly deferred to
+    /// the latest iterate in the last iteration, because it exceeded half the transient
+    /// term (long steps only, see [`crate::gas::assembly`]). With 0 the momentum
+    /// equations are conservative to round-off within the step; otherwise to the outer
+    /// tolerance.
+    pub deferred_faces: usize,
 }
 
 /// Failures of a gas step.
