@@ -95,6 +95,35 @@ fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize) {
         outer as f64 / steps as f64,
         linear as f64 / steps as f64
     );
+    // CPU time of the step alone (the machine may be shared, so wall time overstates it):
+    // thread CPU time of `runs` set-ups plus steps, less that of the set-ups alone.
+    if let Some(start) = thread_cpu_seconds() {
+        let runs = if nx * ny > 1000 { 200 } else { 5000 };
+        let mut inputs = (voidage.clone(), particles.clone());
+        for _ in 0..runs {
+            step += 1;
+            advance(step, &mut inputs.0, &mut inputs.1);
+            solver.step(&mut state, &inputs.0, &inputs.1, DT).unwrap();
+        }
+        let with_steps = thread_cpu_seconds().unwrap_or(start) - start;
+        let start = thread_cpu_seconds().unwrap_or(0.0);
+        for _ in 0..runs {
+            step += 1;
+            advance(step, &mut inputs.0, &mut inputs.1);
+        }
+        let set_up = thread_cpu_seconds().unwrap_or(start) - start;
+        println!(
+            "{name}: {:.1} us CPU per step (thread CPU time over {runs} steps, set-up subtracted)",
+            1e6 * (with_steps - set_up) / runs as f64
+        );
+    }
+}
+
+/// CPU time of this thread [s] from /proc/thread-self/schedstat (Linux; None elsewhere).
+fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let nanoseconds: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(1e-9 * nanoseconds)
 }
 
 fn gas_step(c: &mut Criterion) {

@@ -157,6 +157,8 @@ impl GasSolver {
             time: 0.0,
             previous_driving_gradient: driving_gradient,
             previous_time_step: 0.0,
+            drive_velocity_response: vec![0.0; g.y_face_count()],
+            drive_pressure_response: vec![0.0; g.cell_count()],
         })
     }
 
@@ -171,7 +173,7 @@ impl GasSolver {
         dt: f64,
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
-        self.begin_step(state, new_voidage);
+        self.begin_step(state, new_voidage, dt);
         extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
@@ -221,6 +223,16 @@ impl GasSolver {
             ("state.voidage", g.cell_count(), state.voidage.len()),
             ("state.previous_u", g.x_face_count(), state.previous_u.len()),
             ("state.previous_v", g.y_face_count(), state.previous_v.len()),
+            (
+                "state.drive_velocity_response",
+                g.y_face_count(),
+                state.drive_velocity_response.len(),
+            ),
+            (
+                "state.drive_pressure_response",
+                g.cell_count(),
+                state.drive_pressure_response.len(),
+            ),
             ("new_voidage", g.cell_count(), new_voidage.len()),
             (
                 "x_face_coefficient",
@@ -284,7 +296,7 @@ impl GasSolver {
         Ok(())
     }
 
-    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64]) {
+    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64], dt: f64) {
         self.voidage_new.copy_from_slice(new_voidage);
         assembly::face_voidage(
             &self.grid,
@@ -299,8 +311,22 @@ impl GasSolver {
             &mut self.y_voidage_old,
         );
         self.u_old.copy_from_slice(&state.u);
-        self.velocity_response.fill(0.0);
         self.v_old.copy_from_slice(&state.v);
+        // Last step's unit-G responses as first guesses (v_G scales with dt; p_2 hardly).
+        let ratio = if state.previous_time_step > 0.0 {
+            dt / state.previous_time_step
+        } else {
+            0.0
+        };
+        for (x, last) in self
+            .velocity_response
+            .iter_mut()
+            .zip(&state.drive_velocity_response)
+        {
+            *x = ratio * last;
+        }
+        self.gradient_response
+            .copy_from_slice(&state.drive_pressure_response);
     }
 
     fn constants(&self, dt: f64) -> Constants {
@@ -366,6 +392,12 @@ impl GasSolver {
                 if first {
                     linear += self.solve_velocity_response()?;
                     linear += self.solve_gradient_response(pressure_tolerance)?;
+                    state
+                        .drive_velocity_response
+                        .copy_from_slice(&self.velocity_response);
+                    state
+                        .drive_pressure_response
+                        .copy_from_slice(&self.gradient_response);
                 }
                 self.gradient_change(state, target)
             }
@@ -623,7 +655,7 @@ impl GasSolver {
         for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
             *b = mean - r;
         }
-        self.gradient_response.fill(0.0);
+        // Starts from last step's p_2 (begin_step).
         let outcome = self.pressure_system.solve(
             &mut self.gradient_response,
             tolerance,

@@ -89,6 +89,13 @@ pub struct GasState {
     pub previous_driving_gradient: f64,
     /// Length of the last step \[s\] (0 before the first: no extrapolation).
     pub previous_time_step: f64,
+    /// Velocity response v_G of the last step's momentum system to a unit driving
+    /// gradient [m/s per Pa/m] on the y-faces: the first guess of this step's (it changes
+    /// little from step to step). Zeros: start from `eps_f V / a_P`.
+    pub drive_velocity_response: Vec<f64>,
+    /// Periodic pressure response p_2 to a unit driving gradient [Pa per Pa/m] at the cell
+    /// centres, last step's: the first guess of this step's.
+    pub drive_pressure_response: Vec<f64>,
 }
 
 /// The particles' action on the gas, integrated over each face's control volume.
