@@ -98,7 +98,7 @@ fn bench_grid(c: &mut Criterion, name: &str, nx: usize, ny: usize) {
     // CPU time of the step alone (the machine may be shared, so wall time overstates it):
     // thread CPU time of `runs` set-ups plus steps, less that of the set-ups alone.
     if let Some(start) = thread_cpu_seconds() {
-        let runs = if nx * ny > 1000 { 200 } else { 5000 };
+        let runs = if nx * ny > 1000 { 20 } else { 5000 };
         let mut inputs = (voidage.clone(), particles.clone());
         for _ in 0..runs {
             step += 1;

@@ -372,8 +372,8 @@ impl GasSolver {
         let outcome =
             self.pressure_system
                 .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
+        // (Its mean is removed with the correction's below; only differences act here.)
         let mut linear = check(outcome, "pressure")?;
-        remove_mean(&mut state.pressure);
 
         // Momentum with that pressure (step 4).
         linear += self.solve_momentum(state, scale)?;
@@ -381,10 +381,21 @@ impl GasSolver {
         // Pressure correction and drive (steps 5-6).
         self.set_mass_source(state, dt, VelocityField::Current);
         self.correction.fill(0.0);
-        let outcome =
-            self.pressure_system
-                .solve(&mut self.correction, pressure_tolerance, max_linear, false);
-        linear += check(outcome, "pressure correction")?;
+        // With p' = 0 the residual is the source: no solve when continuity already holds.
+        let largest_source = self
+            .pressure_system
+            .b
+            .iter()
+            .fold(0.0_f64, |m, b| m.max(b.abs()));
+        if largest_source > pressure_tolerance {
+            let outcome = self.pressure_system.solve(
+                &mut self.correction,
+                pressure_tolerance,
+                max_linear,
+                false,
+            );
+            linear += check(outcome, "pressure correction")?;
+        }
         let gradient_change = match self.flux_target(source) {
             Some(target) => {
                 // The unit-G response only sets the direction of the G correction: the
@@ -405,15 +416,6 @@ impl GasSolver {
         };
         state.driving_gradient += gradient_change;
         let change = self.correct_velocities(state, gradient_change);
-        // Keep the pressure the velocities were corrected with, p + p': the momentum
-        // equations of the final velocities then hold with the stored p and G up to the
-        // neglected neighbour corrections (SIMPLE's approximation), so the axial budget
-        // closes to round-off (7e-11 of the driving force without it, at dt = 1e-4 s).
-        // The next iteration's pressure solve starts from it.
-        for (p, correction) in state.pressure.iter_mut().zip(&self.correction) {
-            *p += correction;
-        }
-        remove_mean(&mut state.pressure);
         Ok(IterationOutcome {
             linear_iterations: linear,
             deferred_faces,
@@ -430,8 +432,8 @@ impl GasSolver {
         }
     }
 
-    /// Assembles u and v with the deferred outflow terms in `b`; returns the number of
-    /// deferred faces.
+    /// Assembles u and v (the deferred outflow terms join `b` in
+    /// [`Self::pseudo_velocities`]); returns the number of deferred faces.
     fn assemble_momentum(
         &mut self,
         state: &GasState,
@@ -466,37 +468,22 @@ impl GasSolver {
             &source.x_face_momentum,
             &mut self.u_system,
         );
-        // The deferred part of the net outflow acts on the latest iterate.
-        let g = &self.grid;
-        for (b, (d, v)) in self
-            .v_system
-            .b
-            .iter_mut()
-            .zip(self.v_system.deferred.iter().zip(&state.v))
-        {
-            *b += d * v;
-        }
-        let columns = g.nx - 1;
-        for j in 0..g.ny {
-            for i in 1..g.nx {
-                let row = j * columns + i - 1;
-                self.u_system.b[row] += self.u_system.deferred[row] * state.u[g.x_face(i, j)];
-            }
-        }
         deferred_u + deferred_v
     }
 
+    /// Adds the deferred outflow terms to `b` (they act on the latest iterate), then
     /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.
     fn pseudo_velocities(&mut self, state: &GasState) {
         let g = &self.grid;
         let (nx, ny) = (g.nx, g.ny);
         let ax = g.dy * g.depth;
         let ay = g.dx * g.depth;
-        let s = &self.v_system;
+        let s = &mut self.v_system;
         for j in 0..ny {
             let (js, jn) = (g.south(j), g.north(j));
             for i in 0..nx {
                 let k = g.y_face(i, j);
+                s.b[k] += s.deferred[k] * state.v[k];
                 let mut sum = s.b[k]
                     + s.a_n[k] * state.v[g.y_face(i, jn)]
                     + s.a_s[k] * state.v[g.y_face(i, js)];
@@ -510,13 +497,14 @@ impl GasSolver {
                 self.v_d[k] = self.y_voidage[k] * ay / s.a_p[k];
             }
         }
-        let s = &self.u_system;
+        let s = &mut self.u_system;
         let columns = nx - 1;
         for j in 0..ny {
             let (js, jn) = (g.south(j), g.north(j));
             for i in 1..nx {
                 let k = g.x_face(i, j);
                 let row = j * columns + i - 1;
+                s.b[row] += s.deferred[row] * state.u[k];
                 let sum = s.b[row]
                     + s.a_e[row] * state.u[k + 1]
                     + s.a_w[row] * state.u[k - 1]
@@ -688,12 +676,31 @@ impl GasSolver {
         (target * n - flux - first) / second
     }
 
-    /// Applies `p' = p_1 + dG p_2` and dG to the velocities; returns the largest change.
+    /// Applies `p' = p_1 + dG p_2` and dG to the velocities and stores `p + p'` at zero
+    /// mean; returns the largest velocity change.
+    ///
+    /// Keeping the pressure the velocities were corrected with, the momentum equations of
+    /// the final velocities hold with the stored p and G up to the neglected neighbour
+    /// corrections (SIMPLE's approximation), so the axial budget closes to round-off
+    /// (7e-11 of the driving force with p alone, at dt = 1e-4 s). The next iteration's
+    /// pressure solve starts from it.
     fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
         let g = &self.grid;
         let mut largest: f64 = 0.0;
-        for (p1, p2) in self.correction.iter_mut().zip(&self.gradient_response) {
+        let mut sum = 0.0;
+        for ((p1, p2), p) in self
+            .correction
+            .iter_mut()
+            .zip(&self.gradient_response)
+            .zip(state.pressure.iter_mut())
+        {
             *p1 += gradient_change * p2;
+            *p += *p1;
+            sum += *p;
+        }
+        let mean = sum / state.pressure.len() as f64;
+        for p in &mut state.pressure {
+            *p -= mean;
         }
         let p = &self.correction;
         for j in 0..g.ny {
@@ -901,13 +908,6 @@ fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(
 
 fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
-}
-
-fn remove_mean(values: &mut [f64]) {
-    let m = mean(values);
-    for v in values {
-        *v -= m;
-    }
 }
 
 /// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
