@@ -64,6 +64,7 @@ pub struct GasSolver {
 
 struct IterationOutcome {
     linear_iterations: usize,
+    deferred_faces: usize,
     velocity_change: f64,
     removed_imbalance: f64,
 }
@@ -156,6 +157,8 @@ impl GasSolver {
             time: 0.0,
             previous_driving_gradient: driving_gradient,
             previous_time_step: 0.0,
+            drive_velocity_response: vec![0.0; g.y_face_count()],
+            drive_pressure_response: vec![0.0; g.cell_count()],
         })
     }
 
@@ -170,19 +173,19 @@ impl GasSolver {
         dt: f64,
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
-        self.begin_step(state, new_voidage);
+        self.begin_step(state, new_voidage, dt);
         extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
         }
         let mut linear_iterations = 0;
         let mut outer = 0;
-        let removed_imbalance = loop {
+        let (removed_imbalance, deferred_faces) = loop {
             outer += 1;
             let outcome = self.iterate(state, source, dt, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
-                break outcome.removed_imbalance;
+                break (outcome.removed_imbalance, outcome.deferred_faces);
             }
             if outer >= self.settings.max_outer_iterations {
                 return Err(GasError::NotConverged {
@@ -201,6 +204,7 @@ impl GasSolver {
             superficial_velocity: self.superficial_velocity(state),
             driving_gradient: state.driving_gradient,
             removed_imbalance,
+            deferred_faces,
         })
     }
 
@@ -219,6 +223,16 @@ impl GasSolver {
             ("state.voidage", g.cell_count(), state.voidage.len()),
             ("state.previous_u", g.x_face_count(), state.previous_u.len()),
             ("state.previous_v", g.y_face_count(), state.previous_v.len()),
+            (
+                "state.drive_velocity_response",
+                g.y_face_count(),
+                state.drive_velocity_response.len(),
+            ),
+            (
+                "state.drive_pressure_response",
+                g.cell_count(),
+                state.drive_pressure_response.len(),
+            ),
             ("new_voidage", g.cell_count(), new_voidage.len()),
             (
                 "x_face_coefficient",
@@ -282,7 +296,7 @@ impl GasSolver {
         Ok(())
     }
 
-    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64]) {
+    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64], dt: f64) {
         self.voidage_new.copy_from_slice(new_voidage);
         assembly::face_voidage(
             &self.grid,
@@ -297,8 +311,22 @@ impl GasSolver {
             &mut self.y_voidage_old,
         );
         self.u_old.copy_from_slice(&state.u);
-        self.velocity_response.fill(0.0);
         self.v_old.copy_from_slice(&state.v);
+        // Last step's unit-G responses as first guesses (v_G scales with dt; p_2 hardly).
+        let ratio = if state.previous_time_step > 0.0 {
+            dt / state.previous_time_step
+        } else {
+            0.0
+        };
+        for (x, last) in self
+            .velocity_response
+            .iter_mut()
+            .zip(&state.drive_velocity_response)
+        {
+            *x = ratio * last;
+        }
+        self.gradient_response
+            .copy_from_slice(&state.drive_pressure_response);
     }
 
     fn constants(&self, dt: f64) -> Constants {
@@ -324,7 +352,7 @@ impl GasSolver {
     ) -> Result<IterationOutcome, GasError> {
         let constants = self.constants(dt);
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
-        self.assemble_momentum(state, source, &constants);
+        let deferred_faces = self.assemble_momentum(state, source, &constants);
         self.pseudo_velocities(state);
         assembly::assemble_pressure(
             &self.grid,
@@ -344,8 +372,8 @@ impl GasSolver {
         let outcome =
             self.pressure_system
                 .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
+        // (Its mean is removed with the correction's below; only differences act here.)
         let mut linear = check(outcome, "pressure")?;
-        remove_mean(&mut state.pressure);
 
         // Momentum with that pressure (step 4).
         linear += self.solve_momentum(state, scale)?;
@@ -353,10 +381,21 @@ impl GasSolver {
         // Pressure correction and drive (steps 5-6).
         self.set_mass_source(state, dt, VelocityField::Current);
         self.correction.fill(0.0);
-        let outcome =
-            self.pressure_system
-                .solve(&mut self.correction, pressure_tolerance, max_linear, false);
-        linear += check(outcome, "pressure correction")?;
+        // With p' = 0 the residual is the source: no solve when continuity already holds.
+        let largest_source = self
+            .pressure_system
+            .b
+            .iter()
+            .fold(0.0_f64, |m, b| m.max(b.abs()));
+        if largest_source > pressure_tolerance {
+            let outcome = self.pressure_system.solve(
+                &mut self.correction,
+                pressure_tolerance,
+                max_linear,
+                false,
+            );
+            linear += check(outcome, "pressure correction")?;
+        }
         let gradient_change = match self.flux_target(source) {
             Some(target) => {
                 // The unit-G response only sets the direction of the G correction: the
@@ -364,6 +403,12 @@ impl GasSolver {
                 if first {
                     linear += self.solve_velocity_response()?;
                     linear += self.solve_gradient_response(pressure_tolerance)?;
+                    state
+                        .drive_velocity_response
+                        .copy_from_slice(&self.velocity_response);
+                    state
+                        .drive_pressure_response
+                        .copy_from_slice(&self.gradient_response);
                 }
                 self.gradient_change(state, target)
             }
@@ -373,6 +418,7 @@ impl GasSolver {
         let change = self.correct_velocities(state, gradient_change);
         Ok(IterationOutcome {
             linear_iterations: linear,
+            deferred_faces,
             velocity_change: change / scale,
             removed_imbalance,
         })
@@ -386,12 +432,14 @@ impl GasSolver {
         }
     }
 
+    /// Assembles u and v (the deferred outflow terms join `b` in
+    /// [`Self::pseudo_velocities`]); returns the number of deferred faces.
     fn assemble_momentum(
         &mut self,
         state: &GasState,
         source: &ParticleSource,
         constants: &Constants,
-    ) {
+    ) -> usize {
         let fields = Fields {
             grid: &self.grid,
             voidage: &self.voidage_new,
@@ -405,7 +453,7 @@ impl GasSolver {
             v_old: &self.v_old,
             divergence: &self.divergence,
         };
-        assembly::assemble_v(
+        let deferred_v = assembly::assemble_v(
             &fields,
             constants,
             state.driving_gradient,
@@ -413,26 +461,29 @@ impl GasSolver {
             &source.y_face_momentum,
             &mut self.v_system,
         );
-        assembly::assemble_u(
+        let deferred_u = assembly::assemble_u(
             &fields,
             constants,
             &source.x_face_coefficient,
             &source.x_face_momentum,
             &mut self.u_system,
         );
+        deferred_u + deferred_v
     }
 
+    /// Adds the deferred outflow terms to `b` (they act on the latest iterate), then
     /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.
     fn pseudo_velocities(&mut self, state: &GasState) {
         let g = &self.grid;
         let (nx, ny) = (g.nx, g.ny);
         let ax = g.dy * g.depth;
         let ay = g.dx * g.depth;
-        let s = &self.v_system;
+        let s = &mut self.v_system;
         for j in 0..ny {
             let (js, jn) = (g.south(j), g.north(j));
             for i in 0..nx {
                 let k = g.y_face(i, j);
+                s.b[k] += s.deferred[k] * state.v[k];
                 let mut sum = s.b[k]
                     + s.a_n[k] * state.v[g.y_face(i, jn)]
                     + s.a_s[k] * state.v[g.y_face(i, js)];
@@ -446,13 +497,14 @@ impl GasSolver {
                 self.v_d[k] = self.y_voidage[k] * ay / s.a_p[k];
             }
         }
-        let s = &self.u_system;
+        let s = &mut self.u_system;
         let columns = nx - 1;
         for j in 0..ny {
             let (js, jn) = (g.south(j), g.north(j));
             for i in 1..nx {
                 let k = g.x_face(i, j);
                 let row = j * columns + i - 1;
+                s.b[row] += s.deferred[row] * state.u[k];
                 let sum = s.b[row]
                     + s.a_e[row] * state.u[k + 1]
                     + s.a_w[row] * state.u[k - 1]
@@ -591,7 +643,7 @@ impl GasSolver {
         for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
             *b = mean - r;
         }
-        self.gradient_response.fill(0.0);
+        // Starts from last step's p_2 (begin_step).
         let outcome = self.pressure_system.solve(
             &mut self.gradient_response,
             tolerance,
@@ -624,12 +676,31 @@ impl GasSolver {
         (target * n - flux - first) / second
     }
 
-    /// Applies `p' = p_1 + dG p_2` and dG to the velocities; returns the largest change.
+    /// Applies `p' = p_1 + dG p_2` and dG to the velocities and stores `p + p'` at zero
+    /// mean; returns the largest velocity change.
+    ///
+    /// Keeping the pressure the velocities were corrected with, the momentum equations of
+    /// the final velocities hold with the stored p and G up to the neglected neighbour
+    /// corrections (SIMPLE's approximation), so the axial budget closes to round-off
+    /// (7e-11 of the driving force with p alone, at dt = 1e-4 s). The next iteration's
+    /// pressure solve starts from it.
     fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
         let g = &self.grid;
         let mut largest: f64 = 0.0;
-        for (p1, p2) in self.correction.iter_mut().zip(&self.gradient_response) {
+        let mut sum = 0.0;
+        for ((p1, p2), p) in self
+            .correction
+            .iter_mut()
+            .zip(&self.gradient_response)
+            .zip(state.pressure.iter_mut())
+        {
             *p1 += gradient_change * p2;
+            *p += *p1;
+            sum += *p;
+        }
+        let mean = sum / state.pressure.len() as f64;
+        for p in &mut state.pressure {
+            *p -= mean;
         }
         let p = &self.correction;
         for j in 0..g.ny {
@@ -837,13 +908,6 @@ fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(
 
 fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
-}
-
-fn remove_mean(values: &mut [f64]) {
-    let m = mean(values);
-    for v in values {
-        *v -= m;
-    }
 }
 
 /// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
