@@ -129,7 +129,10 @@ fn main() -> ExitCode {
             let window = window.map(|w| (w[0], w[1]));
             match run::analyze(&dir, window) {
                 Ok(stats) => {
-                    println!("{}", serde_json::to_string_pretty(&stats).expect("serializes"));
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&stats).expect("serializes")
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(&e),

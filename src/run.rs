@@ -282,7 +282,11 @@ fn plug_line(analysis: &ConveyingAnalysis, summary: &Summary) -> Option<PlugLine
 }
 
 /// A line of slope `velocity` through the longest track at its first point in `window`.
-fn plug_line_through(analysis: &ConveyingAnalysis, velocity: f64, window: [f64; 2]) -> Option<PlugLine> {
+fn plug_line_through(
+    analysis: &ConveyingAnalysis,
+    velocity: f64,
+    window: [f64; 2],
+) -> Option<PlugLine> {
     let track = analysis
         .tracker()
         .tracks()

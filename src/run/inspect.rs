@@ -60,7 +60,9 @@ pub fn analyze(dir: &Path, window: Option<(f64, f64)>) -> Result<ConveyingStatis
     })?;
     let stats = analysis
         .statistics_until(window_start(&case, window), window.map(|w| w.1))
-        .map_err(|e| RunError::Analysis { reason: e.to_string() })?;
+        .map_err(|e| RunError::Analysis {
+            reason: e.to_string(),
+        })?;
     update_summary(dir, &case, &stats)?;
     Ok(stats)
 }
@@ -77,11 +79,17 @@ fn update_summary(dir: &Path, case: &Case, s: &ConveyingStatistics) -> Result<()
     let figures = [
         ("analysis_window", serde_json::json!(s.analysis_window)),
         ("plug_velocity", serde_json::json!(s.plug_velocity)),
-        ("plug_velocity_particles", serde_json::json!(s.plug_velocity_particles)),
+        (
+            "plug_velocity_particles",
+            serde_json::json!(s.plug_velocity_particles),
+        ),
         ("plug_length", serde_json::json!(s.plug_length)),
         ("plug_count", serde_json::json!(s.plug_count)),
         ("slip_velocity", serde_json::json!(ug - s.plug_velocity)),
-        ("particles_between_plugs", serde_json::json!(s.particles_between_plugs)),
+        (
+            "particles_between_plugs",
+            serde_json::json!(s.particles_between_plugs),
+        ),
         ("plug_voidage", finite(s.plug_voidage)),
         ("mean_voidage", finite(s.mean_voidage)),
         ("pressure_gradient", finite(s.pressure_gradient)),

@@ -32,7 +32,11 @@ pub fn resume(dir: &Path, progress: bool) -> Result<Summary, RunError> {
 /// The state of the newest checkpoint that reads back whole, is of this case and
 /// decodes; older ones are tried when a newer one is damaged. With none usable, the
 /// newest one's refusal.
-pub(super) fn newest_valid_state(dir: &Path, case: &Case, case_path: &Path) -> Result<RunState, RunError> {
+pub(super) fn newest_valid_state(
+    dir: &Path,
+    case: &Case,
+    case_path: &Path,
+) -> Result<RunState, RunError> {
     let folder = checkpoint::folder(dir);
     let files = checkpoint::list(dir).map_err(|source| CheckpointError::Io {
         path: folder.clone(),
