@@ -63,6 +63,9 @@ enum Command {
         /// Analysis window [s] (default: the case's `analysis.window_start` to the end).
         #[arg(long, num_args = 2, value_names = ["T0", "T1"])]
         window: Option<Vec<f64>>,
+        /// Detect the plugs again at this 2-D solids fraction of a plug bin.
+        #[arg(long)]
+        threshold: Option<f64>,
     },
     /// Run the paper's five cases in parallel and print its Table 2 beside plugflow's.
     Paper {
@@ -125,9 +128,13 @@ fn main() -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(&e),
         },
-        Command::Analyze { dir, window } => {
+        Command::Analyze {
+            dir,
+            window,
+            threshold,
+        } => {
             let window = window.map(|w| (w[0], w[1]));
-            match run::analyze(&dir, window) {
+            match run::analyze(&dir, window, threshold) {
                 Ok(stats) => {
                     println!(
                         "{}",

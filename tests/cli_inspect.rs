@@ -87,3 +87,36 @@ fn analyze_recomputes_the_plug_figures_over_a_given_window() {
     assert_eq!(bad.status.code(), Some(2), "too short a window is refused");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn analyze_with_another_threshold_detects_the_plugs_again() {
+    let dir = finished_run("threshold");
+    let figures = |args: &[&str]| -> serde_json::Value {
+        let out = plugflow(args, &dir);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let own = figures(&["analyze", "--window", "0.0", "0.05"]);
+    // The run's own threshold (0.5), replayed from the saved outputs (single precision).
+    let same = figures(&["analyze", "--window", "0.0", "0.05", "--threshold", "0.5"]);
+    let stricter = figures(&["analyze", "--window", "0.0", "0.05", "--threshold", "0.85"]);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    for key in ["plug_velocity", "plug_length", "particles_between_plugs"] {
+        let (a, b) = (f(&own, key), f(&same, key));
+        assert!(
+            (a - b).abs() <= 1e-5 * a.abs().max(1e-3),
+            "{key}: {a} vs replayed {b}"
+        );
+    }
+    // A stricter threshold keeps fewer bins: shorter plugs, more particles between them.
+    assert!(f(&stricter, "plug_length") < f(&own, "plug_length"));
+    assert!(f(&stricter, "particles_between_plugs") > f(&own, "particles_between_plugs"));
+    let bad = plugflow(&["analyze", "--threshold", "1.5"], &dir);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("threshold"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

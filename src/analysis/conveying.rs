@@ -43,6 +43,15 @@ pub struct ConveyingStatistics {
     pub mean_voidage: f64,
 }
 
+/// What one output looked like, kept (in single precision, 6e-8 m at H = 0.9 m) so
+/// that the plugs can be detected again with other settings without re-running.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct SavedOutput {
+    y: Vec<f32>,
+    velocity_y: Vec<f32>,
+    voidage: Vec<f32>,
+}
+
 /// Plug detection, tracking and the gas records of one run.
 #[derive(Debug, Clone)]
 pub struct ConveyingAnalysis {
@@ -50,6 +59,7 @@ pub struct ConveyingAnalysis {
     tracker: PlugTracker,
     times: Vec<f64>,
     gas: Vec<GasRecord>,
+    outputs: Vec<SavedOutput>,
 }
 
 /// What a [`ConveyingAnalysis`] has gathered, to continue it after a restart: the
@@ -61,6 +71,7 @@ pub struct ConveyingAnalysisState {
     tracker: PlugTracker,
     times: Vec<f64>,
     gas: Vec<GasRecord>,
+    outputs: Vec<SavedOutput>,
 }
 
 impl ConveyingAnalysis {
@@ -71,6 +82,7 @@ impl ConveyingAnalysis {
             tracker: self.tracker.clone(),
             times: self.times.clone(),
             gas: self.gas.clone(),
+            outputs: self.outputs.clone(),
         }
     }
 
@@ -86,6 +98,7 @@ impl ConveyingAnalysis {
             tracker: state.tracker,
             times: state.times,
             gas: state.gas,
+            outputs: state.outputs,
         })
     }
 
@@ -101,7 +114,31 @@ impl ConveyingAnalysis {
             tracker: PlugTracker::new(height, TrackerSettings::for_pipe_length(height))?,
             times: Vec::new(),
             gas: Vec::new(),
+            outputs: Vec::new(),
         })
+    }
+
+    /// The same run analysed again with a plug threshold of `threshold` (2-D solids
+    /// fraction of a plug bin), replaying every saved output. `grid` is the gas grid
+    /// (for the plug voidage), if the gas was solved.
+    pub fn with_threshold(
+        &self,
+        grid: Option<&Grid>,
+        threshold: f64,
+    ) -> Result<Self, AnalysisError> {
+        let mut settings = self.detector.settings();
+        settings.threshold = threshold;
+        let (w, h) = (self.detector.width(), self.detector.height());
+        let mut again = ConveyingAnalysis::new(w, h, self.detector.diameter(), settings)?;
+        let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+        for ((time, gas), saved) in self.times.iter().zip(&self.gas).zip(&self.outputs) {
+            let voidage = widen(&saved.voidage);
+            let gas_view = grid
+                .filter(|_| !voidage.is_empty())
+                .map(|g| (g, voidage.as_slice(), gas.pressure_gradient));
+            again.record(*time, &widen(&saved.y), &widen(&saved.velocity_y), gas_view)?;
+        }
+        Ok(again)
     }
 
     /// Detects and tracks the plugs of one output, and records the gas beside them.
@@ -127,6 +164,12 @@ impl ConveyingAnalysis {
                 mean_voidage: f64::NAN,
             },
         };
+        let narrow = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        self.outputs.push(SavedOutput {
+            y: narrow(y),
+            velocity_y: narrow(velocity_y),
+            voidage: gas.map_or(Vec::new(), |(_, v, _)| narrow(v)),
+        });
         self.times.push(time);
         self.gas.push(record);
         Ok(snapshot)

@@ -142,6 +142,19 @@ impl PlugDetector {
         })
     }
 
+    /// Pipe width W [m].
+    pub fn width(&self) -> f64 {
+        self.width
+    }
+    /// Periodic pipe length H [m].
+    pub fn height(&self) -> f64 {
+        self.height
+    }
+    /// Particle diameter d_p [m].
+    pub fn diameter(&self) -> f64 {
+        2.0 * self.radius
+    }
+
     /// The settings in use.
     pub fn settings(&self) -> PlugSettings {
         self.settings

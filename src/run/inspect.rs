@@ -52,12 +52,26 @@ fn window_start(case: &Case, window: Option<(f64, f64)>) -> WindowStart {
 }
 
 /// Recomputes the plug statistics over `window` (default: the case's) from the newest
-/// checkpoint and updates the plug figures of `summary.json`.
-pub fn analyze(dir: &Path, window: Option<(f64, f64)>) -> Result<ConveyingStatistics, RunError> {
+/// checkpoint, with the plugs detected again at `threshold` if given, and updates the
+/// plug figures of `summary.json`.
+pub fn analyze(
+    dir: &Path,
+    window: Option<(f64, f64)>,
+    threshold: Option<f64>,
+) -> Result<ConveyingStatistics, RunError> {
     let (case, state) = load(dir)?;
-    let analysis = analysis_of(&case, &state).ok_or_else(|| RunError::Analysis {
+    let mut analysis = analysis_of(&case, &state).ok_or_else(|| RunError::Analysis {
         reason: "this run has no plug analysis (it needs particles in a periodic pipe)".into(),
     })?;
+    if let Some(t) = threshold {
+        let grid = crate::case::build::setup(&case).grid;
+        let gas = case.gas_is_solved().then_some(&grid);
+        analysis = analysis
+            .with_threshold(gas, t)
+            .map_err(|e| RunError::Analysis {
+                reason: e.to_string(),
+            })?;
+    }
     let stats = analysis
         .statistics_until(window_start(&case, window), window.map(|w| w.1))
         .map_err(|e| RunError::Analysis {
