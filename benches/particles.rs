@@ -87,6 +87,13 @@ fn run(
         stepper.bytes_per_particle(n),
         collisions as f64 / (1000 * n) as f64
     );
+    if let Some(steps) = std::env::var("PLUGFLOW_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse::<u32>().ok())
+    {
+        cpu_timed(group, name, steps, &mut particles, &mut stepper, time);
+        return;
+    }
     let mut g = c.benchmark_group(group);
     g.throughput(Throughput::Elements(n as u64));
     g.sample_size(20);
@@ -98,6 +105,47 @@ fn run(
         })
     });
     g.finish();
+}
+
+/// `PLUGFLOW_BENCH_STEPS=<steps>`: instead of criterion, times `steps` steps in thread
+/// CPU time (robust on a loaded machine) and prints a checksum of the final state, so
+/// two builds can be checked bit-identical.
+fn cpu_timed(
+    group: &str,
+    name: &str,
+    steps: u32,
+    particles: &mut Particles,
+    stepper: &mut ParticleStepper,
+    mut time: f64,
+) {
+    let n = particles.len();
+    let start = thread_cpu_seconds();
+    for _ in 0..steps {
+        stepper.step(particles, GRAVITY, DT, time);
+        time += DT;
+    }
+    let cpu = thread_cpu_seconds() - start;
+    let mut checksum = 0u64;
+    for v in [&particles.x, &particles.y, &particles.vx, &particles.vy] {
+        for x in v.iter() {
+            checksum = checksum.rotate_left(5) ^ x.to_bits();
+        }
+    }
+    eprintln!(
+        "{group}/{name}: {:.1} us CPU/step, {:.3e} particle-steps per CPU second, checksum {checksum:016x}",
+        1e6 * cpu / steps as f64,
+        (n as f64 * steps as f64) / cpu
+    );
+}
+
+fn thread_cpu_seconds() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec into `t`.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64
 }
 
 fn benches(c: &mut Criterion) {
