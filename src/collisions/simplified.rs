@@ -219,94 +219,170 @@ impl ParticleStepper {
 
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
     /// start; relative motion of a pair taken as linear). Returns the largest overlap /
-    /// d_p. Pair loop over each cell's 3 x 3 neighbourhood, each pair once (`b > a`).
+    /// d_p. Pair loop over each cell's neighbourhood, each pair once.
     fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
-        let d = self.properties.diameter;
-        let mut candidates = std::mem::take(&mut self.candidates);
-        candidates.clear();
-        let mut overlapping = std::mem::take(&mut self.overlapping);
-        overlapping.clear();
-        let mut min_distance_squared = f64::INFINITY;
-        let mut min_wall_gap = f64::INFINITY;
+        let mut found = Found {
+            candidates: std::mem::take(&mut self.candidates),
+            overlapping: std::mem::take(&mut self.overlapping),
+            min_distance_squared: f64::INFINITY,
+            min_wall_gap: f64::INFINITY,
+        };
+        found.candidates.clear();
+        found.overlapping.clear();
         let mut sorted = std::mem::take(&mut self.sorted);
         for (state, &k) in sorted.iter_mut().zip(self.cells.sorted_slots()) {
             let k = k as usize;
             *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
         }
-        let slots = self.cells.sorted_slots();
-        let exact = self.cells.half_stencil_exact();
-        let (mut forward, mut neighbours) = ([0usize; 4], [0usize; 9]);
-        let columns = self.cells.columns;
-        let height = self.container.height;
-        for cell in 0..self.cells.cell_count() {
-            let span = self.cells.span(cell);
-            if span.is_empty() {
-                continue;
-            }
-            // Cells are row-major: avoid two integer divisions per cell when possible.
-            let row = cell / columns;
-            let column = cell - row * columns;
-            let count = if exact {
-                self.cells
-                    .forward_neighbourhood_at(column, row, &mut forward)
-            } else {
-                self.cells.neighbourhood(cell, &mut neighbours)
-            };
-            for i in span.clone() {
-                let a = slots[i] as usize;
-                self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
-                    min_wall_gap = min_wall_gap.min(gap);
-                    if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
-                        // Already inside: order by when it went in, gap / |slope| ago.
-                        let time = if u == 0.0 && gap < 0.0 && slope < 0.0 {
-                            gap / -slope
-                        } else {
-                            u
-                        };
-                        candidates.push(Candidate {
-                            time,
-                            a: a as u32,
-                            b: WALL + wall,
-                        });
-                    }
-                });
-                let state_a = sorted[i];
-                // `shift`: axial period added to b across y = H (forward cells with a lower
-                // index are the wrapped row); the full stencil uses the minimum image.
-                let mut visit = |others: std::ops::Range<usize>, shift: Option<f64>| {
-                    for j in others {
-                        if !exact && slots[j] as usize <= a {
-                            continue;
-                        }
-                        let found = (&mut candidates, &mut overlapping, &mut min_distance_squared);
-                        self.test_pair(&state_a, &sorted[j], shift, (a as u32, slots[j]), h, found);
-                    }
-                };
-                if exact {
-                    visit(i + 1..span.end, Some(0.0));
-                    for &cell_b in &forward[..count] {
-                        let shift = if cell_b < cell { height } else { 0.0 };
-                        visit(self.cells.span(cell_b), Some(shift));
-                    }
+        if self.cells.half_stencil_exact() {
+            self.search_half_stencil(p, acceleration, h, &sorted, &mut found);
+        } else {
+            self.search_full_stencil(p, acceleration, h, &sorted, &mut found);
+        }
+        self.sorted = sorted;
+        self.candidates = found.candidates;
+        self.overlapping = found.overlapping;
+        let d = self.properties.diameter;
+        overlap_fraction(found.min_distance_squared, found.min_wall_gap, d)
+    }
+
+    /// Wall candidates of slot `a` at the start of the sub-step.
+    #[inline(always)]
+    fn wall_candidates(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        h: f64,
+        found: &mut Found,
+    ) {
+        self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
+            found.min_wall_gap = found.min_wall_gap.min(gap);
+            if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
+                // Already inside: order by when it went in, gap / |slope| ago.
+                let time = if u == 0.0 && gap < 0.0 && slope < 0.0 {
+                    gap / -slope
                 } else {
-                    for &cell_b in &neighbours[..count] {
-                        visit(self.cells.span(cell_b), None);
+                    u
+                };
+                found.candidates.push(Candidate {
+                    time,
+                    a: a as u32,
+                    b: WALL + wall,
+                });
+            }
+        });
+    }
+
+    /// Pair search over the half stencil (the cell itself, east, and the three cells of
+    /// the row above; each pair of adjacent cells once). Cells are row-major, so the
+    /// rest of a cell plus its east neighbour, and the three cells above, are each one
+    /// contiguous run of the cell-ordered arrays: two runs per particle, no per-pair
+    /// wrap (the row above the last is row 0, shifted by +H). Same pair order as a
+    /// cell-by-cell visit. Hot loop, hence one function.
+    fn search_half_stencil(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        h: f64,
+        sorted: &[[f64; 4]],
+        found: &mut Found,
+    ) {
+        let cells = &self.cells;
+        let (columns, rows) = (cells.columns, cells.rows);
+        let starts = cells.starts();
+        let slots = cells.sorted_slots();
+        let periodic = self.container.is_periodic();
+        for row in 0..rows {
+            let above = if row + 1 < rows {
+                Some((row + 1, 0.0))
+            } else if periodic {
+                Some((0, self.container.height))
+            } else {
+                None
+            };
+            for column in 0..columns {
+                let cell = row * columns + column;
+                let (first, end) = (starts[cell] as usize, starts[cell + 1] as usize);
+                if first == end {
+                    continue;
+                }
+                // Run 1: the rest of this cell, then the east cell.
+                let east_end = if column + 1 < columns {
+                    starts[cell + 2] as usize
+                } else {
+                    end
+                };
+                // Run 2: the cells above, columns column-1 ..= column+1.
+                let (up, shift) = match above {
+                    Some((r, shift)) => {
+                        let low = r * columns + column.saturating_sub(1);
+                        let high = r * columns + (column + 1).min(columns - 1);
+                        (starts[low] as usize..starts[high + 1] as usize, shift)
+                    }
+                    None => (0..0, 0.0),
+                };
+                let (up_states, up_slots) = (&sorted[up.clone()], &slots[up]);
+                for i in first..end {
+                    let a = slots[i];
+                    self.wall_candidates(p, acceleration, a as usize, h, found);
+                    let state_a = &sorted[i];
+                    let run = i + 1..east_end;
+                    for (state_b, &b) in sorted[run.clone()].iter().zip(&slots[run]) {
+                        self.test_pair(state_a, state_b, Some(0.0), (a, b), h, found);
+                    }
+                    for (state_b, &b) in up_states.iter().zip(up_slots) {
+                        self.test_pair(state_a, state_b, Some(shift), (a, b), h, found);
                     }
                 }
             }
         }
-        self.sorted = sorted;
-        self.candidates = candidates;
-        self.overlapping = overlapping;
-        overlap_fraction(min_distance_squared, min_wall_gap, d)
     }
+
+    /// Pair search over the full 3 x 3 block with the minimum image (periodic pipes of
+    /// fewer than 3 cell rows, where the half stencil would visit a pair twice); each
+    /// pair once (`b > a`).
+    fn search_full_stencil(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        h: f64,
+        sorted: &[[f64; 4]],
+        found: &mut Found,
+    ) {
+        let slots = self.cells.sorted_slots();
+        let mut neighbours = [0usize; 9];
+        for cell in 0..self.cells.cell_count() {
+            let count = self.cells.neighbourhood(cell, &mut neighbours);
+            for i in self.cells.span(cell) {
+                let a = slots[i];
+                self.wall_candidates(p, acceleration, a as usize, h, found);
+                for &cell_b in &neighbours[..count] {
+                    for j in self.cells.span(cell_b) {
+                        if slots[j] > a {
+                            self.test_pair(&sorted[i], &sorted[j], None, (a, slots[j]), h, found);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What the candidate search collects.
+struct Found {
+    candidates: Vec<Candidate>,
+    overlapping: Vec<(u32, u32)>,
+    /// Smallest centre distance squared [m^2].
+    min_distance_squared: f64,
+    /// Smallest particle-wall gap [m].
+    min_wall_gap: f64,
 }
 
 impl ParticleStepper {
     /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
     /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn test_pair(
         &self,
         state_a: &[f64; 4],
@@ -314,9 +390,8 @@ impl ParticleStepper {
         shift: Option<f64>,
         (a, b): (u32, u32),
         h: f64,
-        found: (&mut Vec<Candidate>, &mut Vec<(u32, u32)>, &mut f64),
+        found: &mut Found,
     ) {
-        let (candidates, overlapping, min_distance_squared) = found;
         let d = self.properties.diameter;
         let dy = match shift {
             Some(shift) => state_a[1] - (state_b[1] + shift),
@@ -328,8 +403,8 @@ impl ParticleStepper {
             return; // too far apart to touch within the sub-step
         }
         if r2 < d * d {
-            *min_distance_squared = min_distance_squared.min(r2);
-            overlapping.push((a, b));
+            found.min_distance_squared = found.min_distance_squared.min(r2);
+            found.overlapping.push((a, b));
         }
         let w = (state_a[2] - state_b[2], state_a[3] - state_b[3]);
         if !rule::pair_touches_within(r, w, d, h) {
@@ -341,7 +416,7 @@ impl ParticleStepper {
             } else {
                 past_contact_time(r, w, d)
             };
-            candidates.push(Candidate { time, a, b });
+            found.candidates.push(Candidate { time, a, b });
         }
     }
 }

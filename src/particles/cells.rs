@@ -98,6 +98,12 @@ impl CellList {
     pub fn span(&self, c: usize) -> std::ops::Range<usize> {
         self.start[c] as usize..self.start[c + 1] as usize
     }
+    /// Cell starts: cell `c` is `starts()[c]..starts()[c + 1]` of [`Self::sorted_slots`]
+    /// (one entry more than cells).
+    #[inline]
+    pub fn starts(&self) -> &[u32] {
+        &self.start
+    }
     /// All particle slots, sorted by cell.
     #[inline]
     pub fn sorted_slots(&self) -> &[u32] {
