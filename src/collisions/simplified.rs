@@ -16,6 +16,19 @@ pub(crate) struct Candidate {
     b: u32,
 }
 
+impl Candidate {
+    /// Sort key: contact time (as `f64::total_cmp`), then `a`, then `b`, packed in one
+    /// integer so that one comparison orders two candidates. Keys are distinct (each
+    /// pair and particle-wall pair once), so any sort gives the same order.
+    #[inline]
+    fn order(&self) -> u128 {
+        let bits = self.time.to_bits();
+        // Order-preserving map of f64 onto u64: negatives reversed below positives.
+        let time = if bits >> 63 == 1 { !bits } else { bits | 1 << 63 };
+        (time as u128) << 64 | (self.a as u128) << 32 | self.b as u128
+    }
+}
+
 impl ParticleStepper {
     /// One collision sub-step of the simplified scheme; returns the largest overlap at
     /// its start / d_p.
@@ -34,12 +47,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            candidates.sort_unstable_by(|l, r| {
-                l.time
-                    .total_cmp(&r.time)
-                    .then(l.a.cmp(&r.a))
-                    .then(l.b.cmp(&r.b))
-            });
+            candidates.sort_unstable_by_key(Candidate::order);
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
