@@ -24,7 +24,11 @@ impl Candidate {
     fn order(&self) -> u128 {
         let bits = self.time.to_bits();
         // Order-preserving map of f64 onto u64: negatives reversed below positives.
-        let time = if bits >> 63 == 1 { !bits } else { bits | 1 << 63 };
+        let time = if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | 1 << 63
+        };
         (time as u128) << 64 | (self.a as u128) << 32 | self.b as u128
     }
 }
