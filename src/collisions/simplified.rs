@@ -452,3 +452,95 @@ pub(super) fn overlap_fraction(min_distance_squared: f64, min_wall_gap: f64, d: 
     };
     pair.max(-min_wall_gap).max(0.0) / d
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collisions::CollisionSettings;
+    use crate::particles::{Axial, Container, ParticleProperties, Random};
+
+    /// Contacts (pair or wall) with the pair as (low slot, high slot), sorted.
+    fn contacts(found: &Found) -> (Vec<(u32, u32, f64)>, Vec<(u32, u32)>) {
+        let pair = |a: u32, b: u32| {
+            if b >= WALL {
+                (a, b)
+            } else {
+                (a.min(b), a.max(b))
+            }
+        };
+        let mut c: Vec<_> = (found.candidates.iter())
+            .map(|c| {
+                let (a, b) = pair(c.a, c.b);
+                (a, b, c.time)
+            })
+            .collect();
+        c.sort_by(|l, r| (l.0, l.1).cmp(&(r.0, r.1)));
+        let mut o: Vec<_> = found.overlapping.iter().map(|&(a, b)| pair(a, b)).collect();
+        o.sort_unstable();
+        (c, o)
+    }
+
+    #[test]
+    fn half_stencil_search_finds_the_same_contacts_as_the_full_stencil() {
+        // A dense, fast random gas (overlaps included): the half-stencil runs (with the
+        // +H shift across the seam) must find exactly the pairs of the 3 x 3 minimum-image
+        // search, each once, with the same contact times up to round-off.
+        for axial in [Axial::Periodic, Axial::Closed] {
+            let container = Container {
+                width: 0.06,
+                height: 0.03,
+                axial,
+            };
+            let properties = ParticleProperties::paper();
+            let mut random = Random::new(7);
+            let mut p = Particles::default();
+            for _ in 0..250 {
+                let (x, y) = (
+                    random.uniform(0.0015, 0.0585),
+                    random.uniform(0.0015, 0.0285),
+                );
+                p.push(x, y, random.uniform(-1.0, 1.0), random.uniform(-1.0, 1.0));
+            }
+            let settings = CollisionSettings::default();
+            let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
+            stepper.cells.build(&p);
+            for (state, &k) in stepper.sorted.iter_mut().zip(stepper.cells.sorted_slots()) {
+                let k = k as usize;
+                *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+            }
+            let sorted = stepper.sorted.clone();
+            let search = |half: bool| {
+                let mut found = Found {
+                    candidates: Vec::new(),
+                    overlapping: Vec::new(),
+                    min_distance_squared: f64::INFINITY,
+                    min_wall_gap: f64::INFINITY,
+                };
+                let (acc, h) = (Acceleration::Zero, 2e-4);
+                if half {
+                    stepper.search_half_stencil(&p, acc, h, &sorted, &mut found);
+                } else {
+                    stepper.search_full_stencil(&p, acc, h, &sorted, &mut found);
+                }
+                found
+            };
+            let (half, full) = (search(true), search(false));
+            let ((ch, oh), (cf, of)) = (contacts(&half), contacts(&full));
+            assert!(
+                cf.len() > 20 && of.len() > 5,
+                "{axial:?}: {} {}",
+                cf.len(),
+                of.len()
+            );
+            assert_eq!(oh, of, "{axial:?}");
+            assert_eq!(ch.len(), cf.len(), "{axial:?}");
+            for (h, f) in ch.iter().zip(&cf) {
+                assert_eq!((h.0, h.1), (f.0, f.1), "{axial:?}");
+                assert!((h.2 - f.2).abs() <= 1e-12, "{axial:?}: {h:?} {f:?}");
+            }
+            assert_eq!(half.min_wall_gap, full.min_wall_gap);
+            let relative = (half.min_distance_squared / full.min_distance_squared - 1.0).abs();
+            assert!(relative < 1e-12);
+        }
+    }
+}
