@@ -459,8 +459,10 @@ mod tests {
     use crate::collisions::CollisionSettings;
     use crate::particles::{Axial, Container, ParticleProperties, Random};
 
+    type Contacts = (Vec<(u32, u32, f64)>, Vec<(u32, u32)>);
+
     /// Contacts (pair or wall) with the pair as (low slot, high slot), sorted.
-    fn contacts(found: &Found) -> (Vec<(u32, u32, f64)>, Vec<(u32, u32)>) {
+    fn contacts(found: &Found) -> Contacts {
         let pair = |a: u32, b: u32| {
             if b >= WALL {
                 (a, b)
@@ -474,7 +476,7 @@ mod tests {
                 (a, b, c.time)
             })
             .collect();
-        c.sort_by(|l, r| (l.0, l.1).cmp(&(r.0, r.1)));
+        c.sort_by_key(|c| (c.0, c.1));
         let mut o: Vec<_> = found.overlapping.iter().map(|&(a, b)| pair(a, b)).collect();
         o.sort_unstable();
         (c, o)
