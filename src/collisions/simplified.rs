@@ -268,6 +268,9 @@ impl ParticleStepper {
         h: f64,
         found: &mut Found,
     ) {
+        if self.far_from_walls(p, acceleration, a, h, found) {
+            return;
+        }
         self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
             found.min_wall_gap = found.min_wall_gap.min(gap);
             if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
@@ -284,6 +287,35 @@ impl ParticleStepper {
                 });
             }
         });
+    }
+
+    /// Whether slot `a` cannot reach any wall within `h`: every gap `s` exceeds
+    /// `(|v_n| + |a_n| h / 2) h`, the cheap rejection of [`rule::wall_contact_time`]
+    /// (same gaps, same bound, so the same answer). Records the smallest gap.
+    #[inline(always)]
+    fn far_from_walls(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        h: f64,
+        found: &mut Found,
+    ) -> bool {
+        let r = self.properties.radius();
+        let (ax, ay) = acceleration.of(a, self.flags[a]);
+        let (x, width) = (p.x[a], self.container.width);
+        let (low, high) = (x - r, width - r - x);
+        found.min_wall_gap = found.min_wall_gap.min(low).min(high);
+        let reach = (p.vx[a].abs() + (0.5 * ax).abs() * h) * h;
+        let mut far = low > reach && high > reach;
+        if !self.container.is_periodic() {
+            let (y, height) = (p.y[a], self.container.height);
+            let (low, high) = (y - r, height - r - y);
+            found.min_wall_gap = found.min_wall_gap.min(low).min(high);
+            let reach = (p.vy[a].abs() + (0.5 * ay).abs() * h) * h;
+            far &= low > reach && high > reach;
+        }
+        far
     }
 
     /// Pair search over the half stencil (the cell itself, east, and the three cells of

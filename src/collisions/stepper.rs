@@ -274,13 +274,17 @@ impl ParticleStepper {
     /// Virtual start state -> real state at the end of the sub-step; `y` wraps.
     /// Also clears the per-sub-step flags.
     fn finish_substep(&mut self, p: &mut Particles, acceleration: Acceleration<'_>, h: f64) {
-        for k in 0..p.len() {
-            let (ax, ay) = acceleration.of(k, self.flags[k]);
-            self.flags[k] = 0;
-            p.x[k] += (p.vx[k] + 0.5 * ax * h) * h;
-            p.y[k] = self.container.wrap_y(p.y[k] + (p.vy[k] + 0.5 * ay * h) * h);
-            p.vx[k] += ax * h;
-            p.vy[k] += ay * h;
+        let n = p.len();
+        let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
+        let (vx, vy, flags) = (&mut p.vx[..n], &mut p.vy[..n], &mut self.flags[..n]);
+        let container = &self.container;
+        for k in 0..n {
+            let (ax, ay) = acceleration.of(k, flags[k]);
+            flags[k] = 0;
+            x[k] += (vx[k] + 0.5 * ax * h) * h;
+            y[k] = container.wrap_y(y[k] + (vy[k] + 0.5 * ay * h) * h);
+            vx[k] += ax * h;
+            vy[k] += ay * h;
         }
     }
 
