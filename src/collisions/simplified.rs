@@ -16,6 +16,23 @@ pub(crate) struct Candidate {
     b: u32,
 }
 
+impl Candidate {
+    /// Sort key: contact time (as `f64::total_cmp`), then `a`, then `b`, packed in one
+    /// integer so that one comparison orders two candidates. Keys are distinct (each
+    /// pair and particle-wall pair once), so any sort gives the same order.
+    #[inline]
+    fn order(&self) -> u128 {
+        let bits = self.time.to_bits();
+        // Order-preserving map of f64 onto u64: negatives reversed below positives.
+        let time = if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | 1 << 63
+        };
+        (time as u128) << 64 | (self.a as u128) << 32 | self.b as u128
+    }
+}
+
 impl ParticleStepper {
     /// One collision sub-step of the simplified scheme; returns the largest overlap at
     /// its start / d_p.
@@ -34,12 +51,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            candidates.sort_unstable_by(|l, r| {
-                l.time
-                    .total_cmp(&r.time)
-                    .then(l.a.cmp(&r.a))
-                    .then(l.b.cmp(&r.b))
-            });
+            candidates.sort_unstable_by_key(Candidate::order);
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
@@ -219,94 +231,202 @@ impl ParticleStepper {
 
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
     /// start; relative motion of a pair taken as linear). Returns the largest overlap /
-    /// d_p. Pair loop over each cell's 3 x 3 neighbourhood, each pair once (`b > a`).
+    /// d_p. Pair loop over each cell's neighbourhood, each pair once.
     fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
-        let d = self.properties.diameter;
-        let mut candidates = std::mem::take(&mut self.candidates);
-        candidates.clear();
-        let mut overlapping = std::mem::take(&mut self.overlapping);
-        overlapping.clear();
-        let mut min_distance_squared = f64::INFINITY;
-        let mut min_wall_gap = f64::INFINITY;
+        let mut found = Found {
+            candidates: std::mem::take(&mut self.candidates),
+            overlapping: std::mem::take(&mut self.overlapping),
+            min_distance_squared: f64::INFINITY,
+            min_wall_gap: f64::INFINITY,
+        };
+        found.candidates.clear();
+        found.overlapping.clear();
         let mut sorted = std::mem::take(&mut self.sorted);
         for (state, &k) in sorted.iter_mut().zip(self.cells.sorted_slots()) {
             let k = k as usize;
             *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
         }
-        let slots = self.cells.sorted_slots();
-        let exact = self.cells.half_stencil_exact();
-        let (mut forward, mut neighbours) = ([0usize; 4], [0usize; 9]);
-        let columns = self.cells.columns;
-        let height = self.container.height;
-        for cell in 0..self.cells.cell_count() {
-            let span = self.cells.span(cell);
-            if span.is_empty() {
-                continue;
-            }
-            // Cells are row-major: avoid two integer divisions per cell when possible.
-            let row = cell / columns;
-            let column = cell - row * columns;
-            let count = if exact {
-                self.cells
-                    .forward_neighbourhood_at(column, row, &mut forward)
-            } else {
-                self.cells.neighbourhood(cell, &mut neighbours)
-            };
-            for i in span.clone() {
-                let a = slots[i] as usize;
-                self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
-                    min_wall_gap = min_wall_gap.min(gap);
-                    if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
-                        // Already inside: order by when it went in, gap / |slope| ago.
-                        let time = if u == 0.0 && gap < 0.0 && slope < 0.0 {
-                            gap / -slope
-                        } else {
-                            u
-                        };
-                        candidates.push(Candidate {
-                            time,
-                            a: a as u32,
-                            b: WALL + wall,
-                        });
-                    }
-                });
-                let state_a = sorted[i];
-                // `shift`: axial period added to b across y = H (forward cells with a lower
-                // index are the wrapped row); the full stencil uses the minimum image.
-                let mut visit = |others: std::ops::Range<usize>, shift: Option<f64>| {
-                    for j in others {
-                        if !exact && slots[j] as usize <= a {
-                            continue;
-                        }
-                        let found = (&mut candidates, &mut overlapping, &mut min_distance_squared);
-                        self.test_pair(&state_a, &sorted[j], shift, (a as u32, slots[j]), h, found);
-                    }
-                };
-                if exact {
-                    visit(i + 1..span.end, Some(0.0));
-                    for &cell_b in &forward[..count] {
-                        let shift = if cell_b < cell { height } else { 0.0 };
-                        visit(self.cells.span(cell_b), Some(shift));
-                    }
+        if self.cells.half_stencil_exact() {
+            self.search_half_stencil(p, acceleration, h, &sorted, &mut found);
+        } else {
+            self.search_full_stencil(p, acceleration, h, &sorted, &mut found);
+        }
+        self.sorted = sorted;
+        self.candidates = found.candidates;
+        self.overlapping = found.overlapping;
+        let d = self.properties.diameter;
+        overlap_fraction(found.min_distance_squared, found.min_wall_gap, d)
+    }
+
+    /// Wall candidates of slot `a` at the start of the sub-step.
+    #[inline(always)]
+    fn wall_candidates(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        h: f64,
+        found: &mut Found,
+    ) {
+        if self.far_from_walls(p, acceleration, a, h, found) {
+            return;
+        }
+        self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
+            found.min_wall_gap = found.min_wall_gap.min(gap);
+            if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
+                // Already inside: order by when it went in, gap / |slope| ago.
+                let time = if u == 0.0 && gap < 0.0 && slope < 0.0 {
+                    gap / -slope
                 } else {
-                    for &cell_b in &neighbours[..count] {
-                        visit(self.cells.span(cell_b), None);
+                    u
+                };
+                found.candidates.push(Candidate {
+                    time,
+                    a: a as u32,
+                    b: WALL + wall,
+                });
+            }
+        });
+    }
+
+    /// Whether slot `a` cannot reach any wall within `h`: every gap `s` exceeds
+    /// `(|v_n| + |a_n| h / 2) h`, the cheap rejection of [`rule::wall_contact_time`]
+    /// (same gaps, same bound, so the same answer). Records the smallest gap.
+    #[inline(always)]
+    fn far_from_walls(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        h: f64,
+        found: &mut Found,
+    ) -> bool {
+        let r = self.properties.radius();
+        let (ax, ay) = acceleration.of(a, self.flags[a]);
+        let (x, width) = (p.x[a], self.container.width);
+        let (low, high) = (x - r, width - r - x);
+        found.min_wall_gap = found.min_wall_gap.min(low).min(high);
+        let reach = (p.vx[a].abs() + (0.5 * ax).abs() * h) * h;
+        let mut far = low > reach && high > reach;
+        if !self.container.is_periodic() {
+            let (y, height) = (p.y[a], self.container.height);
+            let (low, high) = (y - r, height - r - y);
+            found.min_wall_gap = found.min_wall_gap.min(low).min(high);
+            let reach = (p.vy[a].abs() + (0.5 * ay).abs() * h) * h;
+            far &= low > reach && high > reach;
+        }
+        far
+    }
+
+    /// Pair search over the half stencil (the cell itself, east, and the three cells of
+    /// the row above; each pair of adjacent cells once). Cells are row-major, so the
+    /// rest of a cell plus its east neighbour, and the three cells above, are each one
+    /// contiguous run of the cell-ordered arrays: two runs per particle, no per-pair
+    /// wrap (the row above the last is row 0, shifted by +H). Same pair order as a
+    /// cell-by-cell visit. Hot loop, hence one function.
+    fn search_half_stencil(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        h: f64,
+        sorted: &[[f64; 4]],
+        found: &mut Found,
+    ) {
+        let cells = &self.cells;
+        let (columns, rows) = (cells.columns, cells.rows);
+        let starts = cells.starts();
+        let slots = cells.sorted_slots();
+        let periodic = self.container.is_periodic();
+        for row in 0..rows {
+            let above = if row + 1 < rows {
+                Some((row + 1, 0.0))
+            } else if periodic {
+                Some((0, self.container.height))
+            } else {
+                None
+            };
+            for column in 0..columns {
+                let cell = row * columns + column;
+                let (first, end) = (starts[cell] as usize, starts[cell + 1] as usize);
+                if first == end {
+                    continue;
+                }
+                // Run 1: the rest of this cell, then the east cell.
+                let east_end = if column + 1 < columns {
+                    starts[cell + 2] as usize
+                } else {
+                    end
+                };
+                // Run 2: the cells above, columns column-1 ..= column+1.
+                let (up, shift) = match above {
+                    Some((r, shift)) => {
+                        let low = r * columns + column.saturating_sub(1);
+                        let high = r * columns + (column + 1).min(columns - 1);
+                        (starts[low] as usize..starts[high + 1] as usize, shift)
+                    }
+                    None => (0..0, 0.0),
+                };
+                let (up_states, up_slots) = (&sorted[up.clone()], &slots[up]);
+                for i in first..end {
+                    let a = slots[i];
+                    self.wall_candidates(p, acceleration, a as usize, h, found);
+                    let state_a = &sorted[i];
+                    let run = i + 1..east_end;
+                    for (state_b, &b) in sorted[run.clone()].iter().zip(&slots[run]) {
+                        self.test_pair(state_a, state_b, Some(0.0), (a, b), h, found);
+                    }
+                    for (state_b, &b) in up_states.iter().zip(up_slots) {
+                        self.test_pair(state_a, state_b, Some(shift), (a, b), h, found);
                     }
                 }
             }
         }
-        self.sorted = sorted;
-        self.candidates = candidates;
-        self.overlapping = overlapping;
-        overlap_fraction(min_distance_squared, min_wall_gap, d)
     }
+
+    /// Pair search over the full 3 x 3 block with the minimum image (periodic pipes of
+    /// fewer than 3 cell rows, where the half stencil would visit a pair twice); each
+    /// pair once (`b > a`).
+    fn search_full_stencil(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        h: f64,
+        sorted: &[[f64; 4]],
+        found: &mut Found,
+    ) {
+        let slots = self.cells.sorted_slots();
+        let mut neighbours = [0usize; 9];
+        for cell in 0..self.cells.cell_count() {
+            let count = self.cells.neighbourhood(cell, &mut neighbours);
+            for i in self.cells.span(cell) {
+                let a = slots[i];
+                self.wall_candidates(p, acceleration, a as usize, h, found);
+                for &cell_b in &neighbours[..count] {
+                    for j in self.cells.span(cell_b) {
+                        if slots[j] > a {
+                            self.test_pair(&sorted[i], &sorted[j], None, (a, slots[j]), h, found);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What the candidate search collects.
+struct Found {
+    candidates: Vec<Candidate>,
+    overlapping: Vec<(u32, u32)>,
+    /// Smallest centre distance squared [m^2].
+    min_distance_squared: f64,
+    /// Smallest particle-wall gap [m].
+    min_wall_gap: f64,
 }
 
 impl ParticleStepper {
     /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
     /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn test_pair(
         &self,
         state_a: &[f64; 4],
@@ -314,9 +434,8 @@ impl ParticleStepper {
         shift: Option<f64>,
         (a, b): (u32, u32),
         h: f64,
-        found: (&mut Vec<Candidate>, &mut Vec<(u32, u32)>, &mut f64),
+        found: &mut Found,
     ) {
-        let (candidates, overlapping, min_distance_squared) = found;
         let d = self.properties.diameter;
         let dy = match shift {
             Some(shift) => state_a[1] - (state_b[1] + shift),
@@ -328,8 +447,8 @@ impl ParticleStepper {
             return; // too far apart to touch within the sub-step
         }
         if r2 < d * d {
-            *min_distance_squared = min_distance_squared.min(r2);
-            overlapping.push((a, b));
+            found.min_distance_squared = found.min_distance_squared.min(r2);
+            found.overlapping.push((a, b));
         }
         let w = (state_a[2] - state_b[2], state_a[3] - state_b[3]);
         if !rule::pair_touches_within(r, w, d, h) {
@@ -341,7 +460,7 @@ impl ParticleStepper {
             } else {
                 past_contact_time(r, w, d)
             };
-            candidates.push(Candidate { time, a, b });
+            found.candidates.push(Candidate { time, a, b });
         }
     }
 }
@@ -364,4 +483,98 @@ pub(super) fn overlap_fraction(min_distance_squared: f64, min_wall_gap: f64, d: 
         0.0
     };
     pair.max(-min_wall_gap).max(0.0) / d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collisions::CollisionSettings;
+    use crate::particles::{Axial, Container, ParticleProperties, Random};
+
+    type Contacts = (Vec<(u32, u32, f64)>, Vec<(u32, u32)>);
+
+    /// Contacts (pair or wall) with the pair as (low slot, high slot), sorted.
+    fn contacts(found: &Found) -> Contacts {
+        let pair = |a: u32, b: u32| {
+            if b >= WALL {
+                (a, b)
+            } else {
+                (a.min(b), a.max(b))
+            }
+        };
+        let mut c: Vec<_> = (found.candidates.iter())
+            .map(|c| {
+                let (a, b) = pair(c.a, c.b);
+                (a, b, c.time)
+            })
+            .collect();
+        c.sort_by_key(|c| (c.0, c.1));
+        let mut o: Vec<_> = found.overlapping.iter().map(|&(a, b)| pair(a, b)).collect();
+        o.sort_unstable();
+        (c, o)
+    }
+
+    #[test]
+    fn half_stencil_search_finds_the_same_contacts_as_the_full_stencil() {
+        // A dense, fast random gas (overlaps included): the half-stencil runs (with the
+        // +H shift across the seam) must find exactly the pairs of the 3 x 3 minimum-image
+        // search, each once, with the same contact times up to round-off.
+        for axial in [Axial::Periodic, Axial::Closed] {
+            let container = Container {
+                width: 0.06,
+                height: 0.03,
+                axial,
+            };
+            let properties = ParticleProperties::paper();
+            let mut random = Random::new(7);
+            let mut p = Particles::default();
+            for _ in 0..250 {
+                let (x, y) = (
+                    random.uniform(0.0015, 0.0585),
+                    random.uniform(0.0015, 0.0285),
+                );
+                p.push(x, y, random.uniform(-1.0, 1.0), random.uniform(-1.0, 1.0));
+            }
+            let settings = CollisionSettings::default();
+            let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
+            stepper.cells.build(&p);
+            for (state, &k) in stepper.sorted.iter_mut().zip(stepper.cells.sorted_slots()) {
+                let k = k as usize;
+                *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+            }
+            let sorted = stepper.sorted.clone();
+            let search = |half: bool| {
+                let mut found = Found {
+                    candidates: Vec::new(),
+                    overlapping: Vec::new(),
+                    min_distance_squared: f64::INFINITY,
+                    min_wall_gap: f64::INFINITY,
+                };
+                let (acc, h) = (Acceleration::Zero, 2e-4);
+                if half {
+                    stepper.search_half_stencil(&p, acc, h, &sorted, &mut found);
+                } else {
+                    stepper.search_full_stencil(&p, acc, h, &sorted, &mut found);
+                }
+                found
+            };
+            let (half, full) = (search(true), search(false));
+            let ((ch, oh), (cf, of)) = (contacts(&half), contacts(&full));
+            assert!(
+                cf.len() > 20 && of.len() > 5,
+                "{axial:?}: {} {}",
+                cf.len(),
+                of.len()
+            );
+            assert_eq!(oh, of, "{axial:?}");
+            assert_eq!(ch.len(), cf.len(), "{axial:?}");
+            for (h, f) in ch.iter().zip(&cf) {
+                assert_eq!((h.0, h.1), (f.0, f.1), "{axial:?}");
+                assert!((h.2 - f.2).abs() <= 1e-12, "{axial:?}: {h:?} {f:?}");
+            }
+            assert_eq!(half.min_wall_gap, full.min_wall_gap);
+            let relative = (half.min_distance_squared / full.min_distance_squared - 1.0).abs();
+            assert!(relative < 1e-12);
+        }
+    }
 }
