@@ -32,15 +32,15 @@ pub struct Grid {
     pub nx: usize,
     /// Cells along the pipe.
     pub ny: usize,
-    /// Pipe width W [m].
+    /// Pipe width W \[m\].
     pub width: f64,
-    /// Periodic pipe length H [m].
+    /// Periodic pipe length H \[m\].
     pub height: f64,
-    /// Thickness of the 2-D control volume (one particle diameter) [m].
+    /// Thickness of the 2-D control volume (one particle diameter) \[m\].
     pub depth: f64,
-    /// Cell width dx = W / nx [m].
+    /// Cell width dx = W / nx \[m\].
     pub dx: f64,
-    /// Cell height dy = H / ny [m].
+    /// Cell height dy = H / ny \[m\].
     pub dy: f64,
 }
 
@@ -115,7 +115,7 @@ impl Grid {
         self.width * self.height * self.depth
     }
 
-    /// Centre of cell `(i, j)` [m].
+    /// Centre of cell `(i, j)` \[m\].
     pub fn cell_centre(&self, i: usize, j: usize) -> (f64, f64) {
         ((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dy)
     }

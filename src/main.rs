@@ -60,7 +60,7 @@ enum Command {
     Analyze {
         /// Run folder.
         dir: PathBuf,
-        /// Analysis window [s] (default: the case's `analysis.window_start` to the end).
+        /// Analysis window \[s\] (default: the case's `analysis.window_start` to the end).
         #[arg(long, num_args = 2, value_names = ["T0", "T1"])]
         window: Option<Vec<f64>>,
         /// Detect the plugs again at this 2-D solids fraction of a plug bin.

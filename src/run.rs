@@ -86,13 +86,13 @@ pub struct Summary {
     pub superficial_gas_velocity: f64,
     pub simulated_time: f64,
     pub steps: u64,
-    /// [t0, t1] [s].
+    /// [t0, t1] \[s\].
     pub analysis_window: Option<[f64; 2]>,
     /// U_p from the distance plugs travel [m/s].
     pub plug_velocity: Option<f64>,
     /// Mean axial velocity of the particles inside plugs [m/s].
     pub plug_velocity_particles: Option<f64>,
-    /// Mean plug length [m].
+    /// Mean plug length \[m\].
     pub plug_length: Option<f64>,
     /// Mean number of plugs.
     pub plug_count: Option<f64>,

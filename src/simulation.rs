@@ -75,7 +75,7 @@ pub struct CouplingSetup {
 #[derive(Debug, Clone)]
 pub struct SimulationSetup {
     pub grid: Grid,
-    /// Time step dt [s].
+    /// Time step dt \[s\].
     pub time_step: f64,
     /// Gravity g [m/s^2], acting along -y.
     pub gravity: f64,
@@ -145,7 +145,7 @@ pub struct Coupler {
     gradient_y: Vec<f64>,
 }
 
-/// Axial (y) forces of the last coupled step [N]: the gas's (evaluated at the end of
+/// Axial (y) forces of the last coupled step \[N\]: the gas's (evaluated at the end of
 /// the step, as the implicit scheme applies them) and the particles'. The drag terms
 /// are equal and opposite to round-off; every other term is external or internal to
 /// one phase's pressure.
@@ -164,7 +164,7 @@ pub struct AxialBudget {
 }
 
 impl AxialBudget {
-    /// Rate of change of the total axial momentum the budget predicts [N].
+    /// Rate of change of the total axial momentum the budget predicts \[N\].
     pub fn total(&self) -> f64 {
         self.gas.total()
             + self.particle_drag
@@ -180,7 +180,7 @@ pub struct ParticleProbe {
     /// Gas velocity at the particle [m/s].
     pub gas_velocity_x: f64,
     pub gas_velocity_y: f64,
-    /// Voidage at the particle [-].
+    /// Voidage at the particle \[-\].
     pub voidage: f64,
     /// Particle velocity [m/s].
     pub velocity_x: f64,
@@ -216,7 +216,7 @@ pub struct SimulationState {
     pub steps: u64,
     pub particles: Option<Particles>,
     pub gas: Option<GasState>,
-    /// Cell voidage eps at the start of the last step (coupled runs) [-].
+    /// Cell voidage eps at the start of the last step (coupled runs) \[-\].
     pub cell_voidage: Option<Vec<f64>>,
     tally: Tally,
 }
@@ -279,7 +279,7 @@ impl Simulation {
         })
     }
 
-    /// Simulated time t [s].
+    /// Simulated time t \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -303,7 +303,7 @@ impl Simulation {
         self.gas.as_ref().map(|g| &g.source)
     }
 
-    /// Particle diameter d_p [m], if there are particles.
+    /// Particle diameter d_p \[m\], if there are particles.
     pub fn particle_diameter(&self) -> Option<f64> {
         self.particles.as_ref().map(|p| p.properties.diameter)
     }

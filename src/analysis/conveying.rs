@@ -14,32 +14,32 @@ use crate::grid::Grid;
 pub struct GasRecord {
     /// Mean driving gradient G [Pa/m].
     pub pressure_gradient: f64,
-    /// Mean 3-D cell voidage inside plugs (NaN without plugs) [-].
+    /// Mean 3-D cell voidage inside plugs (NaN without plugs) \[-\].
     pub plug_voidage: f64,
-    /// Domain-mean 3-D cell voidage [-].
+    /// Domain-mean 3-D cell voidage \[-\].
     pub mean_voidage: f64,
 }
 
 /// Run-level statistics over the analysis window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ConveyingStatistics {
-    /// [t0, t1] [s].
+    /// [t0, t1] \[s\].
     pub analysis_window: [f64; 2],
     /// U_p from the distance plugs travel (fit of tracked centres) [m/s].
     pub plug_velocity: f64,
     /// Mean axial velocity of the particles inside plugs [m/s].
     pub plug_velocity_particles: f64,
-    /// Mean plug length [m].
+    /// Mean plug length \[m\].
     pub plug_length: f64,
     /// Mean number of plugs.
     pub plug_count: f64,
-    /// Mean fraction of the particles between plugs [-].
+    /// Mean fraction of the particles between plugs \[-\].
     pub particles_between_plugs: f64,
     /// Mean G over the window [Pa/m] (NaN without gas).
     pub pressure_gradient: f64,
-    /// Mean 3-D voidage inside plugs, as the gas sees it [-].
+    /// Mean 3-D voidage inside plugs, as the gas sees it \[-\].
     pub plug_voidage: f64,
-    /// Domain-mean 3-D voidage [-].
+    /// Domain-mean 3-D voidage \[-\].
     pub mean_voidage: f64,
 }
 
@@ -102,7 +102,7 @@ impl ConveyingAnalysis {
         })
     }
 
-    /// For a pipe of width W and periodic length H [m] with particles of diameter d_p.
+    /// For a pipe of width W and periodic length H \[m\] with particles of diameter d_p.
     pub fn new(
         width: f64,
         height: f64,
@@ -180,7 +180,7 @@ impl ConveyingAnalysis {
         self.detector.profile()
     }
 
-    /// Bin height of the solids profile [m].
+    /// Bin height of the solids profile \[m\].
     pub fn bin_height(&self) -> f64 {
         self.detector.bin_height()
     }

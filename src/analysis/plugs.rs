@@ -27,19 +27,19 @@ use crate::coupling::voidage::disk_area_below;
 /// Settings of plug detection.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlugSettings {
-    /// Bin height wanted along the pipe [m] (rounded so bins tile `H`); about one
+    /// Bin height wanted along the pipe \[m\] (rounded so bins tile `H`); about one
     /// particle diameter.
     pub bin_length: f64,
-    /// 2-D solids fraction at or above which a bin is part of a plug [-].
+    /// 2-D solids fraction at or above which a bin is part of a plug \[-\].
     pub threshold: f64,
-    /// Runs separated by a gap shorter than this are one plug [m].
+    /// Runs separated by a gap shorter than this are one plug \[m\].
     pub minimum_gap: f64,
-    /// Runs shorter than this are not plugs [m].
+    /// Runs shorter than this are not plugs \[m\].
     pub minimum_length: f64,
 }
 
 impl PlugSettings {
-    /// Defaults for particles of diameter `d_p` [m]: bins of `d_p`, threshold 0.5,
+    /// Defaults for particles of diameter `d_p` \[m\]: bins of `d_p`, threshold 0.5,
     /// gaps under `3 d_p` merged, plugs under `5 d_p` dropped.
     pub fn for_particle_diameter(diameter: f64) -> Self {
         PlugSettings {
@@ -66,30 +66,30 @@ impl PlugSettings {
 /// One plug in one snapshot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Plug {
-    /// Lower end of the run of dense bins, in `[0, H)` [m].
+    /// Lower end of the run of dense bins, in `[0, H)` \[m\].
     pub start: f64,
-    /// Plug length L_p (run of dense bins) [m].
+    /// Plug length L_p (run of dense bins) \[m\].
     pub length: f64,
-    /// Centre: mean of the members' axial positions, in `[0, H)` [m].
+    /// Centre: mean of the members' axial positions, in `[0, H)` \[m\].
     pub centre: f64,
     /// Number of member particles.
     pub particle_count: usize,
     /// Mean axial velocity of the members [m/s] (0 without members).
     pub mean_velocity: f64,
-    /// Mean 2-D solids fraction over the run [-].
+    /// Mean 2-D solids fraction over the run \[-\].
     pub solids_fraction: f64,
 }
 
 /// The plugs of one snapshot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlugSnapshot {
-    /// Time of the snapshot t [s].
+    /// Time of the snapshot t \[s\].
     pub time: f64,
     /// Plugs in order of their start.
     pub plugs: Vec<Plug>,
     /// Particles in the snapshot.
     pub particle_count: usize,
-    /// Fraction of the particles that belong to no plug [-].
+    /// Fraction of the particles that belong to no plug \[-\].
     pub between_fraction: f64,
 }
 
@@ -104,21 +104,21 @@ struct Run {
 #[derive(Debug, Clone)]
 pub struct PlugDetector {
     settings: PlugSettings,
-    /// Pipe width W [m].
+    /// Pipe width W \[m\].
     width: f64,
-    /// Periodic pipe length H [m].
+    /// Periodic pipe length H \[m\].
     height: f64,
-    /// Particle radius r_p [m].
+    /// Particle radius r_p \[m\].
     radius: f64,
-    /// Bin height h [m].
+    /// Bin height h \[m\].
     bin_height: f64,
     fraction: Vec<f64>,
     runs: Vec<Run>,
 }
 
 impl PlugDetector {
-    /// Detector for a pipe of width W and periodic length H [m] holding particles of
-    /// diameter d_p [m].
+    /// Detector for a pipe of width W and periodic length H \[m\] holding particles of
+    /// diameter d_p \[m\].
     pub fn new(
         width: f64,
         height: f64,
@@ -142,15 +142,15 @@ impl PlugDetector {
         })
     }
 
-    /// Pipe width W [m].
+    /// Pipe width W \[m\].
     pub fn width(&self) -> f64 {
         self.width
     }
-    /// Periodic pipe length H [m].
+    /// Periodic pipe length H \[m\].
     pub fn height(&self) -> f64 {
         self.height
     }
-    /// Particle diameter d_p [m].
+    /// Particle diameter d_p \[m\].
     pub fn diameter(&self) -> f64 {
         2.0 * self.radius
     }
@@ -159,7 +159,7 @@ impl PlugDetector {
     pub fn settings(&self) -> PlugSettings {
         self.settings
     }
-    /// Bin height h [m].
+    /// Bin height h \[m\].
     pub fn bin_height(&self) -> f64 {
         self.bin_height
     }
@@ -167,12 +167,12 @@ impl PlugDetector {
     pub fn bin_count(&self) -> usize {
         self.fraction.len()
     }
-    /// Cross-section 2-D solids fraction per bin from the last call [-].
+    /// Cross-section 2-D solids fraction per bin from the last call \[-\].
     pub fn profile(&self) -> &[f64] {
         &self.fraction
     }
 
-    /// Recomputes the solids profile from the particles' axial positions `y` [m].
+    /// Recomputes the solids profile from the particles' axial positions `y` \[m\].
     pub fn update_profile(&mut self, y: &[f64]) {
         self.fraction.fill(0.0);
         let bins = self.fraction.len();
@@ -194,8 +194,8 @@ impl PlugDetector {
         }
     }
 
-    /// Detects the plugs of a snapshot at time `time` [s] from the particles' axial
-    /// positions `y` [m] and axial velocities `velocity_y` [m/s].
+    /// Detects the plugs of a snapshot at time `time` \[s\] from the particles' axial
+    /// positions `y` \[m\] and axial velocities `velocity_y` [m/s].
     pub fn detect(&mut self, time: f64, y: &[f64], velocity_y: &[f64]) -> PlugSnapshot {
         assert_eq!(y.len(), velocity_y.len(), "one velocity per particle");
         self.update_profile(y);

@@ -26,7 +26,7 @@ use super::{check_range, AnalysisError};
 /// Settings of the tracker.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrackerSettings {
-    /// Largest centre displacement between two snapshots for a match [m]: above
+    /// Largest centre displacement between two snapshots for a match \[m\]: above
     /// `U_p` times the output interval, below half the spacing of neighbouring plugs.
     pub maximum_displacement: f64,
     /// Fewest snapshots of a track in the window for its velocity to count.
@@ -49,11 +49,11 @@ impl TrackerSettings {
 pub struct PlugTrack {
     /// Identifier, unique within the tracker.
     pub id: usize,
-    /// Snapshot times t [s].
+    /// Snapshot times t \[s\].
     pub times: Vec<f64>,
-    /// Centre, unwrapped across the periodic seam [m].
+    /// Centre, unwrapped across the periodic seam \[m\].
     pub centres: Vec<f64>,
-    /// Plug length L_p at each time [m].
+    /// Plug length L_p at each time \[m\].
     pub lengths: Vec<f64>,
     /// Member particles at each time.
     pub particle_counts: Vec<usize>,
@@ -77,17 +77,17 @@ impl PlugTrack {
 /// What the tracker keeps of each snapshot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SnapshotSummary {
-    /// Time t [s].
+    /// Time t \[s\].
     pub time: f64,
     /// Number of plugs.
     pub plug_count: usize,
-    /// Sum of the plug lengths [m].
+    /// Sum of the plug lengths \[m\].
     pub total_plug_length: f64,
     /// Particles inside plugs.
     pub particles_in_plugs: usize,
     /// Mean axial velocity of the particles inside plugs [m/s] (0 without plugs).
     pub particle_velocity_in_plugs: f64,
-    /// Fraction of particles between plugs [-].
+    /// Fraction of particles between plugs \[-\].
     pub between_fraction: f64,
 }
 
@@ -95,7 +95,7 @@ pub struct SnapshotSummary {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WindowStart {
-    /// At this time [s].
+    /// At this time \[s\].
     Given(f64),
     /// At the end of the start-up transient (MSER).
     Automatic,
@@ -104,9 +104,9 @@ pub enum WindowStart {
 /// Plug statistics over an analysis window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlugStatistics {
-    /// Window start [s].
+    /// Window start \[s\].
     pub window_start: f64,
-    /// Window end [s].
+    /// Window end \[s\].
     pub window_end: f64,
     /// Snapshots in the window.
     pub snapshot_count: usize,
@@ -118,18 +118,18 @@ pub struct PlugStatistics {
     pub track_count: usize,
     /// Mean axial velocity of the particles in plugs [m/s] (cross-check of U_p).
     pub particle_velocity_in_plugs: f64,
-    /// Mean plug length over all plugs in the window [m].
+    /// Mean plug length over all plugs in the window \[m\].
     pub mean_plug_length: f64,
     /// Mean number of plugs per snapshot.
     pub mean_plug_count: f64,
-    /// Mean fraction of particles between plugs [-].
+    /// Mean fraction of particles between plugs \[-\].
     pub between_fraction: f64,
 }
 
 /// Follows plugs across snapshots; serializable, so it can be checkpointed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlugTracker {
-    /// Periodic pipe length H [m].
+    /// Periodic pipe length H \[m\].
     height: f64,
     settings: TrackerSettings,
     tracks: Vec<PlugTrack>,
@@ -138,7 +138,7 @@ pub struct PlugTracker {
 }
 
 impl PlugTracker {
-    /// Tracker for a pipe of periodic length H [m].
+    /// Tracker for a pipe of periodic length H \[m\].
     pub fn new(height: f64, settings: TrackerSettings) -> Result<Self, AnalysisError> {
         check_range("height", height, height > 0.0, "> 0 m")?;
         let d = settings.maximum_displacement;

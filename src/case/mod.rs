@@ -3,7 +3,7 @@
 //! A case is TOML. Every key is optional: an absent key takes the paper's value
 //! (Ouyang, Sun & Yu 2003, Table 1; SPEC §4), so an empty file is the paper's case.
 //! `--set section.key=value` overrides any key before the case is checked
-//! ([`overrides`]); [`validate`] refuses a case that cannot run, naming the key.
+//! (`overrides`); [`validate`] refuses a case that cannot run, naming the key.
 //! This module only reads and checks: it builds no physics objects.
 
 pub mod build;
@@ -61,7 +61,7 @@ pub struct Case {
 #[serde(deny_unknown_fields, default)]
 pub struct Analysis {
     /// Start of the analysis window: "auto" (the end of the start-up transient,
-    /// detected by MSER) or a time [s].
+    /// detected by MSER) or a time \[s\].
     pub window_start: WindowStartCase,
     /// 2-D cross-section solids fraction at or above which a bin is part of a plug.
     pub threshold: f64,
@@ -93,9 +93,9 @@ impl Default for Analysis {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Pipe {
-    /// Pipe width W [m].
+    /// Pipe width W \[m\].
     pub width: f64,
-    /// Pipe length H [m] (the periodic length when `axial = "periodic"`).
+    /// Pipe length H \[m\] (the periodic length when `axial = "periodic"`).
     pub height: f64,
     /// Gravitational acceleration g [m/s^2], acting along -y.
     pub gravity: f64,
@@ -132,7 +132,7 @@ pub struct Gas {
     pub bulk_viscosity: f64,
     /// Superficial gas velocity U_g [m/s] (the driver's target).
     pub superficial_velocity: f64,
-    /// Reference (atmospheric) pressure p_0 [Pa].
+    /// Reference (atmospheric) pressure p_0 \[Pa\].
     pub pressure: f64,
     /// Two-way or one-way coupling, or particles alone.
     pub coupling: CouplingMode,
@@ -172,7 +172,7 @@ pub enum DriveKind {
 pub struct ParticlesCase {
     /// Number of particles N.
     pub count: usize,
-    /// Particle diameter d_p [m].
+    /// Particle diameter d_p \[m\].
     pub diameter: f64,
     /// Particle density rho_p [kg/m^3].
     pub density: f64,
@@ -201,9 +201,9 @@ pub enum InitialLayoutKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Time {
-    /// Time step dt [s], for gas and particles.
+    /// Time step dt \[s\], for gas and particles.
     pub step: f64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration: f64,
 }
 
@@ -212,7 +212,7 @@ pub struct Time {
 #[serde(deny_unknown_fields, default)]
 pub struct Collisions {
     pub scheme: SchemeKind,
-    /// TC model contact duration t_c [s] (Luding & McNamara 1998): a collision
+    /// TC model contact duration t_c \[s\] (Luding & McNamara 1998): a collision
     /// within t_c of either partner's previous one is elastic. 0 switches it off.
     pub contact_time: f64,
     /// Motion between collisions: velocity kick then straight flight (the paper's),
@@ -276,11 +276,11 @@ pub enum VoidageMapKind {
 pub struct Output {
     /// Run folder.
     pub dir: String,
-    /// Interval between output rows [s] of simulated time.
+    /// Interval between output rows \[s\] of simulated time.
     pub every: f64,
-    /// Interval between ParaView files [s] (rounded to whole outputs; 0: none).
+    /// Interval between ParaView files \[s\] (rounded to whole outputs; 0: none).
     pub vtk_every: f64,
-    /// Interval between checkpoints [s] of simulated time (rounded to whole steps;
+    /// Interval between checkpoints \[s\] of simulated time (rounded to whole steps;
     /// 0: only at the end), for `plugflow resume`.
     pub checkpoint_every: f64,
 }
@@ -418,7 +418,7 @@ impl Case {
         toml::to_string(self).expect("a Case always serializes")
     }
 
-    /// Mass of one particle m = rho_p pi d^3 / 6 [kg].
+    /// Mass of one particle m = rho_p pi d^3 / 6 \[kg\].
     pub fn particle_mass(&self) -> f64 {
         self.particles.density * self.particle_volume()
     }

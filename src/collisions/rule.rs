@@ -61,7 +61,7 @@ pub fn wall_bounce(normal_velocity: f64, wall_restitution: f64) -> f64 {
     -wall_restitution * normal_velocity
 }
 
-/// Earliest time `u >= 0` [s] at which two spheres `diameter` apart in linear relative
+/// Earliest time `u >= 0` \[s\] at which two spheres `diameter` apart in linear relative
 /// motion touch while approaching: `|r + w u| = d_p` with `r = r_a - r_b`,
 /// `w = v_a - v_b`, `r.w < 0`. An approaching pair that already overlaps gives `0`.
 /// Returns `None` if the pair does not touch before `horizon`.
@@ -97,7 +97,7 @@ pub fn pair_contact_time(r: (f64, f64), w: (f64, f64), diameter: f64, horizon: f
     (u <= horizon).then_some(u)
 }
 
-/// Earliest time `u >= 0` [s] at which a sphere reaches a wall while moving into it,
+/// Earliest time `u >= 0` \[s\] at which a sphere reaches a wall while moving into it,
 /// for the gap `s(u) = gap + slope u + half_acceleration u^2` (`s` > 0 outside the wall,
 /// `slope = ds/du`). Touching or overlapping and moving in (or at rest and pushed in)
 /// gives `0`. Returns `None` if no contact before `horizon`.

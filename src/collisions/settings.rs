@@ -31,7 +31,7 @@ pub struct CollisionSettings {
     pub scheme: CollisionScheme,
     /// Motion between collisions.
     pub flight: Flight,
-    /// TC-model contact duration t_c [s]: a collision within t_c of either partner's
+    /// TC-model contact duration t_c \[s\]: a collision within t_c of either partner's
     /// previous collision is elastic (Luding & McNamara 1998). Zero switches it off.
     pub contact_time: f64,
     /// Bound on events per particle in one step (event-driven scheme).

@@ -419,7 +419,7 @@ struct Found {
     overlapping: Vec<(u32, u32)>,
     /// Smallest centre distance squared [m^2].
     min_distance_squared: f64,
-    /// Smallest particle-wall gap [m].
+    /// Smallest particle-wall gap \[m\].
     min_wall_gap: f64,
 }
 

@@ -342,7 +342,7 @@ impl ParticleStepper {
 
     /// Resolves particle `a` against wall `wall` (0..4) at `tau`; false if not moving in.
     /// A particle that the wall-normal acceleration would bring back within
-    /// `return_window` [s] rests on the wall instead of bouncing.
+    /// `return_window` \[s\] rests on the wall instead of bouncing.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn resolve_wall(
         &mut self,

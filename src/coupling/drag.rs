@@ -25,7 +25,7 @@ pub enum DragLaw {
 }
 
 impl DragLaw {
-    /// beta [kg/(m^3 s)] at voidage `voidage` eps [-], interstitial slip speed
+    /// beta [kg/(m^3 s)] at voidage `voidage` eps \[-\], interstitial slip speed
     /// `slip_speed` |u - v| [m/s], particle diameter `diameter` d_p \[m\], gas density
     /// `gas_density` rho_g [kg/m^3] and gas viscosity `gas_viscosity` mu_g [kg/(m s)].
     ///

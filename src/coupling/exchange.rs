@@ -4,9 +4,9 @@
 //! (from the drag law) and velocity `v_k`. With the stencil weights `w_kf` of
 //! [`super::interpolation`]:
 //!
-//! - drag on particle `k`: `F_k = c_k (sum_f w_kf u_f - v_k)` [N];
-//! - per face `f`: `K_f = sum_k w_kf c_k` [kg/s] and `M_f = sum_k w_kf c_k v_k` [N];
-//! - force on the gas at face `f`: `-(K_f u_f - M_f)` [N], i.e. the source
+//! - drag on particle `k`: `F_k = c_k (sum_f w_kf u_f - v_k)` \[N\];
+//! - per face `f`: `K_f = sum_k w_kf c_k` [kg/s] and `M_f = sum_k w_kf c_k v_k` \[N\];
+//! - force on the gas at face `f`: `-(K_f u_f - M_f)` \[N\], i.e. the source
 //!   `S_p = (K_f u_f - M_f) / V_cell` of SPEC §3.2 with `K_f / V_cell` taken implicitly
 //!   (added to the face's central coefficient) and `M_f / V_cell` explicitly.
 //!
@@ -26,7 +26,7 @@ pub struct GasFields<'a> {
     pub u: &'a [f64],
     /// Gas `v` on the y-faces [m/s].
     pub v: &'a [f64],
-    /// Cell voidage eps [-].
+    /// Cell voidage eps \[-\].
     pub voidage: &'a [f64],
 }
 
@@ -36,11 +36,11 @@ pub struct MomentumExchange {
     nx: usize,
     /// K_f on the x-faces [kg/s].
     x_face_coefficient: Vec<f64>,
-    /// M_f on the x-faces [N].
+    /// M_f on the x-faces \[N\].
     x_face_momentum: Vec<f64>,
     /// K_f on the y-faces [kg/s].
     y_face_coefficient: Vec<f64>,
-    /// M_f on the y-faces [N].
+    /// M_f on the y-faces \[N\].
     y_face_momentum: Vec<f64>,
 }
 
@@ -137,7 +137,7 @@ impl MomentumExchange {
     pub fn x_face_coefficient(&self) -> &[f64] {
         &self.x_face_coefficient
     }
-    /// M_f on the x-faces [N].
+    /// M_f on the x-faces \[N\].
     pub fn x_face_momentum(&self) -> &[f64] {
         &self.x_face_momentum
     }
@@ -145,13 +145,13 @@ impl MomentumExchange {
     pub fn y_face_coefficient(&self) -> &[f64] {
         &self.y_face_coefficient
     }
-    /// M_f on the y-faces [N].
+    /// M_f on the y-faces \[N\].
     pub fn y_face_momentum(&self) -> &[f64] {
         &self.y_face_momentum
     }
 
     /// Total force the particles exert on the gas, `-sum_f (K_f u_f - M_f)` per
-    /// component [N], wall faces included (`u` must hold 0 there).
+    /// component \[N\], wall faces included (`u` must hold 0 there).
     pub fn total_gas_force(&self, u: &[f64], v: &[f64]) -> (f64, f64) {
         (
             face_force_sum(&self.x_face_coefficient, &self.x_face_momentum, u),
@@ -159,7 +159,7 @@ impl MomentumExchange {
         )
     }
 
-    /// Horizontal force passed to the two walls, `sum over wall faces of M_f` [N]
+    /// Horizontal force passed to the two walls, `sum over wall faces of M_f` \[N\]
     /// (`-(K_f u_f - M_f)` with `u_f = 0`); zero under `WallTreatment::Extrapolate`.
     pub fn wall_force_x(&self) -> f64 {
         let row = self.nx + 1;
@@ -218,7 +218,7 @@ fn face_force_sum(coefficient: &[f64], momentum: &[f64], velocity: &[f64]) -> f6
         .sum()
 }
 
-/// Drag on each particle, `F_k = c_k (sum_f w_kf u_f - v_k)` [N], from the gas face
+/// Drag on each particle, `F_k = c_k (sum_f w_kf u_f - v_k)` \[N\], from the gas face
 /// velocities `u` (x-faces) and `v` (y-faces) [m/s].
 #[allow(clippy::too_many_arguments)]
 pub fn particle_drag(

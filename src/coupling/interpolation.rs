@@ -49,7 +49,7 @@ pub enum WallTreatment {
 pub struct Stencil {
     /// Node indices (face or cell index of the grid).
     pub index: [usize; 4],
-    /// Weights w_kf [-].
+    /// Weights w_kf \[-\].
     pub weight: [f64; 4],
 }
 

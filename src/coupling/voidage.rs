@@ -145,7 +145,7 @@ pub struct VoidageSettings {
     pub scheme: VoidageScheme,
     /// 2-D to 3-D map.
     pub map: VoidageMap,
-    /// Minimum voidage eps_m [-] (floor of the mapped value; the paper's 0.4).
+    /// Minimum voidage eps_m \[-\] (floor of the mapped value; the paper's 0.4).
     pub minimum_voidage: f64,
 }
 
@@ -343,7 +343,7 @@ pub fn count_disk_by_centre(grid: &Grid, radius: f64, x: f64, y: f64) -> CellSha
 #[derive(Debug, Clone)]
 pub struct VoidageCalculator {
     settings: VoidageSettings,
-    /// Particle radius r_p [m].
+    /// Particle radius r_p \[m\].
     radius: f64,
     /// Solid (disk) area in each cell [m^2].
     solid_area: Vec<f64>,

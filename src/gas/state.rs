@@ -76,7 +76,7 @@ pub struct GasState {
     /// Periodic pressure p' \[Pa\] at cell centres, mean zero; the full pressure is
     /// `p_0 - G y + p'`.
     pub pressure: Vec<f64>,
-    /// Cell voidage eps of the last step (the old level of d(eps)/dt) [-].
+    /// Cell voidage eps of the last step (the old level of d(eps)/dt) \[-\].
     pub voidage: Vec<f64>,
     /// Mean driving pressure gradient G = -<dp/dy> [Pa/m].
     pub driving_gradient: f64,

@@ -50,20 +50,20 @@ pub struct PixelRect {
     pub bottom: i32,
 }
 
-/// Largest picture side accepted [px].
+/// Largest picture side accepted \[px\].
 pub const MAXIMUM_SIDE: u32 = 16384;
-/// Snapshot: rows above the pipes, for the times [px].
+/// Snapshot: rows above the pipes, for the times \[px\].
 pub const SNAPSHOT_TOP: u32 = 34;
-/// Snapshot: rows below the pipes [px].
+/// Snapshot: rows below the pipes \[px\].
 pub const SNAPSHOT_BOTTOM: u32 = 12;
 /// Snapshot: background (white, also inside the pipe).
 pub const BACKGROUND: RGBColor = WHITE;
 
 /// Snapshot: each frame's column is the pipe plus this padding either side, at least
-/// `PANEL_MINIMUM_WIDTH` (room for the time) [px].
+/// `PANEL_MINIMUM_WIDTH` (room for the time) \[px\].
 const PANEL_PADDING: u32 = 24;
 const PANEL_MINIMUM_WIDTH: u32 = 96;
-/// Snapshot: columns right of the last frame for the colour bar and its labels [px].
+/// Snapshot: columns right of the last frame for the colour bar and its labels \[px\].
 const COLOUR_BAR_WIDTH: u32 = 130;
 /// The family name the embedded font is registered under.
 const FONT: &str = "sans-serif";
@@ -74,11 +74,11 @@ const FONT: &str = "sans-serif";
 /// The particles at one moment.
 #[derive(Debug, Clone, Copy)]
 pub struct SnapshotFrame<'a> {
-    /// Simulated time t [s].
+    /// Simulated time t \[s\].
     pub time: f64,
-    /// Particle centres across the pipe x [m].
+    /// Particle centres across the pipe x \[m\].
     pub x: &'a [f64],
-    /// Particle centres along the pipe y [m], in `[0, H)`.
+    /// Particle centres along the pipe y \[m\], in `[0, H)`.
     pub y: &'a [f64],
     /// Axial particle velocities v_y [m/s].
     pub vy: &'a [f64],
@@ -87,9 +87,9 @@ pub struct SnapshotFrame<'a> {
 /// Where [`snapshot_png`] put things.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SnapshotLayout {
-    /// Picture width [px].
+    /// Picture width \[px\].
     pub width: u32,
-    /// Picture height [px].
+    /// Picture height \[px\].
     pub height: u32,
     /// Scale of the drawing [px/m], the same across and along the pipe.
     pub pixels_per_metre: f64,
@@ -103,7 +103,7 @@ pub struct SnapshotLayout {
 }
 
 impl SnapshotLayout {
-    /// Pixel (column, row) of the point `(x, y)` [m] in frame `frame`.
+    /// Pixel (column, row) of the point `(x, y)` \[m\] in frame `frame`.
     pub fn pixel(&self, frame: usize, x: f64, y: f64) -> (i32, i32) {
         let s = self.pixels_per_metre;
         let pipe_height = self.pipe_height_pixels();
@@ -118,8 +118,8 @@ impl SnapshotLayout {
     }
 }
 
-/// Draws the pipe `width x height` [m] at each frame side by side, particles as discs
-/// of diameter `diameter` [m] coloured by axial velocity (viridis: slowest dark
+/// Draws the pipe `width x height` \[m\] at each frame side by side, particles as discs
+/// of diameter `diameter` \[m\] coloured by axial velocity (viridis: slowest dark
 /// purple, fastest yellow; colour bar on the right), and each frame's time above it.
 ///
 /// The picture is `pixel_height` rows high; the pipes fill it but for
@@ -390,9 +390,9 @@ fn viridis(fraction: f64) -> RGBColor {
 /// A line `y = y0 + U_p (t - t0)` (wrapped into `[0, H)`) drawn over the diagram.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlugLine {
-    /// Time t0 [s] at which the line passes `y0`.
+    /// Time t0 \[s\] at which the line passes `y0`.
     pub time: f64,
-    /// Axial position y0 [m].
+    /// Axial position y0 \[m\].
     pub position: f64,
     /// Slope U_p [m/s].
     pub velocity: f64,
@@ -401,15 +401,15 @@ pub struct PlugLine {
 /// The solids-fraction profiles of a run.
 #[derive(Debug, Clone, Copy)]
 pub struct SpaceTime<'a> {
-    /// Cross-section solids fraction [-]: one profile per time, each of
+    /// Cross-section solids fraction \[-\]: one profile per time, each of
     /// `bin_count = profiles.len() / times.len()` bins from `y = 0` up, profiles one
     /// after the other (`profiles[k * bin_count + b]` is bin `b` at time `k`).
     pub profiles: &'a [f64],
-    /// Times of the profiles t [s], strictly increasing.
+    /// Times of the profiles t \[s\], strictly increasing.
     pub times: &'a [f64],
-    /// Bin height h [m]; `bin_count * h` must be the pipe length.
+    /// Bin height h \[m\]; `bin_count * h` must be the pipe length.
     pub bin_height: f64,
-    /// Periodic pipe length H [m].
+    /// Periodic pipe length H \[m\].
     pub pipe_height: f64,
     /// An optional line of slope U_p (for example the measured plug velocity).
     pub line: Option<PlugLine>,
@@ -418,7 +418,7 @@ pub struct SpaceTime<'a> {
 /// Where a chart's data went: the plotting area and the ranges mapped onto it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChartLayout {
-    /// The plotting area [px].
+    /// The plotting area \[px\].
     pub area: PixelRect,
     /// Horizontal range, left to right.
     pub x_range: (f64, f64),
@@ -635,7 +635,7 @@ fn wrapped_line(line: PlugLine, start: f64, end: f64, h: f64) -> Vec<Vec<(f64, f
 pub struct Curve<'a> {
     /// Axis title, with the unit (for example `"G [Pa/m]"`).
     pub name: &'a str,
-    /// Times t [s].
+    /// Times t \[s\].
     pub times: &'a [f64],
     /// Values, one per time (non-finite values leave a gap).
     pub values: &'a [f64],

@@ -240,7 +240,7 @@ impl Recorder {
 }
 
 /// The gas fields of `state` on the grid: full pressure `p_0 - G y + p'` is not
-/// written (p_0 is arbitrary here); `pressure` is the periodic part p' [Pa], and
+/// written (p_0 is arbitrary here); `pressure` is the periodic part p' \[Pa\], and
 /// `S_p` the particle source per unit volume on the faces [N/m^3].
 fn write_gas_fields(
     path: &Path,

@@ -27,13 +27,13 @@ pub const COLUMNS: &[&str] = &[
 /// (written as empty fields).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Row {
-    /// Simulated time t [s].
+    /// Simulated time t \[s\].
     pub time: f64,
     /// Mean particle horizontal velocity [m/s].
     pub mean_particle_vx: f64,
     /// Mean particle axial velocity [m/s].
     pub mean_particle_vy: f64,
-    /// Total particle translational kinetic energy [J].
+    /// Total particle translational kinetic energy \[J\].
     pub kinetic_energy: f64,
     /// Collisions (pairs + walls) since the previous row.
     pub collisions: u64,
@@ -43,14 +43,14 @@ pub struct Row {
     pub wall_collisions: u64,
     /// Mean driving pressure gradient G [Pa/m].
     pub pressure_gradient: f64,
-    /// Domain-averaged superficial gas velocity <eps v> [m/s].
+    /// Domain-averaged superficial gas velocity `<eps v>` [m/s].
     pub superficial_gas_velocity: f64,
     /// Mean pressure-velocity iterations per step since the previous row.
     pub gas_iterations: f64,
     /// Largest continuity residual since the previous row (relative).
     pub mass_residual: f64,
     pub plug_count: f64,
-    /// Mean plug length [m].
+    /// Mean plug length \[m\].
     pub mean_plug_length: f64,
 }
 

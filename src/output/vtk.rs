@@ -29,7 +29,7 @@ use crate::grid::Grid;
 /// Points are the particle centres `(x, y, 0)`; each point is also one vertex cell,
 /// so ParaView draws it (a "Point Gaussian" representation scaled by `diameter`
 /// shows the discs). Point data: `velocity` (3 components, `v_z = 0`) [m/s],
-/// `diameter` [m] and `id` (Int64).
+/// `diameter` \[m\] and `id` (Int64).
 ///
 /// All slices must have the same length (one entry per particle); otherwise an
 /// [`io::ErrorKind::InvalidInput`] error names the slice that differs.
@@ -81,13 +81,13 @@ pub fn write_particles_vtp(
 /// (see [`crate::grid`]).
 #[derive(Debug, Clone, Copy)]
 pub struct GasFields<'a> {
-    /// Voidage eps [-] at cell centres, `nx * ny`.
+    /// Voidage eps \[-\] at cell centres, `nx * ny`.
     pub voidage: &'a [f64],
     /// Horizontal gas velocity u [m/s] on the x-faces, `(nx + 1) * ny`.
     pub u: &'a [f64],
     /// Axial gas velocity v [m/s] on the y-faces, `nx * ny`.
     pub v: &'a [f64],
-    /// Pressure p [Pa] at cell centres, `nx * ny`.
+    /// Pressure p \[Pa\] at cell centres, `nx * ny`.
     pub pressure: &'a [f64],
     /// Horizontal momentum source S_p,x [N/m^3] on the x-faces, `(nx + 1) * ny`.
     pub source_x: &'a [f64],
@@ -98,8 +98,8 @@ pub struct GasFields<'a> {
 /// Writes the gas fields as a VTK XML RectilinearGrid of the `nx x ny` cells
 /// (node coordinates `x_i = i dx`, `y_j = j dy`, `z = 0`).
 ///
-/// Cell data: `eps` [-], `gas_velocity` (3 components, `w = 0`) [m/s], `pressure`
-/// [Pa] and `S_p` (2 components) [N/m^3]. Face values are brought to cell centres by
+/// Cell data: `eps` \[-\], `gas_velocity` (3 components, `w = 0`) [m/s], `pressure`
+/// \[Pa\] and `S_p` (2 components) [N/m^3]. Face values are brought to cell centres by
 /// averaging the two faces of the cell: `u` west and east, `v` south and north
 /// (periodic: the north face of the top row is y-face 0), likewise `S_p`.
 ///
@@ -143,7 +143,7 @@ pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result
 /// One entry of a `.pvd` collection.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PvdEntry {
-    /// Simulated time t [s].
+    /// Simulated time t \[s\].
     pub time: f64,
     /// The data file, relative to the folder of the `.pvd`.
     pub file: String,
@@ -166,7 +166,7 @@ impl PvdCollection {
         Self::default()
     }
 
-    /// Adds the file `relative_file` (relative to the `.pvd`'s folder) at time `time` [s].
+    /// Adds the file `relative_file` (relative to the `.pvd`'s folder) at time `time` \[s\].
     pub fn add(&mut self, time: f64, relative_file: impl Into<String>) {
         self.entries.push(PvdEntry {
             time,

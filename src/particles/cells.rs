@@ -11,9 +11,9 @@ pub struct CellList {
     pub columns: usize,
     /// Cells along the pipe.
     pub rows: usize,
-    /// Cell width [m].
+    /// Cell width \[m\].
     pub cell_width: f64,
-    /// Cell height [m].
+    /// Cell height \[m\].
     pub cell_height: f64,
     periodic: bool,
     /// `start[c]..start[c + 1]` indexes `members` for cell `c`.
@@ -25,7 +25,7 @@ pub struct CellList {
 }
 
 impl CellList {
-    /// Cells no smaller than `range` [m] in both directions, for `count` particles.
+    /// Cells no smaller than `range` \[m\] in both directions, for `count` particles.
     pub fn new(container: &Container, range: f64, count: usize) -> Self {
         let columns = ((container.width / range).floor() as usize).max(1);
         let rows = ((container.height / range).floor() as usize).max(1);
@@ -41,7 +41,7 @@ impl CellList {
         }
     }
 
-    /// Smallest distance at which two particles in non-adjacent cells can be [m].
+    /// Smallest distance at which two particles in non-adjacent cells can be \[m\].
     pub fn range(&self) -> f64 {
         self.cell_width.min(self.cell_height)
     }

@@ -5,13 +5,13 @@ use serde::{Deserialize, Serialize};
 /// Material and size of the (identical, smooth) spheres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ParticleProperties {
-    /// Particle diameter d_p [m].
+    /// Particle diameter d_p \[m\].
     pub diameter: f64,
     /// Particle density rho_p [kg/m^3].
     pub density: f64,
-    /// Particle-particle restitution coefficient e [-].
+    /// Particle-particle restitution coefficient e \[-\].
     pub restitution: f64,
-    /// Particle-wall restitution coefficient e_w [-].
+    /// Particle-wall restitution coefficient e_w \[-\].
     pub wall_restitution: f64,
 }
 
@@ -25,7 +25,7 @@ impl ParticleProperties {
             wall_restitution: 0.9,
         }
     }
-    /// Radius r_p = d_p / 2 [m].
+    /// Radius r_p = d_p / 2 \[m\].
     pub fn radius(&self) -> f64 {
         0.5 * self.diameter
     }
@@ -33,7 +33,7 @@ impl ParticleProperties {
     pub fn volume(&self) -> f64 {
         std::f64::consts::PI * self.diameter.powi(3) / 6.0
     }
-    /// Sphere mass m = rho_p pi d_p^3 / 6 [kg].
+    /// Sphere mass m = rho_p pi d_p^3 / 6 \[kg\].
     pub fn mass(&self) -> f64 {
         self.density * self.volume()
     }
@@ -56,9 +56,9 @@ pub enum Axial {
 /// The 2-D pipe: walls at `x = 0` and `x = W`, axis `0 <= y < H`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Container {
-    /// Pipe width W [m].
+    /// Pipe width W \[m\].
     pub width: f64,
-    /// Pipe length H [m].
+    /// Pipe length H \[m\].
     pub height: f64,
     /// Periodic or closed along `y`.
     pub axial: Axial,

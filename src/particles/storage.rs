@@ -3,7 +3,7 @@
 use super::ParticleProperties;
 use serde::{Deserialize, Serialize};
 
-/// Time of last collision given to a particle that never collided [s]; far enough in
+/// Time of last collision given to a particle that never collided \[s\]; far enough in
 /// the past for the TC model, finite so that checkpoints serialise it.
 pub const NEVER_COLLIDED: f64 = -1.0e30;
 
@@ -12,9 +12,9 @@ pub const NEVER_COLLIDED: f64 = -1.0e30;
 /// Holds everything needed to continue a run bit-identically (for checkpoints).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Particles {
-    /// Horizontal position x [m], `0 <= x <= W`.
+    /// Horizontal position x \[m\], `0 <= x <= W`.
     pub x: Vec<f64>,
-    /// Axial position y [m], `0 <= y < H` (periodic) .
+    /// Axial position y \[m\], `0 <= y < H` (periodic) .
     pub y: Vec<f64>,
     /// Horizontal velocity v_x [m/s].
     pub vx: Vec<f64>,
@@ -22,7 +22,7 @@ pub struct Particles {
     pub vy: Vec<f64>,
     /// Permanent particle id, kept if slots are ever reordered.
     pub id: Vec<u32>,
-    /// Time of the particle's last collision t_last [s] (TC model).
+    /// Time of the particle's last collision t_last \[s\] (TC model).
     pub last_collision: Vec<f64>,
 }
 
@@ -68,7 +68,7 @@ impl Particles {
     }
 }
 
-/// Total translational kinetic energy `sum m |v|^2 / 2` [J].
+/// Total translational kinetic energy `sum m |v|^2 / 2` \[J\].
 pub fn kinetic_energy(particles: &Particles, properties: &ParticleProperties) -> f64 {
     let sum: f64 = particles
         .vx
@@ -113,13 +113,13 @@ pub fn granular_temperature(particles: &Particles) -> f64 {
 /// One row of the granular time series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GranularSample {
-    /// Time t [s].
+    /// Time t \[s\].
     pub time: f64,
     /// Mean horizontal velocity <v_x> [m/s].
     pub mean_vx: f64,
     /// Mean axial velocity <v_y> [m/s].
     pub mean_vy: f64,
-    /// Kinetic energy [J].
+    /// Kinetic energy \[J\].
     pub kinetic_energy: f64,
     /// Particle-particle collisions in the step.
     pub pair_collisions: u64,

@@ -77,7 +77,7 @@ pub(super) struct Session<'a> {
     series: TimeSeriesWriter,
     tally: RunTally,
     last: Row,
-    /// Wall time of earlier sessions of this run [s].
+    /// Wall time of earlier sessions of this run \[s\].
     earlier_wall_time: f64,
     started: Instant,
     /// Step of the last checkpoint written (None: none yet in this session).
