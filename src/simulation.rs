@@ -17,8 +17,8 @@
 //! gas alone (no particles) only stage 4.
 
 use crate::collisions::{CollisionSettings, Forcing, ParticleStepper, StepStats};
-use crate::coupling::drag::DragLaw;
-use crate::coupling::exchange::{drag_force, exchange_coefficient, GasFields, MomentumExchange};
+use crate::coupling::drag::{DragLaw, PreparedDrag};
+use crate::coupling::exchange::{drag_force, GasFields, MomentumExchange};
 use crate::coupling::interpolation::{
     cell_stencil, x_face_stencil, y_face_stencil, InterpolationWeights, WallTreatment,
 };
@@ -691,10 +691,8 @@ impl Coupler {
             voidage: &self.cell_voidage,
         };
         // c_k = V_p beta(eps_k, |u^n - v_k^n|) / (1 - eps_k), at the old gas velocity.
-        let coefficient_at = |eps, slip| {
-            let beta = drag.beta(eps, slip, diameter, gas_density, gas_viscosity);
-            exchange_coefficient(volume, beta, eps)
-        };
+        let law = PreparedDrag::new(drag, diameter, gas_density, gas_viscosity);
+        let coefficient_at = |eps, slip| volume * law.beta_over_solids(eps, slip);
         self.exchange.accumulate_at_slip(
             &self.weights,
             fields,

@@ -98,6 +98,68 @@ pub fn drag_coefficient(reynolds: f64) -> f64 {
     }
 }
 
+/// A drag law with the gas and particle constants folded in, for loops over particles:
+/// [`beta_over_solids`](Self::beta_over_solids) gives `beta / (1 - eps)` with one
+/// division (the particle's exchange coefficient is `c_k = V_p beta / (1 - eps)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedDrag {
+    law: DragLaw,
+    /// `150 mu_g / d_p^2` [kg/(m^3 s)].
+    ergun_viscous: f64,
+    /// `1.75 rho_g / d_p` [kg/m^4].
+    ergun_inertial: f64,
+    /// `18 mu_g / d_p^2` [kg/(m^3 s)]: Wen-Yu's Stokes part, `3/4 * 24 mu_g / d_p^2`.
+    stokes: f64,
+    /// `0.33 rho_g / d_p` [kg/m^4]: Wen-Yu above Re = 1000, `3/4 * 0.44 rho_g / d_p`.
+    newton: f64,
+    /// `rho_g d_p / mu_g` [s/m^2]: `Re = eps |u - v|` times this.
+    reynolds_per_speed: f64,
+}
+
+impl PreparedDrag {
+    /// `law` for particles of diameter `diameter` [m] in gas of density `gas_density`
+    /// [kg/m^3] and viscosity `gas_viscosity` [kg/(m s)].
+    pub fn new(law: DragLaw, diameter: f64, gas_density: f64, gas_viscosity: f64) -> Self {
+        let d = diameter;
+        PreparedDrag {
+            law,
+            ergun_viscous: 150.0 * gas_viscosity / (d * d),
+            ergun_inertial: 1.75 * gas_density / d,
+            stokes: 18.0 * gas_viscosity / (d * d),
+            newton: 0.33 * gas_density / d,
+            reynolds_per_speed: gas_density * d / gas_viscosity,
+        }
+    }
+
+    /// `beta / (1 - eps)` [kg/(m^3 s)] at voidage `voidage` and slip speed `slip_speed`
+    /// [m/s]: [`DragLaw::beta`] divided by `1 - eps`, which cancels in both branches:
+    ///
+    /// ```text
+    /// eps < 0.8:  150 mu_g / d_p^2 (1 - eps) / eps + 1.75 rho_g / d_p |u - v|
+    /// eps >= 0.8: 18 mu_g / d_p^2 (1 + 0.15 Re^0.687) eps^-2.65     (Re < 1000)
+    ///             0.33 rho_g / d_p |u - v| eps^-1.65                 (Re >= 1000)
+    /// ```
+    #[inline]
+    pub fn beta_over_solids(&self, voidage: f64, slip_speed: f64) -> f64 {
+        let (eps, slip) = (voidage, slip_speed.abs());
+        match self.law {
+            DragLaw::ErgunWenYu => {
+                if eps < 0.8 {
+                    self.ergun_viscous * (1.0 - eps) / eps + self.ergun_inertial * slip
+                } else {
+                    let reynolds = eps * slip * self.reynolds_per_speed;
+                    let crowding = eps.powf(-2.65);
+                    if reynolds >= 1000.0 {
+                        self.newton * slip * eps * crowding
+                    } else {
+                        self.stokes * (1.0 + 0.15 * reynolds.powf(0.687)) * crowding
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +170,21 @@ mod tests {
 
     fn relative(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn prepared_drag_is_beta_over_the_solids_fraction() {
+        let prepared = PreparedDrag::new(DragLaw::ErgunWenYu, D, RHO, MU);
+        let mut worst: f64 = 0.0;
+        // Both branches, Re below and above 1000 (slip 60 m/s at eps 0.9: Re ~ 10^4).
+        for eps in [0.3, 0.4, 0.55, 0.7999, 0.8, 0.85, 0.95, 0.999] {
+            for slip in [0.0, 1e-3, 0.5, 2.0, 8.0, 60.0, -3.0] {
+                let expected = beta(eps, slip, D, RHO, MU) / (1.0 - eps);
+                let got = prepared.beta_over_solids(eps, slip);
+                worst = worst.max(relative(got, expected));
+            }
+        }
+        assert!(worst < 1e-13, "largest relative difference {worst:e}");
     }
 
     #[test]
