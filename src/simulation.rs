@@ -75,8 +75,11 @@ pub struct CouplingSetup {
 #[derive(Debug, Clone)]
 pub struct SimulationSetup {
     pub grid: Grid,
-    /// Time step dt \[s\].
+    /// Time step dt \[s\] of the particles.
     pub time_step: f64,
+    /// Particle steps per gas step `k` (1: both phases at dt). The gas and the coupling
+    /// advance by `k dt` at the first of each `k` particle steps.
+    pub particle_substeps: u32,
     /// Gravity g [m/s^2], acting along -y.
     pub gravity: f64,
     pub gas: Option<GasSetup>,
@@ -218,6 +221,9 @@ pub struct SimulationState {
     pub gas: Option<GasState>,
     /// Cell voidage eps at the start of the last step (coupled runs) \[-\].
     pub cell_voidage: Option<Vec<f64>>,
+    /// Per-particle accelerations `(a_x, a_y)` [m/s^2] of the current gas step (coupled
+    /// runs), which its remaining particle sub-steps still apply.
+    pub accelerations: Option<(Vec<f64>, Vec<f64>)>,
     tally: Tally,
 }
 
@@ -225,6 +231,7 @@ pub struct SimulationState {
 pub struct Simulation {
     grid: Grid,
     time_step: f64,
+    particle_substeps: u32,
     gravity: f64,
     time: f64,
     steps: u64,
@@ -268,6 +275,7 @@ impl Simulation {
         Ok(Simulation {
             grid,
             time_step: setup.time_step,
+            particle_substeps: setup.particle_substeps.max(1),
             gravity: setup.gravity,
             time: 0.0,
             steps: 0,
@@ -357,6 +365,10 @@ impl Simulation {
             particles: self.particles.as_ref().map(|p| p.particles.clone()),
             gas: self.gas.as_ref().map(|g| g.state.clone()),
             cell_voidage: self.coupler.as_ref().map(|c| c.cell_voidage.clone()),
+            accelerations: match (&self.coupler, &self.particles) {
+                (Some(_), Some(p)) => Some((p.ax.clone(), p.ay.clone())),
+                _ => None,
+            },
             tally: self.tally.clone(),
         }
     }
@@ -376,6 +388,9 @@ impl Simulation {
         }
         if let (Some(c), Some(saved)) = (&mut self.coupler, state.cell_voidage) {
             c.cell_voidage = saved;
+        }
+        if let (Some(p), Some((ax, ay))) = (&mut self.particles, state.accelerations) {
+            (p.ax, p.ay) = (ax, ay);
         }
         self.tally = state.tally;
         Ok(())
@@ -400,50 +415,41 @@ impl Simulation {
             _ => return Err("gas present in one and not the other".into()),
         }
         match (&self.coupler, &state.cell_voidage) {
-            (Some(c), Some(s)) if c.cell_voidage.len() == s.len() => Ok(()),
+            (Some(c), Some(s)) if c.cell_voidage.len() == s.len() => {}
+            (None, None) => {}
+            _ => return Err("cell voidage does not fit the coupling".into()),
+        }
+        let count = self.particles.as_ref().map_or(0, |p| p.particles.x.len());
+        match (&self.coupler, &state.accelerations) {
+            (Some(_), Some((ax, ay))) if ax.len() == count && ay.len() == count => Ok(()),
             (None, None) => Ok(()),
-            _ => Err("cell voidage does not fit the coupling".into()),
+            _ => Err("particle accelerations do not fit the coupling".into()),
         }
     }
 
-    /// Advances one time step dt.
+    /// Advances one particle time step dt; the gas (and, coupled, the voidage, the
+    /// exchange and the particle forces) advances by `k dt` at the first of every
+    /// `k = particle_substeps` steps, and the particles keep those forces for the `k`.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
+        let gas_due = self.steps % u64::from(self.particle_substeps) == 0;
+        let gas_dt = dt * f64::from(self.particle_substeps);
         if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas)
         {
-            c.update_voidage(&self.grid, &p.particles);
-            c.update_exchange(
-                &self.grid,
-                &p.particles,
-                &g.state,
-                p.properties.diameter,
-                &mut g.source,
-            );
-            let report = if c.setup.two_way {
-                g.step(&c.cell_voidage, dt, self.time)?
-            } else {
-                g.source.clear();
-                g.step_alone(dt, self.time)?
-            };
-            self.tally.add_gas(&report);
-            let particle_forces = c.particle_forces(
-                &g.solver,
-                &p.particles,
-                &p.properties,
-                &g.state,
-                self.gravity,
-                (&mut p.ax, &mut p.ay),
-            );
-            self.budget = Some(AxialBudget {
-                gas: g.solver.axial_forces(&g.state, &g.source),
-                ..particle_forces
-            });
+            if gas_due {
+                let (report, budget) =
+                    couple(c, p, g, &self.grid, self.gravity, gas_dt, self.time)?;
+                self.tally.add_gas(&report);
+                self.budget = Some(budget);
+            }
             let stats = p.step_with_own_forcing(dt, self.time);
             self.tally.add_particles(&stats);
         } else {
             if let Some(g) = &mut self.gas {
-                let report = g.step_alone(dt, self.time)?;
-                self.tally.add_gas(&report);
+                if gas_due {
+                    let report = g.step_alone(gas_dt, self.time)?;
+                    self.tally.add_gas(&report);
+                }
             }
             if let Some(p) = &mut self.particles {
                 let forcing = Forcing::Uniform {
@@ -551,6 +557,47 @@ fn check_gas(current: &GasState, saved: &GasState) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// Stages 1-5 of a coupled step over the gas step `dt` \[s\]: voidage, exchange, gas,
+/// particle forces (left in the particle phase's `ax`, `ay`); returns the gas report and
+/// the axial budget.
+fn couple(
+    c: &mut Coupler,
+    p: &mut ParticlePhase,
+    g: &mut GasPhase,
+    grid: &Grid,
+    gravity: f64,
+    dt: f64,
+    time: f64,
+) -> Result<(GasStepReport, AxialBudget), SimulationError> {
+    c.update_voidage(grid, &p.particles);
+    c.update_exchange(
+        grid,
+        &p.particles,
+        &g.state,
+        p.properties.diameter,
+        &mut g.source,
+    );
+    let report = if c.setup.two_way {
+        g.step(&c.cell_voidage, dt, time)?
+    } else {
+        g.source.clear();
+        g.step_alone(dt, time)?
+    };
+    let particle_forces = c.particle_forces(
+        &g.solver,
+        &p.particles,
+        &p.properties,
+        &g.state,
+        gravity,
+        (&mut p.ax, &mut p.ay),
+    );
+    let budget = AxialBudget {
+        gas: g.solver.axial_forces(&g.state, &g.source),
+        ..particle_forces
+    };
+    Ok((report, budget))
 }
 
 impl Tally {

@@ -57,3 +57,34 @@ fn total_axial_momentum_changes_by_the_external_forces_each_step() {
         "momentum budget open: {worst_total:e} of the weight"
     );
 }
+
+/// With particle sub-steps the budget closes over each gas step: the gas advances by
+/// `k dt` under the particle source, and the particles keep the reaction for the `k`
+/// sub-steps, so the momentum the gas loses is what the particles gain.
+#[test]
+fn total_axial_momentum_closes_over_each_gas_step_with_particle_substeps() {
+    let substeps = 10;
+    let mut case = coupled_case();
+    case.time.particle_substeps = substeps;
+    let mut sim = Simulation::new(&build::setup(&case)).unwrap();
+    let gas_dt = case.time.step * f64::from(substeps);
+    for _ in 0..30 * substeps {
+        sim.step().unwrap();
+    }
+    let weight = case.particles.count as f64 * case.particle_mass() * case.pipe.gravity;
+    let mut worst_total: f64 = 0.0;
+    for _ in 0..10 {
+        let before = sim.axial_momentum();
+        for _ in 0..substeps {
+            sim.step().unwrap();
+        }
+        let rate = (sim.axial_momentum() - before) / gas_dt;
+        let budget = sim.axial_budget().expect("coupled step");
+        worst_total = worst_total.max((rate - budget.total()).abs() / weight);
+    }
+    println!("sub-stepped: worst budget imbalance / weight = {worst_total:.2e}");
+    assert!(
+        worst_total < 1e-10,
+        "momentum budget open over a gas step: {worst_total:e} of the weight"
+    );
+}

@@ -29,6 +29,7 @@ pub fn setup(case: &Case) -> SimulationSetup {
     SimulationSetup {
         grid,
         time_step: case.time.step,
+        particle_substeps: case.time.particle_substeps,
         gravity: case.pipe.gravity,
         gas,
         particles,

@@ -201,10 +201,14 @@ pub enum InitialLayoutKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Time {
-    /// Time step dt \[s\], for gas and particles.
+    /// Time step dt \[s\] of the particles (and of the gas when `particle_substeps = 1`).
     pub step: f64,
     /// Simulated time \[s\].
     pub duration: f64,
+    /// Particle steps per gas step: the gas and the coupling advance by
+    /// `particle_substeps * step`, the particles keep their gas forces over the
+    /// sub-steps. 1 (default) is the paper's scheme, both phases at `step`.
+    pub particle_substeps: u32,
 }
 
 /// `[collisions]`: how the collision process is resolved (SPEC §2).
@@ -340,6 +344,7 @@ impl Default for Time {
         Time {
             step: 1e-5,
             duration: 5.0,
+            particle_substeps: 1,
         }
     }
 }
@@ -522,6 +527,9 @@ mod tests {
             ),
             ("", &["time.step=1e-3"], "step"),
             ("", &["time.duration=-1"], "duration"),
+            ("", &["time.particle_substeps=0"], "particle_substeps"),
+            ("", &["time.particle_substeps=2.5"], "particle_substeps"),
+            ("", &["time.particle_substeps=500"], "particle_substeps"),
             ("", &["particles.diameter=0"], "diameter"),
             ("", &["collisions.scheme=magic"], "collisions.scheme"),
             ("", &["pipe.axial=closed"], "axial"),

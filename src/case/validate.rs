@@ -4,6 +4,9 @@
 
 use super::{AxialBoundary, Case, CaseError, InitialLayoutKind};
 
+/// Most particle steps per gas step (`time.particle_substeps`).
+const MAX_PARTICLE_SUBSTEPS: u32 = 1000;
+
 /// Largest displacement per step, as a fraction of d_p, that the once-per-step
 /// collision detection tolerates (PHYSICS-NOTES §3d: v_max dt < 0.1 d_p).
 pub const MAX_STEP_DISPLACEMENT: f64 = 0.1;
@@ -246,18 +249,33 @@ fn check_time(case: &Case) -> Result<(), CaseError> {
             ),
         ));
     }
-    // Gas: the interstitial speed must not cross a cell per step (Courant number <= 1).
+    if !(1..=MAX_PARTICLE_SUBSTEPS).contains(&t.particle_substeps) {
+        return Err(invalid(
+            "time",
+            "particle_substeps",
+            t.particle_substeps,
+            format!("must be a whole number from 1 to {MAX_PARTICLE_SUBSTEPS}"),
+        ));
+    }
+    // Gas: the interstitial speed must not cross a cell per gas step (Courant number <= 1).
+    let gas_step = t.step * f64::from(t.particle_substeps);
     let dx = case.pipe.width / case.grid.nx as f64;
     let dy = case.pipe.height / case.grid.ny as f64;
     let gas_speed = case.gas.superficial_velocity.abs() / case.particles.min_voidage.max(0.1);
     let courant_step = dx.min(dy) / gas_speed.max(f64::MIN_POSITIVE);
-    if case.gas_is_solved_with(case.particles.count) && t.step > courant_step {
+    if case.gas_is_solved_with(case.particles.count) && gas_step > courant_step {
+        let (key, value) = if t.particle_substeps > 1 {
+            ("particle_substeps", t.particle_substeps.to_string())
+        } else {
+            ("step", t.step.to_string())
+        };
         return Err(invalid(
             "time",
-            "step",
-            t.step,
+            key,
+            value,
             format!(
-                "too large for the gas: Courant number above 1; use step <= {courant_step:.3e} s"
+                "too large for the gas: the gas step step * particle_substeps = {gas_step:.3e} s \
+                 gives a Courant number above 1; the gas step must be <= {courant_step:.3e} s"
             ),
         ));
     }
