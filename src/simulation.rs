@@ -432,7 +432,7 @@ impl Simulation {
     /// `k = particle_substeps` steps, and the particles keep those forces for the `k`.
     pub fn step(&mut self) -> Result<(), SimulationError> {
         let dt = self.time_step;
-        let gas_due = self.steps % u64::from(self.particle_substeps) == 0;
+        let gas_due = self.steps.is_multiple_of(u64::from(self.particle_substeps));
         let gas_dt = dt * f64::from(self.particle_substeps);
         if let (Some(c), Some(p), Some(g)) = (&mut self.coupler, &mut self.particles, &mut self.gas)
         {
