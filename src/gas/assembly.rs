@@ -55,7 +55,14 @@ pub fn power_law(peclet: f64) -> f64 {
 /// leaving the control volume through it (`a_E` with `F_e`; pass `-F_w` for `a_W`).
 #[inline]
 fn neighbour(conductance: f64, outflow: f64) -> f64 {
-    conductance * power_law(outflow / conductance) + (-outflow).max(0.0)
+    // |P| = |F / D| > 10.5 leaves A(|P|) = 0 whatever the rounding of the division: skip
+    // it (the usual case at the paper's cell Peclet numbers, ~2000).
+    let diffusion = if outflow.abs() > 10.5 * conductance {
+        0.0
+    } else {
+        conductance * power_law(outflow / conductance)
+    };
+    diffusion + (-outflow).max(0.0)
 }
 
 /// Implicit part of the transient plus net-outflow term `rho eps V / dt + dF` and the
