@@ -13,12 +13,14 @@
 //! One iteration = an additive block correction of the row sums (Patankar 1980,
 //! §7.2-1: it removes the long axial waves that line sweeps damp slowly), a sweep of
 //! x-lines (TDMA) and a sweep of y-lines (cyclic TDMA, Sherman-Morrison as in Numerical
-//! Recipes §2.7 `cyclic`). The factors of every line are computed once per matrix, so
+//! Recipes §2.7 `cyclic`), each in zebra order (even lines, then odd) so that the
+//! independent recurrences of one colour run interleaved instead of one latency-bound
+//! line after another. The factors of every line are computed once per matrix, so
 //! one iteration costs about 20 flops per unknown. Strongly diagonally dominant systems
-//! (the momentum equations at small dt) are solved by point Gauss-Seidel instead.
+//! (the momentum equations at small dt) are solved by point Jacobi instead.
 
 /// Systems with `sum a_nb / a_P` below this everywhere are solved by point
-/// Gauss-Seidel (each sweep cuts the error by about that ratio) instead of line sweeps.
+/// Jacobi (each sweep cuts the error by about that ratio) instead of line sweeps.
 const POINT_ITERATION_RATIO: f64 = 0.1;
 
 /// Thomas (LU) factors of a tridiagonal matrix
@@ -156,8 +158,7 @@ pub struct FivePointSystem {
     /// mass outflow it keeps out of `a_P` (see [`crate::gas::assembly`]). Zero otherwise.
     pub deferred: Vec<f64>,
     residual: Vec<f64>,
-    row_lines: Vec<Tridiagonal>,
-    column_lines: Vec<CyclicTridiagonal>,
+    lines: LineFactors,
     block_line: Tridiagonal,
     block_cyclic: CyclicTridiagonal,
     point_iteration: bool,
@@ -184,8 +185,7 @@ impl FivePointSystem {
             b: vec![0.0; n],
             deferred: vec![0.0; n],
             residual: vec![0.0; n],
-            row_lines: (0..rows).map(|_| Tridiagonal::new(columns)).collect(),
-            column_lines: (0..columns).map(|_| CyclicTridiagonal::new(rows)).collect(),
+            lines: LineFactors::new(columns, rows),
             block_line: Tridiagonal::new(rows),
             block_cyclic: CyclicTridiagonal::new(rows),
             point_iteration: false,
@@ -217,7 +217,7 @@ impl FivePointSystem {
         if self.point_iteration {
             residual = f64::INFINITY;
             while residual > tolerance && iterations < max_iterations {
-                residual = self.gauss_seidel_sweep(x);
+                residual = self.jacobi_sweep(x);
                 iterations += 1;
             }
         } else {
@@ -247,10 +247,10 @@ impl FivePointSystem {
         largest
     }
 
-    /// One Gauss-Seidel sweep; returns the largest `|a_P dx|`, the residual of each
-    /// point just before its update (the true residual after the sweep is smaller by
-    /// about the dominance ratio).
-    fn gauss_seidel_sweep(&mut self, x: &mut [f64]) -> f64 {
+    /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
+    /// so it pipelines; at `sum a_nb / a_P < 0.1` it converges about as fast as
+    /// Gauss-Seidel); returns the largest `|a_P dx|`, the residual before the sweep.
+    fn jacobi_sweep(&mut self, x: &mut [f64]) -> f64 {
         let (nc, nr) = (self.columns, self.rows);
         let mut largest: f64 = 0.0;
         for j in 0..nr {
@@ -266,11 +266,11 @@ impl FivePointSystem {
                 if i > 0 {
                     sum += self.a_w[k] * x[k - 1];
                 }
-                let change = sum - self.a_p[k] * x[k];
-                x[k] = sum / self.a_p[k];
-                largest = largest.max(change.abs());
+                largest = largest.max((sum - self.a_p[k] * x[k]).abs());
+                self.residual[k] = sum / self.a_p[k];
             }
         }
+        x.copy_from_slice(&self.residual);
         largest
     }
 
@@ -281,18 +281,22 @@ impl FivePointSystem {
         for j in 0..nr {
             let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
             let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
-            let row = j * nc;
+            let row = j * nc..(j + 1) * nc;
+            let here = &x[row.clone()];
+            let (x_n, x_s) = (&x[north..north + nc], &x[south..south + nc]);
+            let residual = &mut self.residual[row.clone()];
+            let (a_p, b) = (&self.a_p[row.clone()], &self.b[row.clone()]);
+            let (a_n, a_s) = (&self.a_n[row.clone()], &self.a_s[row.clone()]);
+            let (a_e, a_w) = (&self.a_e[row.clone()], &self.a_w[row]);
             for i in 0..nc {
-                let k = row + i;
-                let mut r = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i]
-                    - self.a_p[k] * x[k];
+                let mut r = b[i] + a_n[i] * x_n[i] + a_s[i] * x_s[i] - a_p[i] * here[i];
                 if i + 1 < nc {
-                    r += self.a_e[k] * x[k + 1];
+                    r += a_e[i] * here[i + 1];
                 }
                 if i > 0 {
-                    r += self.a_w[k] * x[k - 1];
+                    r += a_w[i] * here[i - 1];
                 }
-                self.residual[k] = r;
+                residual[i] = r;
                 largest = largest.max(r.abs());
             }
         }
@@ -300,33 +304,8 @@ impl FivePointSystem {
     }
 
     fn factor_lines(&mut self) {
-        let (nc, nr) = (self.columns, self.rows);
-        for j in 0..nr {
-            let row = j * nc;
-            for i in 0..nc {
-                self.line_lower[i] = -self.a_w[row + i];
-                self.line_diagonal[i] = self.a_p[row + i];
-                self.line_upper[i] = -self.a_e[row + i];
-            }
-            self.row_lines[j].factor(
-                &self.line_lower[..nc],
-                &self.line_diagonal[..nc],
-                &self.line_upper[..nc],
-            );
-        }
-        for i in 0..nc {
-            for j in 0..nr {
-                let k = j * nc + i;
-                self.line_lower[j] = -self.a_s[k];
-                self.line_diagonal[j] = self.a_p[k];
-                self.line_upper[j] = -self.a_n[k];
-            }
-            self.column_lines[i].factor(
-                &self.line_lower[..nr],
-                &self.line_diagonal[..nr],
-                &self.line_upper[..nr],
-            );
-        }
+        self.lines
+            .factor(&self.a_p, &self.a_e, &self.a_w, &self.a_n, &self.a_s);
     }
 
     /// Factors the row-sum system of the block correction:
@@ -384,37 +363,194 @@ impl FivePointSystem {
         }
     }
 
+    /// x-line sweep in zebra order (even rows, odd rows, then the last row alone if `rows`
+    /// is odd, as it neighbours row 0): the lines of one colour are independent, so their
+    /// TDMAs run interleaved.
     fn sweep_rows(&mut self, x: &mut [f64]) {
         let (nc, nr) = (self.columns, self.rows);
-        for j in 0..nr {
-            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
-            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
-            let row = j * nc;
-            for i in 0..nc {
-                let k = row + i;
-                x[k] = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
+        let paired = nr - nr % 2;
+        for (first, end) in [(0, paired), (1, paired), (paired, nr)] {
+            for j in (first..end).step_by(2) {
+                let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
+                let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
+                let row = j * nc;
+                for i in 0..nc {
+                    let k = row + i;
+                    x[k] = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
+                }
             }
-            self.row_lines[j].solve_in_place(&mut x[row..row + nc]);
+            self.lines.solve_rows(x, first, end);
         }
     }
 
+    /// y-line sweep in zebra order (even columns, then odd), interleaved as the rows.
     fn sweep_columns(&mut self, x: &mut [f64]) {
         let (nc, nr) = (self.columns, self.rows);
+        for parity in 0..2 {
+            for j in 0..nr {
+                let row = j * nc;
+                for i in (parity..nc).step_by(2) {
+                    let k = row + i;
+                    let mut rhs = self.b[k];
+                    if i + 1 < nc {
+                        rhs += self.a_e[k] * x[k + 1];
+                    }
+                    if i > 0 {
+                        rhs += self.a_w[k] * x[k - 1];
+                    }
+                    x[k] = rhs;
+                }
+            }
+            self.lines.solve_columns(x, parity);
+        }
+    }
+}
+
+/// Thomas factors of every x-line and cyclic (Sherman-Morrison) factors of every
+/// y-line of a five-point system, stored in the grid's layout (`row * columns +
+/// column`) so that the lines of one colour can be solved interleaved: the recurrences
+/// of different lines are independent and overlap in the pipeline.
+#[derive(Debug, Clone)]
+struct LineFactors {
+    columns: usize,
+    rows: usize,
+    row_lower: Vec<f64>,
+    row_ratio: Vec<f64>,
+    row_inverse: Vec<f64>,
+    column_lower: Vec<f64>,
+    column_ratio: Vec<f64>,
+    column_inverse: Vec<f64>,
+    /// `z = T^-1 (gamma, 0, .., 0, alpha)` of each y-line (Sherman-Morrison).
+    column_z: Vec<f64>,
+    beta_over_gamma: Vec<f64>,
+    inverse_denominator: Vec<f64>,
+    fact: Vec<f64>,
+}
+
+impl LineFactors {
+    fn new(columns: usize, rows: usize) -> Self {
+        let n = columns * rows;
+        LineFactors {
+            columns,
+            rows,
+            row_lower: vec![0.0; n],
+            row_ratio: vec![0.0; n],
+            row_inverse: vec![0.0; n],
+            column_lower: vec![0.0; n],
+            column_ratio: vec![0.0; n],
+            column_inverse: vec![0.0; n],
+            column_z: vec![0.0; n],
+            beta_over_gamma: vec![0.0; columns],
+            inverse_denominator: vec![0.0; columns],
+            fact: vec![0.0; columns],
+        }
+    }
+
+    /// Factors the x-lines `-a_W, a_P, -a_E` and the cyclic y-lines `-a_S, a_P, -a_N`
+    /// (the same arithmetic as [`Tridiagonal::factor`] and [`CyclicTridiagonal::factor`]).
+    fn factor(&mut self, a_p: &[f64], a_e: &[f64], a_w: &[f64], a_n: &[f64], a_s: &[f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        for row in (0..nr).map(|j| j * nc) {
+            let mut previous_ratio = 0.0;
+            for k in row..row + nc {
+                let l = if k == row { 0.0 } else { -a_w[k] };
+                let inverse = 1.0 / (a_p[k] - l * previous_ratio);
+                self.row_lower[k] = -a_w[k];
+                self.row_inverse[k] = inverse;
+                previous_ratio = -a_e[k] * inverse;
+                self.row_ratio[k] = previous_ratio;
+            }
+        }
+        let last = (nr - 1) * nc;
         for i in 0..nc {
+            let alpha = -a_n[last + i];
+            let beta = -a_s[i];
+            let gamma = -a_p[i];
+            let mut previous_ratio = 0.0;
             for j in 0..nr {
                 let k = j * nc + i;
-                let mut rhs = self.b[k];
-                if i + 1 < nc {
-                    rhs += self.a_e[k] * x[k + 1];
+                let mut diagonal = a_p[k];
+                if j == 0 {
+                    diagonal -= gamma;
                 }
-                if i > 0 {
-                    rhs += self.a_w[k] * x[k - 1];
+                if j == nr - 1 {
+                    diagonal -= alpha * beta / gamma;
                 }
-                self.line_values[j] = rhs;
+                let l = if j == 0 { 0.0 } else { -a_s[k] };
+                let inverse = 1.0 / (diagonal - l * previous_ratio);
+                self.column_lower[k] = -a_s[k];
+                self.column_inverse[k] = inverse;
+                previous_ratio = -a_n[k] * inverse;
+                self.column_ratio[k] = previous_ratio;
+                self.column_z[k] = 0.0;
             }
-            self.column_lines[i].solve_in_place(&mut self.line_values[..nr]);
-            for j in 0..nr {
-                x[j * nc + i] = self.line_values[j];
+            self.column_z[i] = gamma;
+            self.column_z[last + i] = alpha;
+            self.beta_over_gamma[i] = beta / gamma;
+        }
+        let mut z = std::mem::take(&mut self.column_z);
+        for parity in 0..2 {
+            self.solve_column_lines(&mut z, parity);
+        }
+        for i in 0..nc {
+            self.inverse_denominator[i] =
+                1.0 / (1.0 + z[i] + self.beta_over_gamma[i] * z[last + i]);
+        }
+        self.column_z = z;
+    }
+
+    /// Solves the x-lines of rows `first, first + 2, ..` below `end` in place.
+    fn solve_rows(&self, x: &mut [f64], first: usize, end: usize) {
+        let nc = self.columns;
+        let step = 2 * nc;
+        let first = first * nc;
+        let end = end * nc;
+        for k in (first..end).step_by(step) {
+            x[k] *= self.row_inverse[k];
+        }
+        for i in 1..nc {
+            for k in (first + i..end).step_by(step) {
+                x[k] = (x[k] - self.row_lower[k] * x[k - 1]) * self.row_inverse[k];
+            }
+        }
+        for i in (0..nc - 1).rev() {
+            for k in (first + i..end).step_by(step) {
+                x[k] -= self.row_ratio[k] * x[k + 1];
+            }
+        }
+    }
+
+    /// Solves the inner (non-cyclic) tridiagonal systems of the y-lines of columns
+    /// `parity, parity + 2, ..` in place.
+    fn solve_column_lines(&self, x: &mut [f64], parity: usize) {
+        let (nc, nr) = (self.columns, self.rows);
+        for k in (parity..nc).step_by(2) {
+            x[k] *= self.column_inverse[k];
+        }
+        for j in 1..nr {
+            for k in (j * nc + parity..(j + 1) * nc).step_by(2) {
+                x[k] = (x[k] - self.column_lower[k] * x[k - nc]) * self.column_inverse[k];
+            }
+        }
+        for j in (0..nr - 1).rev() {
+            for k in (j * nc + parity..(j + 1) * nc).step_by(2) {
+                x[k] -= self.column_ratio[k] * x[k + nc];
+            }
+        }
+    }
+
+    /// Solves the cyclic y-lines of columns `parity, parity + 2, ..` in place.
+    fn solve_columns(&mut self, x: &mut [f64], parity: usize) {
+        let (nc, nr) = (self.columns, self.rows);
+        self.solve_column_lines(x, parity);
+        let last = (nr - 1) * nc;
+        for i in (parity..nc).step_by(2) {
+            self.fact[i] =
+                (x[i] + self.beta_over_gamma[i] * x[last + i]) * self.inverse_denominator[i];
+        }
+        for row in (0..nr).map(|j| j * nc) {
+            for i in (parity..nc).step_by(2) {
+                x[row + i] -= self.fact[i] * self.column_z[row + i];
             }
         }
     }

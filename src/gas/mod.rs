@@ -40,7 +40,7 @@
 //!   a step then usually converges in one SIMPLER iteration instead of two or three.
 //! - **Linear solvers** ([`linear`]): line sweeps (TDMA across x, cyclic TDMA along y)
 //!   with an additive block correction of the row sums for the pressure systems; point
-//!   Gauss-Seidel for the momentum systems when they are strongly diagonally dominant
+//!   Jacobi for the momentum systems when they are strongly diagonally dominant
 //!   (the usual case at dt = 1e-5 s, where `sum a_nb / a_P ~ 3e-3`).
 //!
 //! Modules: [`assembly`] (finite-volume coefficients), [`linear`] (line solvers),
