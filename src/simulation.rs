@@ -339,6 +339,14 @@ impl Simulation {
         })
     }
 
+    /// Accelerations `(a_x, a_y)` [m/s^2] the gas and gravity give each particle slot
+    /// over the current gas step (coupled runs only; zero before the first step).
+    pub fn particle_accelerations(&self) -> Option<(&[f64], &[f64])> {
+        self.coupler.as_ref()?;
+        let p = self.particles.as_ref()?;
+        Some((&p.ax, &p.ay))
+    }
+
     /// Axial forces of the last coupled step (None before it, or when not coupled).
     pub fn axial_budget(&self) -> Option<AxialBudget> {
         self.budget
