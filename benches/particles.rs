@@ -125,10 +125,13 @@ fn cpu_timed(
         time += DT;
     }
     let cpu = thread_cpu_seconds() - start;
+    // In id order, so that builds which reorder the slots can be compared.
+    let mut by_id: Vec<usize> = (0..n).collect();
+    by_id.sort_unstable_by_key(|&k| particles.id[k]);
     let mut checksum = 0u64;
     for v in [&particles.x, &particles.y, &particles.vx, &particles.vy] {
-        for x in v.iter() {
-            checksum = checksum.rotate_left(5) ^ x.to_bits();
+        for &k in &by_id {
+            checksum = checksum.rotate_left(5) ^ v[k].to_bits();
         }
     }
     eprintln!(

@@ -33,6 +33,7 @@
 //! the simplified scheme also keeps overlaps of about 2 % d_p (tests/particles_settling.rs).
 
 mod event_driven;
+mod neighbours;
 mod rule;
 mod settings;
 mod simplified;

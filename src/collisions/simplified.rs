@@ -231,8 +231,19 @@ impl ParticleStepper {
 
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
     /// start; relative motion of a pair taken as linear). Returns the largest overlap /
-    /// d_p. Pair loop over each cell's neighbourhood, each pair once.
+    /// d_p. Pairs come from the neighbour list (built again when stale), walls from a
+    /// pass over the particles.
     fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
+        let d = self.properties.diameter;
+        let skin = self.cells.range() - d;
+        if self
+            .neighbours
+            .is_stale(p, &self.container, skin, self.closing_reach)
+        {
+            self.cells.build(p);
+            self.neighbours
+                .build(p, &self.cells, &self.container, d + skin);
+        }
         let mut found = Found {
             candidates: std::mem::take(&mut self.candidates),
             overlapping: std::mem::take(&mut self.overlapping),
@@ -241,21 +252,25 @@ impl ParticleStepper {
         };
         found.candidates.clear();
         found.overlapping.clear();
-        let mut sorted = std::mem::take(&mut self.sorted);
-        for (state, &k) in sorted.iter_mut().zip(self.cells.sorted_slots()) {
-            let k = k as usize;
-            *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+        for a in 0..p.len() {
+            self.wall_candidates(p, acceleration, a, h, &mut found);
         }
-        if self.cells.half_stencil_exact() {
-            self.search_half_stencil(p, acceleration, h, &sorted, &mut found);
-        } else {
-            self.search_full_stencil(p, acceleration, h, &sorted, &mut found);
-        }
-        self.sorted = sorted;
+        self.pair_candidates(p, h, &mut found);
         self.candidates = found.candidates;
         self.overlapping = found.overlapping;
-        let d = self.properties.diameter;
         overlap_fraction(found.min_distance_squared, found.min_wall_gap, d)
+    }
+
+    /// Pair candidates over the neighbour list, in its order.
+    fn pair_candidates(&self, p: &Particles, h: f64, found: &mut Found) {
+        let n = p.len();
+        let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
+        for &(a, b) in self.neighbours.pairs() {
+            let (i, j) = (a as usize, b as usize);
+            let state_a = [x[i], y[i], vx[i], vy[i]];
+            let state_b = [x[j], y[j], vx[j], vy[j]];
+            self.test_pair(&state_a, &state_b, (a, b), h, found);
+        }
     }
 
     /// Wall candidates of slot `a` at the start of the sub-step.
@@ -317,100 +332,6 @@ impl ParticleStepper {
         }
         far
     }
-
-    /// Pair search over the half stencil (the cell itself, east, and the three cells of
-    /// the row above; each pair of adjacent cells once). Cells are row-major, so the
-    /// rest of a cell plus its east neighbour, and the three cells above, are each one
-    /// contiguous run of the cell-ordered arrays: two runs per particle, no per-pair
-    /// wrap (the row above the last is row 0, shifted by +H). Same pair order as a
-    /// cell-by-cell visit. Hot loop, hence one function.
-    fn search_half_stencil(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        h: f64,
-        sorted: &[[f64; 4]],
-        found: &mut Found,
-    ) {
-        let cells = &self.cells;
-        let (columns, rows) = (cells.columns, cells.rows);
-        let starts = cells.starts();
-        let slots = cells.sorted_slots();
-        let periodic = self.container.is_periodic();
-        for row in 0..rows {
-            let above = if row + 1 < rows {
-                Some((row + 1, 0.0))
-            } else if periodic {
-                Some((0, self.container.height))
-            } else {
-                None
-            };
-            for column in 0..columns {
-                let cell = row * columns + column;
-                let (first, end) = (starts[cell] as usize, starts[cell + 1] as usize);
-                if first == end {
-                    continue;
-                }
-                // Run 1: the rest of this cell, then the east cell.
-                let east_end = if column + 1 < columns {
-                    starts[cell + 2] as usize
-                } else {
-                    end
-                };
-                // Run 2: the cells above, columns column-1 ..= column+1.
-                let (up, shift) = match above {
-                    Some((r, shift)) => {
-                        let low = r * columns + column.saturating_sub(1);
-                        let high = r * columns + (column + 1).min(columns - 1);
-                        (starts[low] as usize..starts[high + 1] as usize, shift)
-                    }
-                    None => (0..0, 0.0),
-                };
-                let (up_states, up_slots) = (&sorted[up.clone()], &slots[up]);
-                for i in first..end {
-                    let a = slots[i];
-                    self.wall_candidates(p, acceleration, a as usize, h, found);
-                    let state_a = &sorted[i];
-                    let run = i + 1..east_end;
-                    for (state_b, &b) in sorted[run.clone()].iter().zip(&slots[run]) {
-                        self.test_pair(state_a, state_b, Some(0.0), (a, b), h, found);
-                    }
-                    for (state_b, &b) in up_states.iter().zip(up_slots) {
-                        self.test_pair(state_a, state_b, Some(shift), (a, b), h, found);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Pair search over the full 3 x 3 block with the minimum image (periodic pipes of
-    /// fewer than 3 cell rows, where the half stencil would visit a pair twice); each
-    /// pair once (`b > a`).
-    fn search_full_stencil(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        h: f64,
-        sorted: &[[f64; 4]],
-        found: &mut Found,
-    ) {
-        let slots = self.cells.sorted_slots();
-        let mut neighbours = [0usize; 9];
-        for cell in 0..self.cells.cell_count() {
-            let count = self.cells.neighbourhood(cell, &mut neighbours);
-            for i in self.cells.span(cell) {
-                let a = slots[i];
-                self.wall_candidates(p, acceleration, a as usize, h, found);
-                for &cell_b in &neighbours[..count] {
-                    for j in self.cells.span(cell_b) {
-                        if slots[j] > a {
-                            self.test_pair(&sorted[i], &sorted[j], None, (a, slots[j]), h, found);
-                        }
-                    }
-                }
-            }
-        }
-    }
 }
 
 /// What the candidate search collects.
@@ -431,16 +352,12 @@ impl ParticleStepper {
         &self,
         state_a: &[f64; 4],
         state_b: &[f64; 4],
-        shift: Option<f64>,
         (a, b): (u32, u32),
         h: f64,
         found: &mut Found,
     ) {
         let d = self.properties.diameter;
-        let dy = match shift {
-            Some(shift) => state_a[1] - (state_b[1] + shift),
-            None => self.container.nearest_image(state_a[1] - state_b[1]),
-        };
+        let dy = self.container.nearest_image(state_a[1] - state_b[1]);
         let r = (state_a[0] - state_b[0], dy);
         let r2 = r.0 * r.0 + r.1 * r.1;
         if r2 > self.reach_squared {
@@ -515,10 +432,11 @@ mod tests {
     }
 
     #[test]
-    fn half_stencil_search_finds_the_same_contacts_as_the_full_stencil() {
-        // A dense, fast random gas (overlaps included): the half-stencil runs (with the
-        // +H shift across the seam) must find exactly the pairs of the 3 x 3 minimum-image
-        // search, each once, with the same contact times up to round-off.
+    fn neighbour_list_finds_the_same_contacts_as_a_search_over_all_pairs() {
+        // A dense, fast random gas (overlaps included), periodic and closed: the pairs
+        // from the neighbour list must be exactly those of a brute-force search over all
+        // pairs (minimum image), each once, with the same contact times, also after the
+        // particles moved without a new build.
         for axial in [Axial::Periodic, Axial::Closed] {
             let container = Container {
                 width: 0.06,
@@ -537,44 +455,46 @@ mod tests {
             }
             let settings = CollisionSettings::default();
             let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
-            stepper.cells.build(&p);
-            for (state, &k) in stepper.sorted.iter_mut().zip(stepper.cells.sorted_slots()) {
-                let k = k as usize;
-                *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
-            }
-            let sorted = stepper.sorted.clone();
-            let search = |half: bool| {
-                let mut found = Found {
+            let h = 2e-5;
+            stepper.closing_reach = 2.0 * 2.0 * h;
+            stepper.reach_squared = (properties.diameter + stepper.closing_reach).powi(2);
+            for moved in [false, true] {
+                if moved {
+                    for k in 0..p.len() {
+                        p.x[k] += 2e-5 * random.uniform(-1.0, 1.0);
+                        p.y[k] = container.wrap_y(p.y[k] + 2e-5 * random.uniform(-1.0, 1.0));
+                    }
+                }
+                stepper.find_candidates(&p, Acceleration::Zero, h);
+                let listed = Found {
+                    candidates: stepper.candidates.clone(),
+                    overlapping: stepper.overlapping.clone(),
+                    min_distance_squared: 0.0,
+                    min_wall_gap: 0.0,
+                };
+                let mut all = Found {
                     candidates: Vec::new(),
                     overlapping: Vec::new(),
                     min_distance_squared: f64::INFINITY,
                     min_wall_gap: f64::INFINITY,
                 };
-                let (acc, h) = (Acceleration::Zero, 2e-4);
-                if half {
-                    stepper.search_half_stencil(&p, acc, h, &sorted, &mut found);
-                } else {
-                    stepper.search_full_stencil(&p, acc, h, &sorted, &mut found);
+                for a in 0..p.len() {
+                    stepper.wall_candidates(&p, Acceleration::Zero, a, h, &mut all);
+                    for b in a + 1..p.len() {
+                        let state = |k: usize| [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+                        stepper.test_pair(&state(a), &state(b), (a as u32, b as u32), h, &mut all);
+                    }
                 }
-                found
-            };
-            let (half, full) = (search(true), search(false));
-            let ((ch, oh), (cf, of)) = (contacts(&half), contacts(&full));
-            assert!(
-                cf.len() > 20 && of.len() > 5,
-                "{axial:?}: {} {}",
-                cf.len(),
-                of.len()
-            );
-            assert_eq!(oh, of, "{axial:?}");
-            assert_eq!(ch.len(), cf.len(), "{axial:?}");
-            for (h, f) in ch.iter().zip(&cf) {
-                assert_eq!((h.0, h.1), (f.0, f.1), "{axial:?}");
-                assert!((h.2 - f.2).abs() <= 1e-12, "{axial:?}: {h:?} {f:?}");
+                let ((cl, ol), (ca, oa)) = (contacts(&listed), contacts(&all));
+                assert!(
+                    ca.len() > 20 && oa.len() > 5,
+                    "{axial:?}: {} {}",
+                    ca.len(),
+                    oa.len()
+                );
+                assert_eq!(ol, oa, "{axial:?}");
+                assert_eq!(cl, ca, "{axial:?}");
             }
-            assert_eq!(half.min_wall_gap, full.min_wall_gap);
-            let relative = (half.min_distance_squared / full.min_distance_squared - 1.0).abs();
-            assert!(relative < 1e-12);
         }
     }
 }

@@ -8,6 +8,7 @@
 //! trajectory without per-particle clocks.
 
 use super::event_driven::Queued;
+use super::neighbours::NeighbourList;
 use super::simplified::Candidate;
 use super::{rule, CollisionScheme, CollisionSettings, Flight};
 use crate::particles::{
@@ -113,8 +114,10 @@ pub struct ParticleStepper {
     pub(super) overlapping: Vec<(u32, u32)>,
     pub(super) skipped: Vec<(u32, u32)>,
     pub(super) last_tau: Vec<f64>,
-    /// Simplified scheme: x, y, v_x, v_y gathered in cell order for the pair search.
-    pub(super) sorted: Vec<[f64; 4]>,
+    /// Simplified scheme: the pairs that may come into contact.
+    pub(super) neighbours: NeighbourList,
+    /// How far a pair can close in within the sub-step, `2 v_max h` \[m\].
+    pub(super) closing_reach: f64,
     /// Square of the largest centre distance at which a pair can touch within the
     /// sub-step, `(d_p + 2 v_max h)^2` [m^2] (cheap first test of the pair search).
     pub(super) reach_squared: f64,
@@ -144,7 +147,8 @@ impl ParticleStepper {
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
-            sorted: vec![[0.0; 4]; if event_driven { 0 } else { count }],
+            neighbours: NeighbourList::with_capacity(if event_driven { 0 } else { count }),
+            closing_reach: f64::INFINITY,
             reach_squared: f64::INFINITY,
             last_tau: vec![
                 0.0;
@@ -172,7 +176,7 @@ impl ParticleStepper {
                 + self.candidates.capacity() * std::mem::size_of::<Candidate>()
                 + (self.overlapping.capacity() + self.skipped.capacity()) * 8
                 + self.last_tau.capacity() * 8
-                + self.sorted.capacity() * 32
+                + self.neighbours.bytes()
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
                 + 4 * self.counts.capacity()) as f64
                 / n
@@ -211,7 +215,8 @@ impl ParticleStepper {
         };
         let substeps = self.substeps(fastest, dt);
         let h = dt / substeps as f64;
-        self.reach_squared = (self.properties.diameter + 2.0 * fastest * h).powi(2);
+        self.closing_reach = 2.0 * fastest * h;
+        self.reach_squared = (self.properties.diameter + self.closing_reach).powi(2);
         let mut stats = StepStats {
             substeps,
             ..StepStats::default()
@@ -231,9 +236,7 @@ impl ParticleStepper {
             if self.settings.collision_passes > 1 {
                 self.last_tau.resize(n, 0.0);
             }
-            if self.settings.scheme == CollisionScheme::Simplified {
-                self.sorted.resize(n, [0.0; 4]);
-            }
+            self.neighbours.invalidate();
         }
     }
 
@@ -258,12 +261,13 @@ impl ParticleStepper {
         start: f64,
         stats: &mut StepStats,
     ) {
-        self.cells.build(particles); // flags are all zero here (finish_substep clears them)
+        // Flags are all zero here (finish_substep clears them).
         let overlap = match self.settings.scheme {
             CollisionScheme::Simplified => {
                 self.simplified(particles, acceleration, h, start, stats)
             }
             CollisionScheme::EventDriven => {
+                self.cells.build(particles);
                 self.event_driven(particles, acceleration, h, start, stats)
             }
         };
@@ -457,17 +461,37 @@ fn shift(p: &mut Particles, k: usize, dv: (f64, f64), tau: f64) {
 
 /// Suspension sub-step `v += a dt`; returns the largest `|v_x| + |v_y|` after it [m/s].
 fn kick(p: &mut Particles, forcing: Forcing<'_>, dt: f64) -> f64 {
-    let mut fastest = 0.0f64;
-    for k in 0..p.len() {
-        let (ax, ay) = match forcing {
-            Forcing::Uniform { ax, ay } => (ax, ay),
-            Forcing::PerParticle { ax, ay } => (ax[k], ay[k]),
-        };
-        p.vx[k] += ax * dt;
-        p.vy[k] += ay * dt;
-        fastest = fastest.max(p.vx[k].abs() + p.vy[k].abs());
+    let n = p.len();
+    let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
+    match forcing {
+        Forcing::Uniform { ax, ay } => {
+            let (dvx, dvy) = (ax * dt, ay * dt);
+            vx.iter_mut().for_each(|v| *v += dvx);
+            vy.iter_mut().for_each(|v| *v += dvy);
+        }
+        Forcing::PerParticle { ax, ay } => {
+            vx.iter_mut().zip(&ax[..n]).for_each(|(v, a)| *v += a * dt);
+            vy.iter_mut().zip(&ay[..n]).for_each(|(v, a)| *v += a * dt);
+        }
     }
-    fastest
+    largest_speed(vx, vy)
+}
+
+/// Largest `|v_x| + |v_y|` [m/s]. Four running maxima instead of one break the
+/// dependency chain of the reduction (the maximum does not depend on the order).
+fn largest_speed(vx: &[f64], vy: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 4];
+    let (x4, y4) = (vx.chunks_exact(4), vy.chunks_exact(4));
+    let (x_rest, y_rest) = (x4.remainder(), y4.remainder());
+    for (x, y) in x4.zip(y4) {
+        for lane in 0..4 {
+            lanes[lane] = lanes[lane].max(x[lane].abs() + y[lane].abs());
+        }
+    }
+    for (x, y) in x_rest.iter().zip(y_rest) {
+        lanes[0] = lanes[0].max(x.abs() + y.abs());
+    }
+    lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
 }
 
 /// Largest `|v_x| + |v_y| + (|a_x| + |a_y|) dt` over the particles [m/s].
