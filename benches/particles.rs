@@ -75,17 +75,20 @@ fn run(
     let (mut particles, mut stepper) = setup();
     let n = particles.len();
     let mut time = 0.0;
-    let mut collisions = 0u64;
+    let (mut collisions, mut separated) = (0u64, 0u64);
     for _ in 0..1000 {
-        collisions += stepper.step(&mut particles, GRAVITY, DT, time).collisions();
+        let stats = stepper.step(&mut particles, GRAVITY, DT, time);
+        collisions += stats.collisions();
+        separated += stats.separated_pairs;
         time += DT;
     }
     eprintln!(
-        "{group}/{name}: {:.0} B/particle (storage {:.0} + stepper {:.0}), {:.3} collisions per particle-step in warm-up",
+        "{group}/{name}: {:.0} B/particle (storage {:.0} + stepper {:.0}), {:.3} collisions and {:.3} overlapping pairs per particle-step in warm-up",
         particles.bytes_per_particle() + stepper.bytes_per_particle(n),
         particles.bytes_per_particle(),
         stepper.bytes_per_particle(n),
-        collisions as f64 / (1000 * n) as f64
+        collisions as f64 / (1000 * n) as f64,
+        separated as f64 / (1000 * n) as f64
     );
     if let Some(steps) = std::env::var("PLUGFLOW_BENCH_STEPS")
         .ok()

@@ -8,28 +8,45 @@ use super::stepper::{Acceleration, ParticleStepper, StepStats, USED, WALL};
 use crate::particles::Particles;
 
 /// A contact predicted for the step: time into the sub-step, particle, partner (a
-/// particle slot or `WALL + wall`).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Candidate {
-    time: f64,
-    a: u32,
-    b: u32,
-}
+/// particle slot or `WALL + wall`), packed into one integer that sorts as contact time
+/// (as `f64::total_cmp`), then `a`, then `b`, so that sorting compares plain integers.
+/// Keys are distinct (each pair and particle-wall pair once), so any sort gives the same
+/// order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct Candidate(u128);
 
 impl Candidate {
-    /// Sort key: contact time (as `f64::total_cmp`), then `a`, then `b`, packed in one
-    /// integer so that one comparison orders two candidates. Keys are distinct (each
-    /// pair and particle-wall pair once), so any sort gives the same order.
     #[inline]
-    fn order(&self) -> u128 {
-        let bits = self.time.to_bits();
+    fn new(time: f64, a: u32, b: u32) -> Self {
+        let bits = time.to_bits();
         // Order-preserving map of f64 onto u64: negatives reversed below positives.
         let time = if bits >> 63 == 1 {
             !bits
         } else {
             bits | 1 << 63
         };
-        (time as u128) << 64 | (self.a as u128) << 32 | self.b as u128
+        Candidate((time as u128) << 64 | (a as u128) << 32 | b as u128)
+    }
+
+    /// Contact time into the sub-step \[s\] (exactly as given to `new`).
+    #[inline]
+    fn time(self) -> f64 {
+        let key = (self.0 >> 64) as u64;
+        f64::from_bits(if key >> 63 == 1 {
+            key & !(1 << 63)
+        } else {
+            !key
+        })
+    }
+
+    #[inline]
+    fn a(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
+
+    #[inline]
+    fn b(self) -> u32 {
+        self.0 as u32
     }
 }
 
@@ -51,7 +68,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            candidates.sort_unstable_by_key(Candidate::order);
+            candidates.sort_unstable();
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
@@ -72,13 +89,19 @@ impl ParticleStepper {
     /// start positions moves the whole trajectory of the sub-step.
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
         let d = self.properties.diameter;
+        // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
+        let clear = d * d * (1.0 + 4.0 * f64::EPSILON);
         for &(a, b) in &self.overlapping {
             let (a, b) = (a as usize, b as usize);
             let k = (
                 p.x[a] - p.x[b],
                 self.container.nearest_image(p.y[a] - p.y[b]),
             );
-            let distance = (k.0 * k.0 + k.1 * k.1).sqrt();
+            let r2 = k.0 * k.0 + k.1 * k.1;
+            if r2 > clear {
+                continue;
+            }
+            let distance = r2.sqrt();
             if distance >= d || distance == 0.0 {
                 continue;
             }
@@ -94,6 +117,7 @@ impl ParticleStepper {
     }
 
     /// Puts a centre pushed into a wall back at contact.
+    #[inline]
     fn keep_inside(&self, p: &mut Particles, k: usize) {
         let r = self.properties.radius();
         p.x[k] = p.x[k].clamp(r, self.container.width - r);
@@ -115,27 +139,27 @@ impl ParticleStepper {
         start: f64,
         stats: &mut StepStats,
     ) {
-        for c in candidates {
-            let a = c.a as usize;
+        for &c in candidates {
+            let (a, partner) = (c.a() as usize, c.b());
             let used_a = self.flags[a] & USED != 0;
             // Overlaps found at the start are resolved at tau = 0, deepest (earliest) first.
-            let tau = c.time.max(0.0);
-            if c.b >= WALL {
+            let tau = c.time().max(0.0);
+            if partner >= WALL {
                 if used_a {
                     continue; // had its pair collision: this prediction is stale
                 }
                 // A return to the wall before the end of the step is a rest.
                 let window = (h - tau).max(self.settings.contact_time);
-                if self.resolve_wall(p, acceleration, a, c.b - WALL, tau, start + tau, window) {
+                if self.resolve_wall(p, acceleration, a, partner - WALL, tau, start + tau, window) {
                     self.mark(a, tau);
                     stats.wall_collisions += 1;
                 }
                 continue;
             }
-            let b = c.b as usize;
+            let b = partner as usize;
             if used_a || self.flags[b] & USED != 0 {
                 if keep_skipped {
-                    self.skipped.push((c.a, c.b));
+                    self.skipped.push((c.a(), partner));
                 }
                 continue;
             }
@@ -185,11 +209,7 @@ impl ParticleStepper {
             let r = (sa.0 - sb.0, self.container.nearest_image(sa.1 - sb.1));
             let w = (sa.2 - sb.2, sa.3 - sb.3);
             if let Some(u) = rule::pair_contact_time(r, w, d, h - from) {
-                candidates.push(Candidate {
-                    time: from + u,
-                    a,
-                    b,
-                });
+                candidates.push(Candidate::new(from + u, a, b));
             }
         }
     }
@@ -295,11 +315,9 @@ impl ParticleStepper {
                 } else {
                     u
                 };
-                found.candidates.push(Candidate {
-                    time,
-                    a: a as u32,
-                    b: WALL + wall,
-                });
+                found
+                    .candidates
+                    .push(Candidate::new(time, a as u32, WALL + wall));
             }
         });
     }
@@ -377,7 +395,7 @@ impl ParticleStepper {
             } else {
                 past_contact_time(r, w, d)
             };
-            found.candidates.push(Candidate { time, a, b });
+            found.candidates.push(Candidate::new(time, a, b));
         }
     }
 }
@@ -421,8 +439,8 @@ mod tests {
         };
         let mut c: Vec<_> = (found.candidates.iter())
             .map(|c| {
-                let (a, b) = pair(c.a, c.b);
-                (a, b, c.time)
+                let (a, b) = pair(c.a(), c.b());
+                (a, b, c.time())
             })
             .collect();
         c.sort_by_key(|c| (c.0, c.1));
