@@ -91,12 +91,20 @@ impl ParticleStepper {
         let d = self.properties.diameter;
         // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
         let clear = d * d * (1.0 + 4.0 * f64::EPSILON);
+        // Centres pushed into a wall go back to contact (y only in a closed box).
+        let r = self.properties.radius();
+        let (x_low, x_high) = (r, self.container.width - r);
+        let (y_low, y_high) = if self.container.is_periodic() {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (r, self.container.height - r)
+        };
+        let container = &self.container;
+        let n = p.len();
+        let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
         for &(a, b) in &self.overlapping {
             let (a, b) = (a as usize, b as usize);
-            let k = (
-                p.x[a] - p.x[b],
-                self.container.nearest_image(p.y[a] - p.y[b]),
-            );
+            let k = (x[a] - x[b], container.nearest_image(y[a] - y[b]));
             let r2 = k.0 * k.0 + k.1 * k.1;
             if r2 > clear {
                 continue;
@@ -106,24 +114,12 @@ impl ParticleStepper {
                 continue;
             }
             let push = 0.5 * (d - distance) / distance;
-            p.x[a] += push * k.0;
-            p.y[a] += push * k.1;
-            p.x[b] -= push * k.0;
-            p.y[b] -= push * k.1;
-            self.keep_inside(p, a);
-            self.keep_inside(p, b);
+            x[a] = (x[a] + push * k.0).clamp(x_low, x_high);
+            y[a] = (y[a] + push * k.1).clamp(y_low, y_high);
+            x[b] = (x[b] - push * k.0).clamp(x_low, x_high);
+            y[b] = (y[b] - push * k.1).clamp(y_low, y_high);
         }
         self.overlapping.len() as u64
-    }
-
-    /// Puts a centre pushed into a wall back at contact.
-    #[inline]
-    fn keep_inside(&self, p: &mut Particles, k: usize) {
-        let r = self.properties.radius();
-        p.x[k] = p.x[k].clamp(r, self.container.width - r);
-        if !self.container.is_periodic() {
-            p.y[k] = p.y[k].clamp(r, self.container.height - r);
-        }
     }
 
     /// Resolves sorted candidates; a particle collides at most once per pass. Pairs
@@ -228,6 +224,9 @@ impl ParticleStepper {
         h: f64,
         start: f64,
     ) -> u64 {
+        if self.walls_out_of_reach(p, acceleration, a, tau, h - tau) {
+            return 0;
+        }
         let mut resolved = 0;
         for _direction in 0..2 {
             let mut next: Option<(f64, u32)> = None;
@@ -247,6 +246,37 @@ impl ParticleStepper {
             resolved += 1;
         }
         resolved
+    }
+
+    /// Whether `a`, at `tau`, cannot reach any wall within `horizon`: every gap exceeds
+    /// `(|v_n| + |a_n| / 2 horizon) horizon`, the cheap rejection of
+    /// [`rule::wall_contact_time`] with the same operands (so the same answer).
+    #[inline]
+    fn walls_out_of_reach(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        tau: f64,
+        horizon: f64,
+    ) -> bool {
+        let r = self.properties.radius();
+        let acc = acceleration.of(a, self.flags[a]);
+        let out_of_reach = |s: f64, v: f64, length: f64, half_accel: f64| {
+            let reach = (v.abs() + half_accel.abs() * horizon) * horizon;
+            s - r > reach && length - r - s > reach
+        };
+        let x = p.x[a] + (p.vx[a] + 0.5 * acc.0 * tau) * tau;
+        let vx = p.vx[a] + acc.0 * tau;
+        if !out_of_reach(x, vx, self.container.width, 0.5 * acc.0) {
+            return false;
+        }
+        if self.container.is_periodic() {
+            return true;
+        }
+        let y = p.y[a] + (p.vy[a] + 0.5 * acc.1 * tau) * tau;
+        let vy = p.vy[a] + acc.1 * tau;
+        out_of_reach(y, vy, self.container.height, 0.5 * acc.1)
     }
 
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
