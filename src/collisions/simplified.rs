@@ -68,7 +68,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            candidates.sort_unstable();
+            sort_candidates(&mut candidates, &mut self.sort_keys, &mut self.sort_scratch);
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
@@ -428,6 +428,43 @@ impl ParticleStepper {
             found.candidates.push(Candidate::new(time, a, b));
         }
     }
+}
+
+/// Bits of a sort key that hold the candidate's index; the rest holds the top of its
+/// time key.
+const INDEX_BITS: u32 = 20;
+
+/// Sorts the candidates into key order, exactly as `sort_unstable` would (keys are
+/// distinct), but faster: a sort of plain `u64`s, each the top 44 bits of the time key
+/// with the candidate's index below, then each run of tied truncated times (times within
+/// a relative 2e-10, or equal, as for particles resting on a floor) by full key.
+fn sort_candidates(
+    candidates: &mut Vec<Candidate>,
+    keys: &mut Vec<u64>,
+    scratch: &mut Vec<Candidate>,
+) {
+    let len = candidates.len();
+    if !(64..1 << INDEX_BITS).contains(&len) {
+        candidates.sort_unstable();
+        return;
+    }
+    let coarse = |c: &Candidate| (c.0 >> 64) as u64 >> INDEX_BITS << INDEX_BITS;
+    keys.clear();
+    keys.extend((candidates.iter().enumerate()).map(|(i, c)| coarse(c) | i as u64));
+    keys.sort_unstable();
+    let index_mask = (1u64 << INDEX_BITS) - 1;
+    scratch.clear();
+    scratch.extend(keys.iter().map(|&k| candidates[(k & index_mask) as usize]));
+    let mut start = 0;
+    for end in 1..=len {
+        if end == len || keys[end] >> INDEX_BITS != keys[start] >> INDEX_BITS {
+            if end - start > 1 {
+                scratch[start..end].sort_unstable();
+            }
+            start = end;
+        }
+    }
+    std::mem::swap(candidates, scratch);
 }
 
 /// For an approaching pair that already overlaps, the (negative) time at which it touched

@@ -111,6 +111,9 @@ pub struct ParticleStepper {
     pub(super) cells: CellList,
     pub(super) flags: Vec<u8>,
     pub(super) candidates: Vec<Candidate>,
+    /// Simplified scheme: workspaces of the candidate sort.
+    pub(super) sort_keys: Vec<u64>,
+    pub(super) sort_scratch: Vec<Candidate>,
     pub(super) overlapping: Vec<(u32, u32)>,
     pub(super) skipped: Vec<(u32, u32)>,
     pub(super) last_tau: Vec<f64>,
@@ -145,6 +148,8 @@ impl ParticleStepper {
             cells,
             flags: vec![0; count],
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
+            sort_keys: Vec::new(),
+            sort_scratch: Vec::new(),
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
             neighbours: NeighbourList::with_capacity(if event_driven { 0 } else { count }),
@@ -173,7 +178,9 @@ impl ParticleStepper {
         let n = count.max(1) as f64;
         self.cells.bytes_per_particle(count)
             + (self.flags.capacity()
-                + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+                + (self.candidates.capacity() + self.sort_scratch.capacity())
+                    * std::mem::size_of::<Candidate>()
+                + 8 * self.sort_keys.capacity()
                 + (self.overlapping.capacity() + self.skipped.capacity()) * 8
                 + self.last_tau.capacity() * 8
                 + self.neighbours.bytes()
