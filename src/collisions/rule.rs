@@ -33,6 +33,7 @@ pub fn collide_pair(
 /// Whether two spheres in linear relative motion touch while approaching within
 /// `horizon` (same test as [`pair_contact_time`], written to avoid branches in the
 /// pair loop: almost every pair answers `false`).
+#[cfg(test)]
 #[inline]
 pub(crate) fn pair_touches_within(
     r: (f64, f64),

@@ -311,16 +311,46 @@ impl ParticleStepper {
         overlap_fraction(found.min_distance_squared, found.min_wall_gap, d)
     }
 
-    /// Pair candidates over the neighbour list, in its order.
+    /// Pair candidates over the neighbour list, in its order: the same overlaps and
+    /// contacts as [`Self::test_pair`] on each pair, computed without data-dependent
+    /// branches past the reach test (in a dense bed each later test is a coin toss for
+    /// the branch predictor):
+    /// results go into small buffers at an index advanced by the test's outcome.
     fn pair_candidates(&self, p: &Particles, h: f64, found: &mut Found) {
+        const CHUNK: usize = 64;
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
-        for &(a, b) in self.neighbours.pairs() {
-            let (i, j) = (a as usize, b as usize);
-            let state_a = [x[i], y[i], vx[i], vy[i]];
-            let state_b = [x[j], y[j], vx[j], vy[j]];
-            self.test_pair(&state_a, &state_b, (a, b), h, found);
+        let d2 = self.properties.diameter * self.properties.diameter;
+        let reach_squared = self.reach_squared;
+        let mut overlaps = [(0u32, 0u32); CHUNK];
+        let mut contacts = [Candidate(0); CHUNK];
+        let mut min_distance_squared = found.min_distance_squared;
+        for chunk in self.neighbours.pairs().chunks(CHUNK) {
+            let (mut overlap_count, mut contact_count) = (0, 0);
+            for &(a, b) in chunk {
+                let (i, j) = (a as usize, b as usize);
+                let r = (x[i] - x[j], self.container.nearest_image(y[i] - y[j]));
+                let r2 = r.0 * r.0 + r.1 * r.1;
+                if r2 > reach_squared {
+                    continue; // too far apart to touch within the sub-step (predictable)
+                }
+                // Over all pairs in reach: the same overlap as over the overlapping ones.
+                min_distance_squared = min_distance_squared.min(r2);
+                overlaps[overlap_count] = (a, b);
+                overlap_count += (r2 < d2) as usize;
+                let w = (vx[i] - vx[j], vy[i] - vy[j]);
+                let (touches, time) = contact_within(r, w, d2, h);
+                contacts[contact_count] = Candidate::new(time, a, b);
+                contact_count += touches as usize;
+            }
+            found
+                .overlapping
+                .extend_from_slice(&overlaps[..overlap_count]);
+            found
+                .candidates
+                .extend_from_slice(&contacts[..contact_count]);
         }
+        found.min_distance_squared = min_distance_squared;
     }
 
     /// Wall candidates of slot `a` at the start of the sub-step.
@@ -393,9 +423,10 @@ struct Found {
 }
 
 impl ParticleStepper {
-    /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
-    /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
-    #[inline(always)]
+    /// Pair test of the candidate search, written plainly (the reference for
+    /// [`Self::pair_candidates`]): overlap bookkeeping and a candidate if the pair
+    /// touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
+    #[cfg(test)]
     fn test_pair(
         &self,
         state_a: &[f64; 4],
@@ -467,8 +498,27 @@ fn sort_candidates(
     std::mem::swap(candidates, scratch);
 }
 
+/// Whether a pair in linear relative motion (`r = r_a - r_b`, `w = v_a - v_b`) touches
+/// while approaching within `horizon`, and when: exactly the outcome of
+/// [`rule::pair_contact_time`] (`Some(u)`, with `u = 0` for an overlapping pair replaced
+/// by its past contact time), evaluated without branches. Both the future and the past
+/// contact are the smaller root `c / (-b + sqrt(b^2 - w^2 c))` of `|r + w u|^2 = d_p^2`.
+#[inline(always)]
+fn contact_within(r: (f64, f64), w: (f64, f64), d2: f64, horizon: f64) -> (bool, f64) {
+    let b = r.0 * w.0 + r.1 * w.1;
+    let c = r.0 * r.0 + r.1 * r.1 - d2;
+    let w2 = w.0 * w.0 + w.1 * w.1;
+    let closes_by_horizon = c + horizon * (2.0 * b + w2 * horizon) <= 0.0;
+    let turns_before_horizon = b + w2 * horizon >= 0.0;
+    let discriminant = b * b - w2 * c;
+    let u = c / (-b + discriminant.max(0.0).sqrt());
+    let ahead = (closes_by_horizon | turns_before_horizon) & (discriminant >= 0.0) & (u <= horizon);
+    ((b < 0.0) & ((c <= 0.0) | ahead), u)
+}
+
 /// For an approaching pair that already overlaps, the (negative) time at which it touched
 /// in linear relative motion: the root `u < 0` of `|r + w u| = d_p`.
+#[cfg(test)]
 fn past_contact_time(r: (f64, f64), w: (f64, f64), d: f64) -> f64 {
     let b = r.0 * w.0 + r.1 * w.1;
     let c = r.0 * r.0 + r.1 * r.1 - d * d;
