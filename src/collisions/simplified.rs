@@ -312,43 +312,44 @@ impl ParticleStepper {
     }
 
     /// Pair candidates over the neighbour list, in its order: the same overlaps and
-    /// contacts as [`Self::test_pair`] on each pair, computed without data-dependent
-    /// branches past the reach test (in a dense bed each later test is a coin toss for
-    /// the branch predictor):
-    /// results go into small buffers at an index advanced by the test's outcome.
+    /// contacts as [`Self::test_pair`] on each pair. Per chunk of pairs, those within
+    /// reach are gathered first; their contact tests then run as one branch-free loop
+    /// over contiguous arrays (which the compiler vectorises: two square roots and
+    /// divisions per instruction), and the contacts found are packed at an index
+    /// advanced by each test's outcome (in a dense bed each test is a coin toss for the
+    /// branch predictor).
     fn pair_candidates(&self, p: &Particles, h: f64, found: &mut Found) {
-        const CHUNK: usize = 64;
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
         let d2 = self.properties.diameter * self.properties.diameter;
-        let reach_squared = self.reach_squared;
-        let mut overlaps = [(0u32, 0u32); CHUNK];
+        let mut near = NearPairs::default();
         let mut contacts = [Candidate(0); CHUNK];
         let mut min_distance_squared = found.min_distance_squared;
         for chunk in self.neighbours.pairs().chunks(CHUNK) {
-            let (mut overlap_count, mut contact_count) = (0, 0);
+            let mut count = 0;
             for &(a, b) in chunk {
                 let (i, j) = (a as usize, b as usize);
                 let r = (x[i] - x[j], self.container.nearest_image(y[i] - y[j]));
                 let r2 = r.0 * r.0 + r.1 * r.1;
-                if r2 > reach_squared {
+                if r2 > self.reach_squared {
                     continue; // too far apart to touch within the sub-step (predictable)
                 }
                 // Over all pairs in reach: the same overlap as over the overlapping ones.
                 min_distance_squared = min_distance_squared.min(r2);
-                overlaps[overlap_count] = (a, b);
-                overlap_count += (r2 < d2) as usize;
-                let w = (vx[i] - vx[j], vy[i] - vy[j]);
-                let (touches, time) = contact_within(r, w, d2, h);
-                contacts[contact_count] = Candidate::new(time, a, b);
-                contact_count += touches as usize;
+                if r2 < d2 {
+                    found.overlapping.push((a, b));
+                }
+                near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
+                count += 1;
             }
-            found
-                .overlapping
-                .extend_from_slice(&overlaps[..overlap_count]);
-            found
-                .candidates
-                .extend_from_slice(&contacts[..contact_count]);
+            near.contact_times(count, d2, h);
+            let mut found_here = 0;
+            for k in 0..count {
+                let (a, b) = near.pair[k];
+                contacts[found_here] = Candidate::new(near.time[k], a, b);
+                found_here += near.touches[k] as usize;
+            }
+            found.candidates.extend_from_slice(&contacts[..found_here]);
         }
         found.min_distance_squared = min_distance_squared;
     }
@@ -409,6 +410,58 @@ impl ParticleStepper {
             far &= low > reach && high > reach;
         }
         far
+    }
+}
+
+/// Pairs per chunk of the pair search.
+const CHUNK: usize = 64;
+
+/// The pairs within reach of one chunk, as contiguous arrays.
+struct NearPairs {
+    pair: [(u32, u32); CHUNK],
+    rx: [f64; CHUNK],
+    ry: [f64; CHUNK],
+    wx: [f64; CHUNK],
+    wy: [f64; CHUNK],
+    time: [f64; CHUNK],
+    touches: [bool; CHUNK],
+}
+
+impl Default for NearPairs {
+    fn default() -> Self {
+        NearPairs {
+            pair: [(0, 0); CHUNK],
+            rx: [0.0; CHUNK],
+            ry: [0.0; CHUNK],
+            wx: [0.0; CHUNK],
+            wy: [0.0; CHUNK],
+            time: [0.0; CHUNK],
+            touches: [false; CHUNK],
+        }
+    }
+}
+
+impl NearPairs {
+    #[inline(always)]
+    fn set(&mut self, k: usize, pair: (u32, u32), r: (f64, f64), w: (f64, f64)) {
+        self.pair[k] = pair;
+        (self.rx[k], self.ry[k], self.wx[k], self.wy[k]) = (r.0, r.1, w.0, w.1);
+    }
+
+    /// [`contact_within`] for the first `count` pairs.
+    #[inline(always)]
+    fn contact_times(&mut self, count: usize, d2: f64, h: f64) {
+        let count = count.min(CHUNK);
+        let (rx, ry, wx, wy) = (
+            &self.rx[..count],
+            &self.ry[..count],
+            &self.wx[..count],
+            &self.wy[..count],
+        );
+        let (time, touches) = (&mut self.time[..count], &mut self.touches[..count]);
+        for k in 0..count {
+            (touches[k], time[k]) = contact_within((rx[k], ry[k]), (wx[k], wy[k]), d2, h);
+        }
     }
 }
 
