@@ -8,9 +8,12 @@
 //! 1. suspension: the caller's accelerations act over the step (as a velocity kick,
 //!    [`Flight::KickDrift`], the paper's reading; or as exact parabolic flight under
 //!    frozen forces inside the collision sub-step, [`Flight::Ballistic`]);
-//! 2. collision: the cell list is built, contacts predicted, and collisions resolved in
-//!    order of contact time ([`CollisionScheme::Simplified`]: each particle at most once
-//!    per step; [`CollisionScheme::EventDriven`]: every collision from a priority queue);
+//! 2. collision: contacts are predicted and collisions resolved in order of contact time
+//!    ([`CollisionScheme::Simplified`]: each particle at most once per step, pairs from
+//!    a Verlet neighbour list that is rebuilt from the cell list only when a pair left
+//!    out could have come within reach, so it finds exactly what a full search would;
+//!    [`CollisionScheme::EventDriven`]: every collision from a priority queue, pairs
+//!    from the cell list built each sub-step);
 //! 3. positions move to the end of the step; `y` wraps when periodic.
 //!
 //! Inelastic collapse is prevented by the TC model (Luding & McNamara 1998): a
@@ -25,7 +28,8 @@
 //!
 //! Overlaps: the simplified scheme can miss a second contact within a step; pairs found
 //! overlapping at the start of a step are resolved first (earliest past contact first)
-//! and, with `separate_overlaps`, pushed back to contact along `k` (positions only).
+//! and, with `separate_overlaps`, pushed back to contact along `k` (positions only),
+//! in row-major order of the lower partner's cell (bottom row first).
 //! [`StepStats::max_overlap`] reports the largest overlap found, / d_p.
 //!
 //! Known limitation: a hard-sphere bed under gravity carries its weight by impulses

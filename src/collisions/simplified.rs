@@ -5,7 +5,7 @@
 
 use super::rule;
 use super::stepper::{Acceleration, ParticleStepper, StepStats, USED, WALL};
-use crate::particles::Particles;
+use crate::particles::{CellList, Particles};
 
 /// A contact predicted for the step: time into the sub-step, particle, partner (a
 /// particle slot or `WALL + wall`), packed into one integer that sorts as contact time
@@ -86,7 +86,11 @@ impl ParticleStepper {
 
     /// Pushes each pair found overlapping at the start of the sub-step apart to contact
     /// along `k`, half each (one Gauss-Seidel pass); positions only. Shifting the virtual
-    /// start positions moves the whole trajectory of the sub-step.
+    /// start positions moves the whole trajectory of the sub-step. Pairs go in row-major
+    /// order of the cell of the lower partner (list order within a cell), so
+    /// that in a bed each push can be passed on upwards in the same pass, as in the
+    /// former cell-by-cell search (in list order a settling bed of 1000 kept overlaps of
+    /// 4.7 % d_p instead of 1.7 %).
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
         let d = self.properties.diameter;
         // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
@@ -102,7 +106,10 @@ impl ParticleStepper {
         let container = &self.container;
         let n = p.len();
         let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
-        for &(a, b) in &self.overlapping {
+        let order = &mut self.separation_order;
+        order.sort(&self.overlapping, x, y, &self.cells);
+        for &i in &order.order {
+            let (a, b) = self.overlapping[i as usize];
             let (a, b) = (a as usize, b as usize);
             let k = (x[a] - x[b], container.nearest_image(y[a] - y[b]));
             let r2 = k.0 * k.0 + k.1 * k.1;
@@ -510,6 +517,48 @@ impl ParticleStepper {
                 past_contact_time(r, w, d)
             };
             found.candidates.push(Candidate::new(time, a, b));
+        }
+    }
+}
+
+/// Workspaces of the separation order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SeparationOrder {
+    /// Cell of each pair's lower partner.
+    cell: Vec<u32>,
+    /// Pairs per cell, then where each cell's pairs start.
+    starts: Vec<u32>,
+    /// Pair indices, lower partner's row-major cell first, list order within a cell.
+    pub(crate) order: Vec<u32>,
+}
+
+impl SeparationOrder {
+    /// Bytes held (capacity included).
+    pub(crate) fn bytes(&self) -> usize {
+        4 * (self.cell.capacity() + self.starts.capacity() + self.order.capacity())
+    }
+
+    /// Counting sort of `pairs` by the row-major cell of the lower partner (stable).
+    fn sort(&mut self, pairs: &[(u32, u32)], x: &[f64], y: &[f64], cells: &CellList) {
+        self.cell.clear();
+        self.cell.extend(pairs.iter().map(|&(a, b)| {
+            let lower = if y[a as usize] <= y[b as usize] { a } else { b } as usize;
+            cells.cell_at(x[lower], y[lower])
+        }));
+        self.starts.clear();
+        self.starts.resize(cells.cell_count() + 1, 0);
+        for &c in &self.cell {
+            self.starts[c as usize + 1] += 1;
+        }
+        for c in 1..self.starts.len() {
+            self.starts[c] += self.starts[c - 1];
+        }
+        self.order.clear();
+        self.order.resize(pairs.len(), 0);
+        for (i, &c) in self.cell.iter().enumerate() {
+            let start = &mut self.starts[c as usize];
+            self.order[*start as usize] = i as u32;
+            *start += 1;
         }
     }
 }

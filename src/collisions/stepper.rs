@@ -9,7 +9,7 @@
 
 use super::event_driven::Queued;
 use super::neighbours::NeighbourList;
-use super::simplified::Candidate;
+use super::simplified::{Candidate, SeparationOrder};
 use super::{rule, CollisionScheme, CollisionSettings, Flight};
 use crate::particles::{
     kinetic_energy, mean_velocity, CellList, Container, GranularSample, ParticleProperties,
@@ -115,6 +115,8 @@ pub struct ParticleStepper {
     pub(super) sort_keys: Vec<u64>,
     pub(super) sort_scratch: Vec<Candidate>,
     pub(super) overlapping: Vec<(u32, u32)>,
+    /// Simplified scheme: the order in which overlaps are separated.
+    pub(super) separation_order: SeparationOrder,
     pub(super) skipped: Vec<(u32, u32)>,
     pub(super) last_tau: Vec<f64>,
     /// Simplified scheme: the pairs that may come into contact.
@@ -152,6 +154,7 @@ impl ParticleStepper {
             sort_scratch: Vec::new(),
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
+            separation_order: SeparationOrder::default(),
             neighbours: NeighbourList::with_capacity(if event_driven { 0 } else { count }),
             closing_reach: f64::INFINITY,
             reach_squared: f64::INFINITY,
@@ -184,6 +187,7 @@ impl ParticleStepper {
                 + (self.overlapping.capacity() + self.skipped.capacity()) * 8
                 + self.last_tau.capacity() * 8
                 + self.neighbours.bytes()
+                + self.separation_order.bytes()
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
                 + 4 * self.counts.capacity()) as f64
                 / n

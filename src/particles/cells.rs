@@ -54,6 +54,12 @@ impl CellList {
         (row as usize * self.columns + column as usize) as u32
     }
 
+    /// Row-major cell index of a position (positions just outside go to the edge cells).
+    #[inline]
+    pub fn cell_at(&self, x: f64, y: f64) -> u32 {
+        self.locate(x, y)
+    }
+
     /// Sorts the particles into cells.
     pub fn build(&mut self, particles: &Particles) {
         let n = particles.len();
