@@ -92,6 +92,9 @@ impl ParticleStepper {
     /// former cell-by-cell search (in list order a settling bed of 1000 kept overlaps of
     /// 4.7 % d_p instead of 1.7 %).
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
+        if self.overlapping.is_empty() {
+            return 0;
+        }
         let d = self.properties.diameter;
         // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
         let clear = d * d * (1.0 + 4.0 * f64::EPSILON);
