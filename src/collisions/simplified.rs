@@ -5,31 +5,48 @@
 
 use super::rule;
 use super::stepper::{Acceleration, ParticleStepper, StepStats, USED, WALL};
-use crate::particles::Particles;
+use crate::particles::{CellList, Particles};
 
 /// A contact predicted for the step: time into the sub-step, particle, partner (a
-/// particle slot or `WALL + wall`).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Candidate {
-    time: f64,
-    a: u32,
-    b: u32,
-}
+/// particle slot or `WALL + wall`), packed into one integer that sorts as contact time
+/// (as `f64::total_cmp`), then `a`, then `b`, so that sorting compares plain integers.
+/// Keys are distinct (each pair and particle-wall pair once), so any sort gives the same
+/// order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct Candidate(u128);
 
 impl Candidate {
-    /// Sort key: contact time (as `f64::total_cmp`), then `a`, then `b`, packed in one
-    /// integer so that one comparison orders two candidates. Keys are distinct (each
-    /// pair and particle-wall pair once), so any sort gives the same order.
     #[inline]
-    fn order(&self) -> u128 {
-        let bits = self.time.to_bits();
+    fn new(time: f64, a: u32, b: u32) -> Self {
+        let bits = time.to_bits();
         // Order-preserving map of f64 onto u64: negatives reversed below positives.
         let time = if bits >> 63 == 1 {
             !bits
         } else {
             bits | 1 << 63
         };
-        (time as u128) << 64 | (self.a as u128) << 32 | self.b as u128
+        Candidate((time as u128) << 64 | (a as u128) << 32 | b as u128)
+    }
+
+    /// Contact time into the sub-step \[s\] (exactly as given to `new`).
+    #[inline]
+    fn time(self) -> f64 {
+        let key = (self.0 >> 64) as u64;
+        f64::from_bits(if key >> 63 == 1 {
+            key & !(1 << 63)
+        } else {
+            !key
+        })
+    }
+
+    #[inline]
+    fn a(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
+
+    #[inline]
+    fn b(self) -> u32 {
+        self.0 as u32
     }
 }
 
@@ -51,7 +68,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            candidates.sort_unstable_by_key(Candidate::order);
+            sort_candidates(&mut candidates, &mut self.sort_keys, &mut self.sort_scratch);
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
@@ -69,37 +86,50 @@ impl ParticleStepper {
 
     /// Pushes each pair found overlapping at the start of the sub-step apart to contact
     /// along `k`, half each (one Gauss-Seidel pass); positions only. Shifting the virtual
-    /// start positions moves the whole trajectory of the sub-step.
+    /// start positions moves the whole trajectory of the sub-step. Pairs go in row-major
+    /// order of the cell of the lower partner (list order within a cell), so
+    /// that in a bed each push can be passed on upwards in the same pass, as in the
+    /// former cell-by-cell search (in list order a settling bed of 1000 kept overlaps of
+    /// 4.7 % d_p instead of 1.7 %).
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
+        if self.overlapping.is_empty() {
+            return 0;
+        }
         let d = self.properties.diameter;
-        for &(a, b) in &self.overlapping {
+        // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
+        let clear = d * d * (1.0 + 4.0 * f64::EPSILON);
+        // Centres pushed into a wall go back to contact (y only in a closed box).
+        let r = self.properties.radius();
+        let (x_low, x_high) = (r, self.container.width - r);
+        let (y_low, y_high) = if self.container.is_periodic() {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (r, self.container.height - r)
+        };
+        let container = &self.container;
+        let n = p.len();
+        let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
+        let order = &mut self.separation_order;
+        order.sort(&self.overlapping, x, y, &self.cells);
+        for &i in &order.order {
+            let (a, b) = self.overlapping[i as usize];
             let (a, b) = (a as usize, b as usize);
-            let k = (
-                p.x[a] - p.x[b],
-                self.container.nearest_image(p.y[a] - p.y[b]),
-            );
-            let distance = (k.0 * k.0 + k.1 * k.1).sqrt();
+            let k = (x[a] - x[b], container.nearest_image(y[a] - y[b]));
+            let r2 = k.0 * k.0 + k.1 * k.1;
+            if r2 > clear {
+                continue;
+            }
+            let distance = r2.sqrt();
             if distance >= d || distance == 0.0 {
                 continue;
             }
             let push = 0.5 * (d - distance) / distance;
-            p.x[a] += push * k.0;
-            p.y[a] += push * k.1;
-            p.x[b] -= push * k.0;
-            p.y[b] -= push * k.1;
-            self.keep_inside(p, a);
-            self.keep_inside(p, b);
+            x[a] = (x[a] + push * k.0).clamp(x_low, x_high);
+            y[a] = (y[a] + push * k.1).clamp(y_low, y_high);
+            x[b] = (x[b] - push * k.0).clamp(x_low, x_high);
+            y[b] = (y[b] - push * k.1).clamp(y_low, y_high);
         }
         self.overlapping.len() as u64
-    }
-
-    /// Puts a centre pushed into a wall back at contact.
-    fn keep_inside(&self, p: &mut Particles, k: usize) {
-        let r = self.properties.radius();
-        p.x[k] = p.x[k].clamp(r, self.container.width - r);
-        if !self.container.is_periodic() {
-            p.y[k] = p.y[k].clamp(r, self.container.height - r);
-        }
     }
 
     /// Resolves sorted candidates; a particle collides at most once per pass. Pairs
@@ -115,27 +145,27 @@ impl ParticleStepper {
         start: f64,
         stats: &mut StepStats,
     ) {
-        for c in candidates {
-            let a = c.a as usize;
+        for &c in candidates {
+            let (a, partner) = (c.a() as usize, c.b());
             let used_a = self.flags[a] & USED != 0;
             // Overlaps found at the start are resolved at tau = 0, deepest (earliest) first.
-            let tau = c.time.max(0.0);
-            if c.b >= WALL {
+            let tau = c.time().max(0.0);
+            if partner >= WALL {
                 if used_a {
                     continue; // had its pair collision: this prediction is stale
                 }
                 // A return to the wall before the end of the step is a rest.
                 let window = (h - tau).max(self.settings.contact_time);
-                if self.resolve_wall(p, acceleration, a, c.b - WALL, tau, start + tau, window) {
+                if self.resolve_wall(p, acceleration, a, partner - WALL, tau, start + tau, window) {
                     self.mark(a, tau);
                     stats.wall_collisions += 1;
                 }
                 continue;
             }
-            let b = c.b as usize;
+            let b = partner as usize;
             if used_a || self.flags[b] & USED != 0 {
                 if keep_skipped {
-                    self.skipped.push((c.a, c.b));
+                    self.skipped.push((c.a(), partner));
                 }
                 continue;
             }
@@ -185,11 +215,7 @@ impl ParticleStepper {
             let r = (sa.0 - sb.0, self.container.nearest_image(sa.1 - sb.1));
             let w = (sa.2 - sb.2, sa.3 - sb.3);
             if let Some(u) = rule::pair_contact_time(r, w, d, h - from) {
-                candidates.push(Candidate {
-                    time: from + u,
-                    a,
-                    b,
-                });
+                candidates.push(Candidate::new(from + u, a, b));
             }
         }
     }
@@ -208,6 +234,9 @@ impl ParticleStepper {
         h: f64,
         start: f64,
     ) -> u64 {
+        if self.walls_out_of_reach(p, acceleration, a, tau, h - tau) {
+            return 0;
+        }
         let mut resolved = 0;
         for _direction in 0..2 {
             let mut next: Option<(f64, u32)> = None;
@@ -229,10 +258,52 @@ impl ParticleStepper {
         resolved
     }
 
+    /// Whether `a`, at `tau`, cannot reach any wall within `horizon`: every gap exceeds
+    /// `(|v_n| + |a_n| / 2 horizon) horizon`, the cheap rejection of
+    /// [`rule::wall_contact_time`] with the same operands (so the same answer).
+    #[inline]
+    fn walls_out_of_reach(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        tau: f64,
+        horizon: f64,
+    ) -> bool {
+        let r = self.properties.radius();
+        let acc = acceleration.of(a, self.flags[a]);
+        let out_of_reach = |s: f64, v: f64, length: f64, half_accel: f64| {
+            let reach = (v.abs() + half_accel.abs() * horizon) * horizon;
+            s - r > reach && length - r - s > reach
+        };
+        let x = p.x[a] + (p.vx[a] + 0.5 * acc.0 * tau) * tau;
+        let vx = p.vx[a] + acc.0 * tau;
+        if !out_of_reach(x, vx, self.container.width, 0.5 * acc.0) {
+            return false;
+        }
+        if self.container.is_periodic() {
+            return true;
+        }
+        let y = p.y[a] + (p.vy[a] + 0.5 * acc.1 * tau) * tau;
+        let vy = p.vy[a] + acc.1 * tau;
+        out_of_reach(y, vy, self.container.height, 0.5 * acc.1)
+    }
+
     /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
     /// start; relative motion of a pair taken as linear). Returns the largest overlap /
-    /// d_p. Pair loop over each cell's neighbourhood, each pair once.
+    /// d_p. Pairs come from the neighbour list (built again when stale), walls from a
+    /// pass over the particles.
     fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
+        let d = self.properties.diameter;
+        let skin = self.cells.range() - d;
+        if self
+            .neighbours
+            .is_stale(p, &self.container, skin, self.closing_reach)
+        {
+            self.cells.build(p);
+            self.neighbours
+                .build(p, &self.cells, &self.container, d + skin);
+        }
         let mut found = Found {
             candidates: std::mem::take(&mut self.candidates),
             overlapping: std::mem::take(&mut self.overlapping),
@@ -241,21 +312,56 @@ impl ParticleStepper {
         };
         found.candidates.clear();
         found.overlapping.clear();
-        let mut sorted = std::mem::take(&mut self.sorted);
-        for (state, &k) in sorted.iter_mut().zip(self.cells.sorted_slots()) {
-            let k = k as usize;
-            *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+        for a in 0..p.len() {
+            self.wall_candidates(p, acceleration, a, h, &mut found);
         }
-        if self.cells.half_stencil_exact() {
-            self.search_half_stencil(p, acceleration, h, &sorted, &mut found);
-        } else {
-            self.search_full_stencil(p, acceleration, h, &sorted, &mut found);
-        }
-        self.sorted = sorted;
+        self.pair_candidates(p, h, &mut found);
         self.candidates = found.candidates;
         self.overlapping = found.overlapping;
-        let d = self.properties.diameter;
         overlap_fraction(found.min_distance_squared, found.min_wall_gap, d)
+    }
+
+    /// Pair candidates over the neighbour list, in its order: the same overlaps and
+    /// contacts as [`Self::test_pair`] on each pair. Per chunk of pairs, those within
+    /// reach are gathered first; their contact tests then run as one branch-free loop
+    /// over contiguous arrays (which the compiler vectorises: two square roots and
+    /// divisions per instruction), and the contacts found are packed at an index
+    /// advanced by each test's outcome (in a dense bed each test is a coin toss for the
+    /// branch predictor).
+    fn pair_candidates(&self, p: &Particles, h: f64, found: &mut Found) {
+        let n = p.len();
+        let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
+        let d2 = self.properties.diameter * self.properties.diameter;
+        let mut near = NearPairs::default();
+        let mut contacts = [Candidate(0); CHUNK];
+        let mut min_distance_squared = found.min_distance_squared;
+        for chunk in self.neighbours.pairs().chunks(CHUNK) {
+            let mut count = 0;
+            for &(a, b) in chunk {
+                let (i, j) = (a as usize, b as usize);
+                let r = (x[i] - x[j], self.container.nearest_image(y[i] - y[j]));
+                let r2 = r.0 * r.0 + r.1 * r.1;
+                if r2 > self.reach_squared {
+                    continue; // too far apart to touch within the sub-step (predictable)
+                }
+                // Over all pairs in reach: the same overlap as over the overlapping ones.
+                min_distance_squared = min_distance_squared.min(r2);
+                if r2 < d2 {
+                    found.overlapping.push((a, b));
+                }
+                near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
+                count += 1;
+            }
+            near.contact_times(count, d2, h);
+            let mut found_here = 0;
+            for k in 0..count {
+                let (a, b) = near.pair[k];
+                contacts[found_here] = Candidate::new(near.time[k], a, b);
+                found_here += near.touches[k] as usize;
+            }
+            found.candidates.extend_from_slice(&contacts[..found_here]);
+        }
+        found.min_distance_squared = min_distance_squared;
     }
 
     /// Wall candidates of slot `a` at the start of the sub-step.
@@ -280,11 +386,9 @@ impl ParticleStepper {
                 } else {
                     u
                 };
-                found.candidates.push(Candidate {
-                    time,
-                    a: a as u32,
-                    b: WALL + wall,
-                });
+                found
+                    .candidates
+                    .push(Candidate::new(time, a as u32, WALL + wall));
             }
         });
     }
@@ -317,98 +421,56 @@ impl ParticleStepper {
         }
         far
     }
+}
 
-    /// Pair search over the half stencil (the cell itself, east, and the three cells of
-    /// the row above; each pair of adjacent cells once). Cells are row-major, so the
-    /// rest of a cell plus its east neighbour, and the three cells above, are each one
-    /// contiguous run of the cell-ordered arrays: two runs per particle, no per-pair
-    /// wrap (the row above the last is row 0, shifted by +H). Same pair order as a
-    /// cell-by-cell visit. Hot loop, hence one function.
-    fn search_half_stencil(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        h: f64,
-        sorted: &[[f64; 4]],
-        found: &mut Found,
-    ) {
-        let cells = &self.cells;
-        let (columns, rows) = (cells.columns, cells.rows);
-        let starts = cells.starts();
-        let slots = cells.sorted_slots();
-        let periodic = self.container.is_periodic();
-        for row in 0..rows {
-            let above = if row + 1 < rows {
-                Some((row + 1, 0.0))
-            } else if periodic {
-                Some((0, self.container.height))
-            } else {
-                None
-            };
-            for column in 0..columns {
-                let cell = row * columns + column;
-                let (first, end) = (starts[cell] as usize, starts[cell + 1] as usize);
-                if first == end {
-                    continue;
-                }
-                // Run 1: the rest of this cell, then the east cell.
-                let east_end = if column + 1 < columns {
-                    starts[cell + 2] as usize
-                } else {
-                    end
-                };
-                // Run 2: the cells above, columns column-1 ..= column+1.
-                let (up, shift) = match above {
-                    Some((r, shift)) => {
-                        let low = r * columns + column.saturating_sub(1);
-                        let high = r * columns + (column + 1).min(columns - 1);
-                        (starts[low] as usize..starts[high + 1] as usize, shift)
-                    }
-                    None => (0..0, 0.0),
-                };
-                let (up_states, up_slots) = (&sorted[up.clone()], &slots[up]);
-                for i in first..end {
-                    let a = slots[i];
-                    self.wall_candidates(p, acceleration, a as usize, h, found);
-                    let state_a = &sorted[i];
-                    let run = i + 1..east_end;
-                    for (state_b, &b) in sorted[run.clone()].iter().zip(&slots[run]) {
-                        self.test_pair(state_a, state_b, Some(0.0), (a, b), h, found);
-                    }
-                    for (state_b, &b) in up_states.iter().zip(up_slots) {
-                        self.test_pair(state_a, state_b, Some(shift), (a, b), h, found);
-                    }
-                }
-            }
+/// Pairs per chunk of the pair search.
+const CHUNK: usize = 64;
+
+/// The pairs within reach of one chunk, as contiguous arrays.
+struct NearPairs {
+    pair: [(u32, u32); CHUNK],
+    rx: [f64; CHUNK],
+    ry: [f64; CHUNK],
+    wx: [f64; CHUNK],
+    wy: [f64; CHUNK],
+    time: [f64; CHUNK],
+    touches: [bool; CHUNK],
+}
+
+impl Default for NearPairs {
+    fn default() -> Self {
+        NearPairs {
+            pair: [(0, 0); CHUNK],
+            rx: [0.0; CHUNK],
+            ry: [0.0; CHUNK],
+            wx: [0.0; CHUNK],
+            wy: [0.0; CHUNK],
+            time: [0.0; CHUNK],
+            touches: [false; CHUNK],
         }
     }
+}
 
-    /// Pair search over the full 3 x 3 block with the minimum image (periodic pipes of
-    /// fewer than 3 cell rows, where the half stencil would visit a pair twice); each
-    /// pair once (`b > a`).
-    fn search_full_stencil(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        h: f64,
-        sorted: &[[f64; 4]],
-        found: &mut Found,
-    ) {
-        let slots = self.cells.sorted_slots();
-        let mut neighbours = [0usize; 9];
-        for cell in 0..self.cells.cell_count() {
-            let count = self.cells.neighbourhood(cell, &mut neighbours);
-            for i in self.cells.span(cell) {
-                let a = slots[i];
-                self.wall_candidates(p, acceleration, a as usize, h, found);
-                for &cell_b in &neighbours[..count] {
-                    for j in self.cells.span(cell_b) {
-                        if slots[j] > a {
-                            self.test_pair(&sorted[i], &sorted[j], None, (a, slots[j]), h, found);
-                        }
-                    }
-                }
-            }
+impl NearPairs {
+    #[inline(always)]
+    fn set(&mut self, k: usize, pair: (u32, u32), r: (f64, f64), w: (f64, f64)) {
+        self.pair[k] = pair;
+        (self.rx[k], self.ry[k], self.wx[k], self.wy[k]) = (r.0, r.1, w.0, w.1);
+    }
+
+    /// [`contact_within`] for the first `count` pairs.
+    #[inline(always)]
+    fn contact_times(&mut self, count: usize, d2: f64, h: f64) {
+        let count = count.min(CHUNK);
+        let (rx, ry, wx, wy) = (
+            &self.rx[..count],
+            &self.ry[..count],
+            &self.wx[..count],
+            &self.wy[..count],
+        );
+        let (time, touches) = (&mut self.time[..count], &mut self.touches[..count]);
+        for k in 0..count {
+            (touches[k], time[k]) = contact_within((rx[k], ry[k]), (wx[k], wy[k]), d2, h);
         }
     }
 }
@@ -424,23 +486,20 @@ struct Found {
 }
 
 impl ParticleStepper {
-    /// Pair test of the candidate search: overlap bookkeeping and a candidate if the
-    /// pair touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
-    #[inline(always)]
+    /// Pair test of the candidate search, written plainly (the reference for
+    /// [`Self::pair_candidates`]): overlap bookkeeping and a candidate if the pair
+    /// touches during the sub-step. `state_a` = (x, y, v_x, v_y) of `a`.
+    #[cfg(test)]
     fn test_pair(
         &self,
         state_a: &[f64; 4],
         state_b: &[f64; 4],
-        shift: Option<f64>,
         (a, b): (u32, u32),
         h: f64,
         found: &mut Found,
     ) {
         let d = self.properties.diameter;
-        let dy = match shift {
-            Some(shift) => state_a[1] - (state_b[1] + shift),
-            None => self.container.nearest_image(state_a[1] - state_b[1]),
-        };
+        let dy = self.container.nearest_image(state_a[1] - state_b[1]);
         let r = (state_a[0] - state_b[0], dy);
         let r2 = r.0 * r.0 + r.1 * r.1;
         if r2 > self.reach_squared {
@@ -460,13 +519,111 @@ impl ParticleStepper {
             } else {
                 past_contact_time(r, w, d)
             };
-            found.candidates.push(Candidate { time, a, b });
+            found.candidates.push(Candidate::new(time, a, b));
         }
     }
 }
 
+/// Workspaces of the separation order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SeparationOrder {
+    /// Cell of each pair's lower partner.
+    cell: Vec<u32>,
+    /// Pairs per cell, then where each cell's pairs start.
+    starts: Vec<u32>,
+    /// Pair indices, lower partner's row-major cell first, list order within a cell.
+    pub(crate) order: Vec<u32>,
+}
+
+impl SeparationOrder {
+    /// Bytes held (capacity included).
+    pub(crate) fn bytes(&self) -> usize {
+        4 * (self.cell.capacity() + self.starts.capacity() + self.order.capacity())
+    }
+
+    /// Counting sort of `pairs` by the row-major cell of the lower partner (stable).
+    fn sort(&mut self, pairs: &[(u32, u32)], x: &[f64], y: &[f64], cells: &CellList) {
+        self.cell.clear();
+        self.cell.extend(pairs.iter().map(|&(a, b)| {
+            let lower = if y[a as usize] <= y[b as usize] { a } else { b } as usize;
+            cells.cell_at(x[lower], y[lower])
+        }));
+        self.starts.clear();
+        self.starts.resize(cells.cell_count() + 1, 0);
+        for &c in &self.cell {
+            self.starts[c as usize + 1] += 1;
+        }
+        for c in 1..self.starts.len() {
+            self.starts[c] += self.starts[c - 1];
+        }
+        self.order.clear();
+        self.order.resize(pairs.len(), 0);
+        for (i, &c) in self.cell.iter().enumerate() {
+            let start = &mut self.starts[c as usize];
+            self.order[*start as usize] = i as u32;
+            *start += 1;
+        }
+    }
+}
+
+/// Bits of a sort key that hold the candidate's index; the rest holds the top of its
+/// time key.
+const INDEX_BITS: u32 = 20;
+
+/// Sorts the candidates into key order, exactly as `sort_unstable` would (keys are
+/// distinct), but faster: a sort of plain `u64`s, each the top 44 bits of the time key
+/// with the candidate's index below, then each run of tied truncated times (times within
+/// a relative 2e-10, or equal, as for particles resting on a floor) by full key.
+fn sort_candidates(
+    candidates: &mut Vec<Candidate>,
+    keys: &mut Vec<u64>,
+    scratch: &mut Vec<Candidate>,
+) {
+    let len = candidates.len();
+    if !(64..1 << INDEX_BITS).contains(&len) {
+        candidates.sort_unstable();
+        return;
+    }
+    let coarse = |c: &Candidate| (c.0 >> 64) as u64 >> INDEX_BITS << INDEX_BITS;
+    keys.clear();
+    keys.extend((candidates.iter().enumerate()).map(|(i, c)| coarse(c) | i as u64));
+    keys.sort_unstable();
+    let index_mask = (1u64 << INDEX_BITS) - 1;
+    scratch.clear();
+    scratch.extend(keys.iter().map(|&k| candidates[(k & index_mask) as usize]));
+    let mut start = 0;
+    for end in 1..=len {
+        if end == len || keys[end] >> INDEX_BITS != keys[start] >> INDEX_BITS {
+            if end - start > 1 {
+                scratch[start..end].sort_unstable();
+            }
+            start = end;
+        }
+    }
+    std::mem::swap(candidates, scratch);
+}
+
+/// Whether a pair in linear relative motion (`r = r_a - r_b`, `w = v_a - v_b`) touches
+/// while approaching within `horizon`, and when: exactly the outcome of
+/// [`rule::pair_contact_time`] (`Some(u)`, with `u = 0` for an overlapping pair replaced
+/// by its past contact time), evaluated without branches. Both the future and the past
+/// contact are the smaller root `c / (-b + sqrt(b^2 - w^2 c))` of `|r + w u|^2 = d_p^2`.
+#[inline(always)]
+fn contact_within(r: (f64, f64), w: (f64, f64), d2: f64, horizon: f64) -> (bool, f64) {
+    let b = r.0 * w.0 + r.1 * w.1;
+    let c = r.0 * r.0 + r.1 * r.1 - d2;
+    let w2 = w.0 * w.0 + w.1 * w.1;
+    let closes_by_horizon = c + horizon * (2.0 * b + w2 * horizon) <= 0.0;
+    let turns_before_horizon = b + w2 * horizon >= 0.0;
+    let discriminant = b * b - w2 * c;
+    let u = c / (-b + discriminant.max(0.0).sqrt());
+    let ahead = (closes_by_horizon | turns_before_horizon) & (discriminant >= 0.0) & (u <= horizon);
+    ((b < 0.0) & ((c <= 0.0) | ahead), u)
+}
+
 /// For an approaching pair that already overlaps, the (negative) time at which it touched
 /// in linear relative motion: the root `u < 0` of `|r + w u| = d_p`.
+#[cfg(test)]
 fn past_contact_time(r: (f64, f64), w: (f64, f64), d: f64) -> f64 {
     let b = r.0 * w.0 + r.1 * w.1;
     let c = r.0 * r.0 + r.1 * r.1 - d * d;
@@ -504,8 +661,8 @@ mod tests {
         };
         let mut c: Vec<_> = (found.candidates.iter())
             .map(|c| {
-                let (a, b) = pair(c.a, c.b);
-                (a, b, c.time)
+                let (a, b) = pair(c.a(), c.b());
+                (a, b, c.time())
             })
             .collect();
         c.sort_by_key(|c| (c.0, c.1));
@@ -515,10 +672,11 @@ mod tests {
     }
 
     #[test]
-    fn half_stencil_search_finds_the_same_contacts_as_the_full_stencil() {
-        // A dense, fast random gas (overlaps included): the half-stencil runs (with the
-        // +H shift across the seam) must find exactly the pairs of the 3 x 3 minimum-image
-        // search, each once, with the same contact times up to round-off.
+    fn neighbour_list_finds_the_same_contacts_as_a_search_over_all_pairs() {
+        // A dense, fast random gas (overlaps included), periodic and closed: the pairs
+        // from the neighbour list must be exactly those of a brute-force search over all
+        // pairs (minimum image), each once, with the same contact times, also after the
+        // particles moved without a new build.
         for axial in [Axial::Periodic, Axial::Closed] {
             let container = Container {
                 width: 0.06,
@@ -537,44 +695,46 @@ mod tests {
             }
             let settings = CollisionSettings::default();
             let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
-            stepper.cells.build(&p);
-            for (state, &k) in stepper.sorted.iter_mut().zip(stepper.cells.sorted_slots()) {
-                let k = k as usize;
-                *state = [p.x[k], p.y[k], p.vx[k], p.vy[k]];
-            }
-            let sorted = stepper.sorted.clone();
-            let search = |half: bool| {
-                let mut found = Found {
+            let h = 2e-5;
+            stepper.closing_reach = 2.0 * 2.0 * h;
+            stepper.reach_squared = (properties.diameter + stepper.closing_reach).powi(2);
+            for moved in [false, true] {
+                if moved {
+                    for k in 0..p.len() {
+                        p.x[k] += 2e-5 * random.uniform(-1.0, 1.0);
+                        p.y[k] = container.wrap_y(p.y[k] + 2e-5 * random.uniform(-1.0, 1.0));
+                    }
+                }
+                stepper.find_candidates(&p, Acceleration::Zero, h);
+                let listed = Found {
+                    candidates: stepper.candidates.clone(),
+                    overlapping: stepper.overlapping.clone(),
+                    min_distance_squared: 0.0,
+                    min_wall_gap: 0.0,
+                };
+                let mut all = Found {
                     candidates: Vec::new(),
                     overlapping: Vec::new(),
                     min_distance_squared: f64::INFINITY,
                     min_wall_gap: f64::INFINITY,
                 };
-                let (acc, h) = (Acceleration::Zero, 2e-4);
-                if half {
-                    stepper.search_half_stencil(&p, acc, h, &sorted, &mut found);
-                } else {
-                    stepper.search_full_stencil(&p, acc, h, &sorted, &mut found);
+                for a in 0..p.len() {
+                    stepper.wall_candidates(&p, Acceleration::Zero, a, h, &mut all);
+                    for b in a + 1..p.len() {
+                        let state = |k: usize| [p.x[k], p.y[k], p.vx[k], p.vy[k]];
+                        stepper.test_pair(&state(a), &state(b), (a as u32, b as u32), h, &mut all);
+                    }
                 }
-                found
-            };
-            let (half, full) = (search(true), search(false));
-            let ((ch, oh), (cf, of)) = (contacts(&half), contacts(&full));
-            assert!(
-                cf.len() > 20 && of.len() > 5,
-                "{axial:?}: {} {}",
-                cf.len(),
-                of.len()
-            );
-            assert_eq!(oh, of, "{axial:?}");
-            assert_eq!(ch.len(), cf.len(), "{axial:?}");
-            for (h, f) in ch.iter().zip(&cf) {
-                assert_eq!((h.0, h.1), (f.0, f.1), "{axial:?}");
-                assert!((h.2 - f.2).abs() <= 1e-12, "{axial:?}: {h:?} {f:?}");
+                let ((cl, ol), (ca, oa)) = (contacts(&listed), contacts(&all));
+                assert!(
+                    ca.len() > 20 && oa.len() > 5,
+                    "{axial:?}: {} {}",
+                    ca.len(),
+                    oa.len()
+                );
+                assert_eq!(ol, oa, "{axial:?}");
+                assert_eq!(cl, ca, "{axial:?}");
             }
-            assert_eq!(half.min_wall_gap, full.min_wall_gap);
-            let relative = (half.min_distance_squared / full.min_distance_squared - 1.0).abs();
-            assert!(relative < 1e-12);
         }
     }
 }
