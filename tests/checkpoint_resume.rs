@@ -128,7 +128,8 @@ fn stopped_and_resumed_run_writes_the_same_outputs_as_a_straight_run() {
 }
 
 /// The library API alone: a simulation restored from another's state steps exactly
-/// as the original, for both collision schemes and both flights.
+/// as the original, for both collision schemes and both flights, and in the middle of
+/// a gas step with particle sub-steps.
 #[test]
 fn restored_simulation_steps_bit_identically() {
     for scheme in [
@@ -140,13 +141,15 @@ fn restored_simulation_steps_bit_identically() {
             "collisions.scheme=event-driven",
             "collisions.flight=ballistic",
         ],
+        // Restored 7 particle steps into a gas step of 10: the held forces carry over.
+        ["collisions.scheme=simplified", "time.particle_substeps=10"],
     ] {
         let mut set: Vec<String> = scheme.iter().map(|s| s.to_string()).collect();
         set.push("particles.count=300".into());
         let case = Case::from_toml_with_overrides("", &set).unwrap();
         let setup = plugflow::case::build::setup(&case);
         let mut original = Simulation::new(&setup).unwrap();
-        for _ in 0..300 {
+        for _ in 0..297 {
             original.step().unwrap();
         }
         let mut copy = Simulation::new(&setup).unwrap();
