@@ -117,7 +117,7 @@ pub struct PreparedDrag {
 }
 
 impl PreparedDrag {
-    /// `law` for particles of diameter `diameter` [m] in gas of density `gas_density`
+    /// `law` for particles of diameter `diameter` \[m\] in gas of density `gas_density`
     /// [kg/m^3] and viscosity `gas_viscosity` [kg/(m s)].
     pub fn new(law: DragLaw, diameter: f64, gas_density: f64, gas_viscosity: f64) -> Self {
         let d = diameter;
