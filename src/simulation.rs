@@ -13,6 +13,10 @@
 //!    mean driving gradient `G`), gravity;
 //! 6. `particles`: suspension sub-step with those forces, then the collision sub-step.
 //!
+//! With `particle_substeps = k > 1` stages 1-5 run once per `k` steps over the gas
+//! step `k dt`, and stage 6 runs every step with the forces of stage 5 held, so the
+//! momentum the gas loses over its step is what the particles gain over theirs.
+//!
 //! With particles alone (`coupling = "none"`) only stage 6 runs, under gravity; with
 //! gas alone (no particles) only stage 4.
 
