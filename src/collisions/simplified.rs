@@ -332,26 +332,34 @@ impl ParticleStepper {
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
         let d2 = self.properties.diameter * self.properties.diameter;
+        let reach_squared = self.reach_squared;
+        let container = &self.container;
         let mut near = NearPairs::default();
         let mut contacts = [Candidate(0); CHUNK];
+        let mut overlapping = [(0u32, 0u32); CHUNK];
         let mut min_distance_squared = found.min_distance_squared;
         for chunk in self.neighbours.pairs().chunks(CHUNK) {
+            // Written at every pair, kept (index advanced) only if in reach / overlapping:
+            // in a dense bed both tests are coin tosses for the branch predictor.
             let mut count = 0;
+            let mut overlaps = 0;
             for &(a, b) in chunk {
                 let (i, j) = (a as usize, b as usize);
-                let r = (x[i] - x[j], self.container.nearest_image(y[i] - y[j]));
+                let r = (x[i] - x[j], container.nearest_image(y[i] - y[j]));
                 let r2 = r.0 * r.0 + r.1 * r.1;
-                if r2 > self.reach_squared {
-                    continue; // too far apart to touch within the sub-step (predictable)
-                }
+                // Not too far apart to touch within the sub-step.
+                let in_reach = !(r2 > reach_squared);
                 // Over all pairs in reach: the same overlap as over the overlapping ones.
-                min_distance_squared = min_distance_squared.min(r2);
-                if r2 < d2 {
-                    found.overlapping.push((a, b));
-                }
+                let seen = if in_reach { r2 } else { f64::INFINITY };
+                min_distance_squared = min_distance_squared.min(seen);
+                overlapping[overlaps] = (a, b);
+                overlaps += (in_reach & (r2 < d2)) as usize;
                 near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
-                count += 1;
+                count += in_reach as usize;
             }
+            found
+                .overlapping
+                .extend_from_slice(&overlapping[..overlaps]);
             near.contact_times(count, d2, h);
             let mut found_here = 0;
             for k in 0..count {
