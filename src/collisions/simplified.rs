@@ -561,8 +561,11 @@ impl SeparationOrder {
         for &c in &self.cell {
             self.starts[c as usize + 1] += 1;
         }
-        for c in 1..self.starts.len() {
-            self.starts[c] += self.starts[c - 1];
+        // Running sum in a register (through memory each cell waits for the last store).
+        let mut sum = 0;
+        for s in &mut self.starts {
+            sum += *s;
+            *s = sum;
         }
         self.order.clear();
         self.order.resize(pairs.len(), 0);
