@@ -312,6 +312,7 @@ impl ParticleStepper {
         };
         found.candidates.clear();
         found.overlapping.clear();
+        found.min_wall_gap = self.smallest_wall_gap(p);
         for a in 0..p.len() {
             self.wall_candidates(p, acceleration, a, h, &mut found);
         }
@@ -382,7 +383,7 @@ impl ParticleStepper {
         h: f64,
         found: &mut Found,
     ) {
-        if self.far_from_walls(p, acceleration, a, h, found) {
+        if self.far_from_walls(p, acceleration, a, h) {
             return;
         }
         self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
@@ -401,9 +402,36 @@ impl ParticleStepper {
         });
     }
 
+    /// Smallest particle-wall gap over the particles \[m\]: the gaps of
+    /// [`Self::far_from_walls`], reduced in four running minima (the minimum does not
+    /// depend on the order; a minimum kept in `Found` waited on memory each particle).
+    fn smallest_wall_gap(&self, p: &Particles) -> f64 {
+        let r = self.properties.radius();
+        let n = p.len();
+        let mut lanes = [f64::INFINITY; 4];
+        let mut gaps = |s: &[f64], length: f64| {
+            let chunks = s.chunks_exact(4);
+            let rest = chunks.remainder();
+            for c in chunks {
+                for lane in 0..4 {
+                    lanes[lane] = lanes[lane].min(c[lane] - r).min(length - r - c[lane]);
+                }
+            }
+            for &v in rest {
+                lanes[0] = lanes[0].min(v - r).min(length - r - v);
+            }
+        };
+        gaps(&p.x[..n], self.container.width);
+        if !self.container.is_periodic() {
+            gaps(&p.y[..n], self.container.height);
+        }
+        lanes[0].min(lanes[1]).min(lanes[2].min(lanes[3]))
+    }
+
     /// Whether slot `a` cannot reach any wall within `h`: every gap `s` exceeds
     /// `(|v_n| + |a_n| h / 2) h`, the cheap rejection of [`rule::wall_contact_time`]
-    /// (same gaps, same bound, so the same answer). Records the smallest gap.
+    /// (same gaps, same bound, so the same answer). The smallest gap is found by
+    /// [`Self::smallest_wall_gap`].
     #[inline(always)]
     fn far_from_walls(
         &self,
@@ -411,19 +439,16 @@ impl ParticleStepper {
         acceleration: Acceleration<'_>,
         a: usize,
         h: f64,
-        found: &mut Found,
     ) -> bool {
         let r = self.properties.radius();
         let (ax, ay) = acceleration.of(a, self.flags[a]);
         let (x, width) = (p.x[a], self.container.width);
         let (low, high) = (x - r, width - r - x);
-        found.min_wall_gap = found.min_wall_gap.min(low).min(high);
         let reach = (p.vx[a].abs() + (0.5 * ax).abs() * h) * h;
         let mut far = low > reach && high > reach;
         if !self.container.is_periodic() {
             let (y, height) = (p.y[a], self.container.height);
             let (low, high) = (y - r, height - r - y);
-            found.min_wall_gap = found.min_wall_gap.min(low).min(high);
             let reach = (p.vy[a].abs() + (0.5 * ay).abs() * h) * h;
             far &= low > reach && high > reach;
         }
