@@ -340,23 +340,23 @@ impl ParticleStepper {
         let mut overlapping = [(0u32, 0u32); CHUNK];
         let mut min_distance_squared = found.min_distance_squared;
         for chunk in self.neighbours.pairs().chunks(CHUNK) {
-            // Written at every pair, kept (index advanced) only if in reach / overlapping:
-            // in a dense bed both tests are coin tosses for the branch predictor.
+            // Overlaps written at every pair in reach, kept (index advanced) only if
+            // overlapping: in a dense bed the test is a coin toss for the branch predictor.
             let mut count = 0;
             let mut overlaps = 0;
             for &(a, b) in chunk {
                 let (i, j) = (a as usize, b as usize);
                 let r = (x[i] - x[j], container.nearest_image(y[i] - y[j]));
                 let r2 = r.0 * r.0 + r.1 * r.1;
-                // Not too far apart to touch within the sub-step.
-                let in_reach = !(r2 > reach_squared);
+                if r2 > reach_squared {
+                    continue; // too far apart to touch within the sub-step
+                }
                 // Over all pairs in reach: the same overlap as over the overlapping ones.
-                let seen = if in_reach { r2 } else { f64::INFINITY };
-                min_distance_squared = min_distance_squared.min(seen);
+                min_distance_squared = min_distance_squared.min(r2);
                 overlapping[overlaps] = (a, b);
-                overlaps += (in_reach & (r2 < d2)) as usize;
+                overlaps += (r2 < d2) as usize;
                 near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
-                count += in_reach as usize;
+                count += 1;
             }
             found
                 .overlapping
