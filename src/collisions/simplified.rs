@@ -312,6 +312,7 @@ impl ParticleStepper {
         };
         found.candidates.clear();
         found.overlapping.clear();
+        found.min_wall_gap = self.smallest_wall_gap(p);
         for a in 0..p.len() {
             self.wall_candidates(p, acceleration, a, h, &mut found);
         }
@@ -332,26 +333,34 @@ impl ParticleStepper {
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
         let d2 = self.properties.diameter * self.properties.diameter;
+        let reach_squared = self.reach_squared;
+        let container = &self.container;
         let mut near = NearPairs::default();
         let mut contacts = [Candidate(0); CHUNK];
+        let mut overlapping = [(0u32, 0u32); CHUNK];
         let mut min_distance_squared = found.min_distance_squared;
         for chunk in self.neighbours.pairs().chunks(CHUNK) {
+            // Overlaps written at every pair in reach, kept (index advanced) only if
+            // overlapping: in a dense bed the test is a coin toss for the branch predictor.
             let mut count = 0;
+            let mut overlaps = 0;
             for &(a, b) in chunk {
                 let (i, j) = (a as usize, b as usize);
-                let r = (x[i] - x[j], self.container.nearest_image(y[i] - y[j]));
+                let r = (x[i] - x[j], container.nearest_image(y[i] - y[j]));
                 let r2 = r.0 * r.0 + r.1 * r.1;
-                if r2 > self.reach_squared {
-                    continue; // too far apart to touch within the sub-step (predictable)
+                if r2 > reach_squared {
+                    continue; // too far apart to touch within the sub-step
                 }
                 // Over all pairs in reach: the same overlap as over the overlapping ones.
                 min_distance_squared = min_distance_squared.min(r2);
-                if r2 < d2 {
-                    found.overlapping.push((a, b));
-                }
+                overlapping[overlaps] = (a, b);
+                overlaps += (r2 < d2) as usize;
                 near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
                 count += 1;
             }
+            found
+                .overlapping
+                .extend_from_slice(&overlapping[..overlaps]);
             near.contact_times(count, d2, h);
             let mut found_here = 0;
             for k in 0..count {
@@ -374,7 +383,7 @@ impl ParticleStepper {
         h: f64,
         found: &mut Found,
     ) {
-        if self.far_from_walls(p, acceleration, a, h, found) {
+        if self.far_from_walls(p, acceleration, a, h) {
             return;
         }
         self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
@@ -393,9 +402,36 @@ impl ParticleStepper {
         });
     }
 
+    /// Smallest particle-wall gap over the particles \[m\]: the gaps of
+    /// [`Self::far_from_walls`], reduced in four running minima (the minimum does not
+    /// depend on the order; a minimum kept in `Found` waited on memory each particle).
+    fn smallest_wall_gap(&self, p: &Particles) -> f64 {
+        let r = self.properties.radius();
+        let n = p.len();
+        let mut lanes = [f64::INFINITY; 4];
+        let mut gaps = |s: &[f64], length: f64| {
+            let chunks = s.chunks_exact(4);
+            let rest = chunks.remainder();
+            for c in chunks {
+                for lane in 0..4 {
+                    lanes[lane] = lanes[lane].min(c[lane] - r).min(length - r - c[lane]);
+                }
+            }
+            for &v in rest {
+                lanes[0] = lanes[0].min(v - r).min(length - r - v);
+            }
+        };
+        gaps(&p.x[..n], self.container.width);
+        if !self.container.is_periodic() {
+            gaps(&p.y[..n], self.container.height);
+        }
+        lanes[0].min(lanes[1]).min(lanes[2].min(lanes[3]))
+    }
+
     /// Whether slot `a` cannot reach any wall within `h`: every gap `s` exceeds
     /// `(|v_n| + |a_n| h / 2) h`, the cheap rejection of [`rule::wall_contact_time`]
-    /// (same gaps, same bound, so the same answer). Records the smallest gap.
+    /// (same gaps, same bound, so the same answer). The smallest gap is found by
+    /// [`Self::smallest_wall_gap`].
     #[inline(always)]
     fn far_from_walls(
         &self,
@@ -403,19 +439,16 @@ impl ParticleStepper {
         acceleration: Acceleration<'_>,
         a: usize,
         h: f64,
-        found: &mut Found,
     ) -> bool {
         let r = self.properties.radius();
         let (ax, ay) = acceleration.of(a, self.flags[a]);
         let (x, width) = (p.x[a], self.container.width);
         let (low, high) = (x - r, width - r - x);
-        found.min_wall_gap = found.min_wall_gap.min(low).min(high);
         let reach = (p.vx[a].abs() + (0.5 * ax).abs() * h) * h;
         let mut far = low > reach && high > reach;
         if !self.container.is_periodic() {
             let (y, height) = (p.y[a], self.container.height);
             let (low, high) = (y - r, height - r - y);
-            found.min_wall_gap = found.min_wall_gap.min(low).min(high);
             let reach = (p.vy[a].abs() + (0.5 * ay).abs() * h) * h;
             far &= low > reach && high > reach;
         }
@@ -553,8 +586,11 @@ impl SeparationOrder {
         for &c in &self.cell {
             self.starts[c as usize + 1] += 1;
         }
-        for c in 1..self.starts.len() {
-            self.starts[c] += self.starts[c - 1];
+        // Running sum in a register (through memory each cell waits for the last store).
+        let mut sum = 0;
+        for s in &mut self.starts {
+            sum += *s;
+            *s = sum;
         }
         self.order.clear();
         self.order.resize(pairs.len(), 0);
