@@ -123,7 +123,7 @@ fn bench_coupling(c: &mut Criterion<ThreadCpuTime>) {
         b.iter(|| weights.update(&grid, black_box(&p.x), black_box(&p.y)))
     });
     group.bench_function("exchange", |b| {
-        b.iter(|| coupler.update_exchange(&grid, black_box(&p), &state, d, &mut source))
+        b.iter(|| coupler.update_exchange(&grid, black_box(&p), &state, &mut source))
     });
     let forces = |coupler: &mut Coupler, ax: &mut [f64], ay: &mut [f64]| {
         coupler.particle_forces(&solver, &p, &properties, &state, GRAVITY, (ax, ay));
@@ -134,7 +134,7 @@ fn bench_coupling(c: &mut Criterion<ThreadCpuTime>) {
     group.bench_function("all", |b| {
         b.iter(|| {
             coupler.update_voidage(&grid, black_box(&p));
-            coupler.update_exchange(&grid, &p, &state, d, &mut source);
+            coupler.update_exchange(&grid, &p, &state, &mut source);
             forces(&mut coupler, &mut ax, &mut ay);
         })
     });

@@ -140,6 +140,10 @@ struct ParticlePhase {
 /// Public so that `benches/coupling.rs` times exactly the stages a step runs.
 pub struct Coupler {
     setup: CouplingSetup,
+    /// The drag law with the gas and particle constants folded in.
+    drag: PreparedDrag,
+    /// Particle volume V_p \[m^3\].
+    particle_volume: f64,
     voidage: VoidageCalculator,
     weights: InterpolationWeights,
     exchange: MomentumExchange,
@@ -584,13 +588,7 @@ fn couple(
     time: f64,
 ) -> Result<(GasStepReport, AxialBudget), SimulationError> {
     c.update_voidage(grid, &p.particles);
-    c.update_exchange(
-        grid,
-        &p.particles,
-        &g.state,
-        p.properties.diameter,
-        &mut g.source,
-    );
+    c.update_exchange(grid, &p.particles, &g.state, &mut g.source);
     let report = if c.setup.two_way {
         g.step(&c.cell_voidage, dt, time)?
     } else {
@@ -706,6 +704,8 @@ impl Coupler {
         let n = particle_count;
         Ok(Coupler {
             setup,
+            drag: PreparedDrag::new(setup.drag, diameter, setup.gas_density, setup.gas_viscosity),
+            particle_volume: std::f64::consts::PI * diameter.powi(3) / 6.0,
             voidage: VoidageCalculator::new(grid, diameter, setup.voidage)?,
             weights: InterpolationWeights::new(n, WallTreatment::NoSlip),
             exchange: MomentumExchange::new(grid),
@@ -733,24 +733,16 @@ impl Coupler {
         grid: &Grid,
         particles: &Particles,
         gas: &GasState,
-        diameter: f64,
         source: &mut ParticleSource,
     ) {
         self.weights.update(grid, &particles.x, &particles.y);
-        let volume = std::f64::consts::PI * diameter.powi(3) / 6.0;
-        let CouplingSetup {
-            drag,
-            gas_density,
-            gas_viscosity,
-            ..
-        } = self.setup;
+        let (volume, law) = (self.particle_volume, self.drag);
         let fields = GasFields {
             u: &gas.u,
             v: &gas.v,
             voidage: &self.cell_voidage,
         };
         // c_k = V_p beta(eps_k, |u^n - v_k^n|) / (1 - eps_k), at the old gas velocity.
-        let law = PreparedDrag::new(drag, diameter, gas_density, gas_viscosity);
         let coefficient_at = |eps, slip| volume * law.beta_over_solids(eps, slip);
         self.exchange.accumulate_at_slip(
             &self.weights,

@@ -44,15 +44,8 @@ impl DragLaw {
         gas_density: f64,
         gas_viscosity: f64,
     ) -> f64 {
-        match self {
-            DragLaw::ErgunWenYu => {
-                if voidage < 0.8 {
-                    ergun(voidage, slip_speed, diameter, gas_density, gas_viscosity)
-                } else {
-                    wen_yu(voidage, slip_speed, diameter, gas_density, gas_viscosity)
-                }
-            }
-        }
+        let law = PreparedDrag::new(self, diameter, gas_density, gas_viscosity);
+        (1.0 - voidage) * law.beta_over_solids(voidage, slip_speed)
     }
 }
 
@@ -65,25 +58,6 @@ pub fn beta(
     gas_viscosity: f64,
 ) -> f64 {
     DragLaw::ErgunWenYu.beta(voidage, slip_speed, diameter, gas_density, gas_viscosity)
-}
-
-/// Ergun (1952) in exchange-coefficient form (model A: `eps dp/dz = beta U / eps`).
-fn ergun(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
-    let solids = 1.0 - eps;
-    150.0 * solids * solids / eps * mu / (d * d) + 1.75 * solids * rho * slip.abs() / d
-}
-
-/// Wen & Yu (1966) with the Schiller-Naumann drag coefficient.
-fn wen_yu(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
-    let slip = slip.abs();
-    let reynolds = eps * rho * slip * d / mu;
-    // C_d |u - v| written so that it stays finite at zero slip (Stokes limit).
-    let drag_times_slip = if reynolds >= 1000.0 {
-        0.44 * slip
-    } else {
-        24.0 * mu / (eps * rho * d) * (1.0 + 0.15 * reynolds.powf(0.687))
-    };
-    0.75 * drag_times_slip * eps * (1.0 - eps) / d * rho * eps.powf(-2.65)
 }
 
 /// Schiller-Naumann sphere drag coefficient, capped at 0.44 for Re >= 1000. Finite at
@@ -132,7 +106,9 @@ impl PreparedDrag {
     }
 
     /// `beta / (1 - eps)` [kg/(m^3 s)] at voidage `voidage` and slip speed `slip_speed`
-    /// [m/s]: [`DragLaw::beta`] divided by `1 - eps`, which cancels in both branches:
+    /// [m/s]: the law of [`DragLaw`] divided by `1 - eps`, which cancels in both branches
+    /// (Ergun 1952; Wen & Yu 1966 with the Schiller-Naumann `C_d`). The one
+    /// implementation of the law; [`DragLaw::beta`] multiplies it back by `1 - eps`:
     ///
     /// ```text
     /// eps < 0.8:  150 mu_g / d_p^2 (1 - eps) / eps + 1.75 rho_g / d_p |u - v|
@@ -172,14 +148,43 @@ mod tests {
         (a - b).abs() / b.abs()
     }
 
+    /// SPEC §2 as printed there (with rho_g), term by term: the reference the folded
+    /// constants of [`PreparedDrag`] are checked against.
+    fn textbook_beta(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
+        if eps < 0.8 {
+            textbook_ergun(eps, slip, d, rho, mu)
+        } else {
+            textbook_wen_yu(eps, slip, d, rho, mu)
+        }
+    }
+
+    /// Ergun (1952) in exchange-coefficient form.
+    fn textbook_ergun(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
+        let solids = 1.0 - eps;
+        150.0 * solids * solids / eps * mu / (d * d) + 1.75 * solids * rho * slip.abs() / d
+    }
+
+    /// Wen & Yu (1966) with the Schiller-Naumann drag coefficient.
+    fn textbook_wen_yu(eps: f64, slip: f64, d: f64, rho: f64, mu: f64) -> f64 {
+        let slip = slip.abs();
+        let reynolds = eps * rho * slip * d / mu;
+        // C_d |u - v|, finite at zero slip (Stokes limit).
+        let drag_times_slip = if reynolds >= 1000.0 {
+            0.44 * slip
+        } else {
+            24.0 * mu / (eps * rho * d) * (1.0 + 0.15 * reynolds.powf(0.687))
+        };
+        0.75 * drag_times_slip * eps * (1.0 - eps) / d * rho * eps.powf(-2.65)
+    }
+
     #[test]
-    fn prepared_drag_is_beta_over_the_solids_fraction() {
+    fn prepared_drag_is_the_textbook_beta_over_the_solids_fraction() {
         let prepared = PreparedDrag::new(DragLaw::ErgunWenYu, D, RHO, MU);
         let mut worst: f64 = 0.0;
         // Both branches, Re below and above 1000 (slip 60 m/s at eps 0.9: Re ~ 10^4).
         for eps in [0.3, 0.4, 0.55, 0.7999, 0.8, 0.85, 0.95, 0.999] {
             for slip in [0.0, 1e-3, 0.5, 2.0, 8.0, 60.0, -3.0] {
-                let expected = beta(eps, slip, D, RHO, MU) / (1.0 - eps);
+                let expected = textbook_beta(eps, slip, D, RHO, MU) / (1.0 - eps);
                 let got = prepared.beta_over_solids(eps, slip);
                 worst = worst.max(relative(got, expected));
             }
@@ -211,7 +216,7 @@ mod tests {
         }
         // Ergun side of the switch at eps = 0.8 (the table's left column).
         for (slip, expected) in [(0.5, 85.29), (1.0, 155.58), (2.0, 296.17), (5.0, 717.92)] {
-            let b = ergun(0.8, slip, D, RHO, MU);
+            let b = textbook_ergun(0.8, slip, D, RHO, MU);
             assert!((b - expected).abs() <= 0.005, "Ergun slip {slip}: {b}");
         }
     }
