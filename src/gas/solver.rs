@@ -1,6 +1,6 @@
 //! The SIMPLER gas step (Patankar 1980, §6.7) with the periodic drive of SPEC §3.3.
 
-use super::assembly::{self, Constants, Fields};
+use super::assembly::{self, Constants, MomentumAssembly, StepFields};
 use super::linear::{FivePointSystem, LinearSolveOutcome};
 use super::state::{
     Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
@@ -40,6 +40,7 @@ pub struct GasSolver {
     properties: GasProperties,
     drive: Drive,
     settings: SolverSettings,
+    momentum: MomentumAssembly,
     u_system: FivePointSystem,
     v_system: FivePointSystem,
     pressure_system: FivePointSystem,
@@ -82,6 +83,7 @@ impl GasSolver {
         let x_faces = grid.x_face_count();
         let y_faces = grid.y_face_count();
         GasSolver {
+            momentum: MomentumAssembly::new(&grid),
             u_system: FivePointSystem::new(nx.saturating_sub(1).max(1), ny, false),
             v_system: FivePointSystem::new(nx, ny, false),
             pressure_system: FivePointSystem::new(nx, ny, true),
@@ -173,7 +175,7 @@ impl GasSolver {
         dt: f64,
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
-        self.begin_step(state, new_voidage, dt);
+        self.begin_step(state, new_voidage, source, dt);
         extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
@@ -296,7 +298,13 @@ impl GasSolver {
         Ok(())
     }
 
-    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64], dt: f64) {
+    fn begin_step(
+        &mut self,
+        state: &GasState,
+        new_voidage: &[f64],
+        source: &ParticleSource,
+        dt: f64,
+    ) {
         self.voidage_new.copy_from_slice(new_voidage);
         assembly::face_voidage(
             &self.grid,
@@ -312,6 +320,20 @@ impl GasSolver {
         );
         self.u_old.copy_from_slice(&state.u);
         self.v_old.copy_from_slice(&state.v);
+        let step = StepFields {
+            grid: &self.grid,
+            voidage: &self.voidage_new,
+            x_voidage: &self.x_voidage,
+            x_voidage_old: &self.x_voidage_old,
+            y_voidage: &self.y_voidage,
+            y_voidage_old: &self.y_voidage_old,
+            u_old: &self.u_old,
+            v_old: &self.v_old,
+            x_momentum: &source.x_face_momentum,
+            y_momentum: &source.y_face_momentum,
+        };
+        let constants = self.constants(dt);
+        self.momentum.begin_step(&step, &constants);
         // Last step's unit-G responses as first guesses (v_G scales with dt; p_2 hardly).
         let ratio = if state.previous_time_step > 0.0 {
             dt / state.previous_time_step
@@ -350,9 +372,18 @@ impl GasSolver {
         dt: f64,
         first: bool,
     ) -> Result<IterationOutcome, GasError> {
-        let constants = self.constants(dt);
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
-        let deferred_faces = self.assemble_momentum(state, source, &constants);
+        self.momentum
+            .update_fluxes(&state.u, &state.v, &self.divergence);
+        let deferred_faces =
+            self.momentum.assemble_v(
+                &state.u,
+                state.driving_gradient,
+                &source.y_face_coefficient,
+                &mut self.v_system,
+            ) + self
+                .momentum
+                .assemble_u(&state.v, &source.x_face_coefficient, &mut self.u_system);
         self.pseudo_velocities(state);
         assembly::assemble_pressure(
             &self.grid,
@@ -430,45 +461,6 @@ impl GasSolver {
             Drive::MixtureFlux(u) => Some(u - source.solids_superficial_velocity),
             Drive::PressureGradient(_) => None,
         }
-    }
-
-    /// Assembles u and v (the deferred outflow terms join `b` in
-    /// [`Self::pseudo_velocities`]); returns the number of deferred faces.
-    fn assemble_momentum(
-        &mut self,
-        state: &GasState,
-        source: &ParticleSource,
-        constants: &Constants,
-    ) -> usize {
-        let fields = Fields {
-            grid: &self.grid,
-            voidage: &self.voidage_new,
-            x_voidage: &self.x_voidage,
-            x_voidage_old: &self.x_voidage_old,
-            y_voidage: &self.y_voidage,
-            y_voidage_old: &self.y_voidage_old,
-            u: &state.u,
-            v: &state.v,
-            u_old: &self.u_old,
-            v_old: &self.v_old,
-            divergence: &self.divergence,
-        };
-        let deferred_v = assembly::assemble_v(
-            &fields,
-            constants,
-            state.driving_gradient,
-            &source.y_face_coefficient,
-            &source.y_face_momentum,
-            &mut self.v_system,
-        );
-        let deferred_u = assembly::assemble_u(
-            &fields,
-            constants,
-            &source.x_face_coefficient,
-            &source.x_face_momentum,
-            &mut self.u_system,
-        );
-        deferred_u + deferred_v
     }
 
     /// Adds the deferred outflow terms to `b` (they act on the latest iterate), then
