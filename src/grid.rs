@@ -131,6 +131,19 @@ impl Grid {
     }
 }
 
+/// Row `j` of a field stored `width` values per row (`nx` for cells and y-faces,
+/// `nx + 1` for x-faces): lets the loops over a row index without bounds checks.
+#[inline]
+pub fn row(field: &[f64], width: usize, j: usize) -> &[f64] {
+    &field[j * width..(j + 1) * width]
+}
+
+/// Mutable row `j` of a field stored `width` values per row (see [`row`]).
+#[inline]
+pub fn row_mut(field: &mut [f64], width: usize, j: usize) -> &mut [f64] {
+    &mut field[j * width..(j + 1) * width]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

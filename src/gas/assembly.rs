@@ -37,7 +37,7 @@
 //! nearest v node: wall conductance `mu eps_f A / (dx / 2)` (gives PHYSICS-NOTES §1d).
 
 use super::linear::FivePointSystem;
-use crate::grid::Grid;
+use crate::grid::{row, row_mut, Grid};
 
 /// Patankar's power-law weight `A(|P|)`.
 #[inline]
@@ -54,6 +54,8 @@ pub fn power_law(peclet: f64) -> f64 {
 /// Diffusive part `D A(|F / D|)` of a neighbour coefficient for a face of conductance
 /// `conductance` carrying the mass flux `flux`: the same number for the two control
 /// volumes that share the face (the sign of F does not enter), so it is computed once.
+/// The neighbour coefficient of a volume is this plus `max(-F_out, 0)`, with `F_out` the
+/// flux leaving that volume through the face.
 #[inline]
 fn diffusion_part(conductance: f64, flux: f64) -> f64 {
     // |P| = |F / D| > 10.5 leaves A(|P|) = 0 whatever the rounding of the division: skip
@@ -63,13 +65,6 @@ fn diffusion_part(conductance: f64, flux: f64) -> f64 {
     } else {
         conductance * power_law(flux / conductance)
     }
-}
-
-/// Neighbour coefficient for a face with conductance `conductance` and mass flux `flux`
-/// leaving the control volume through it (`a_E` with `F_e`; pass `-F_w` for `a_W`).
-#[inline]
-fn neighbour(conductance: f64, outflow: f64) -> f64 {
-    diffusion_part(conductance, outflow) + (-outflow).max(0.0)
 }
 
 /// Implicit part of the transient plus net-outflow term `rho eps V / dt + dF` and the
@@ -128,12 +123,6 @@ pub fn divergence(grid: &Grid, u: &[f64], v: &[f64], out: &mut [f64]) {
     }
 }
 
-/// Row `j` of a field with `width` entries per row.
-#[inline]
-fn row(field: &[f64], width: usize, j: usize) -> &[f64] {
-    &field[j * width..(j + 1) * width]
-}
-
 /// Per-step inputs of [`MomentumAssembly::begin_step`]: everything the momentum
 /// coefficients read that stays fixed over the SIMPLER iterations of one step.
 pub struct StepFields<'a> {
@@ -154,41 +143,44 @@ pub struct StepFields<'a> {
 /// The momentum assembly split by what changes when: the terms fixed over a step
 /// (conductances, corner voidages, wall and transient terms, the old-time part of `b`),
 /// set by [`Self::begin_step`], and the flux-dependent terms of each iteration, set by
-/// [`Self::update_fluxes`]. Each face flux, its power-law weight and each cell's lagged
-/// stress is computed once and read by the two control volumes that share it.
+/// [`Self::update_fluxes`]. Each face flux, its power-law diffusion part and each
+/// cell's lagged stress is computed once and read by the two control volumes that
+/// share it, so the two see the same number (the fluxes telescope).
 ///
-/// Cell-centred values serve the faces of the staggered volumes that pass through cell
-/// centres (the north/south faces of a v volume, the east/west faces of a u volume);
-/// corner values (at x-face `(i, j)`, between rows `j - 1` and `j`) serve the others.
-/// The arithmetic is the same, operation for operation, as the one-pass form of the
-/// equations in the module doc, so the coefficients are the same to the last bit.
+/// Two kinds of points carry the shared values: the cell centres (the north/south faces
+/// of a v volume, the east/west faces of a u volume pass through them) and the corners,
+/// stored at x-face `(i, j)` for the point `(x_i, y_j)` between rows `j - 1` and `j`
+/// (the east/west faces of a v volume, the north/south faces of a u volume). A corner's
+/// voidage is the mean of its four cells. Constant factors such as `mu A / dx` are
+/// formed once per step, so the loops multiply instead of divide.
 #[derive(Debug, Clone)]
 pub struct MomentumAssembly {
     grid: Grid,
     constants: Option<Constants>,
     // Per cell, fixed over a step.
+    voidage: Vec<f64>,
+    /// `mu eps A_x / dx` and `mu eps A_y / dy` \[kg/s\].
     x_conductance: Vec<f64>,
     y_conductance: Vec<f64>,
+    // Per corner (x-face index), fixed over a step.
+    /// `mu eps_c A_x / dx`, `mu eps_c A_y / dy` \[kg/s\].
+    corner_x_conductance: Vec<f64>,
+    corner_y_conductance: Vec<f64>,
+    /// `mu eps_c A_x / dy` (v equation) and `mu eps_c A_y / dx` (u equation) \[kg/s\]:
+    /// the factors of the lagged cross-derivative stress.
+    corner_x_shear: Vec<f64>,
+    corner_y_shear: Vec<f64>,
     // Per y-face, fixed over a step.
     v_transient: Vec<f64>,
     v_fixed_source: Vec<f64>,
     v_volume: Vec<f64>,
     v_wall: Vec<f64>,
-    v_east_shear: Vec<f64>,
-    v_west_shear: Vec<f64>,
-    v_east_conductance: Vec<f64>,
-    v_west_conductance: Vec<f64>,
     // Per x-face, fixed over a step.
     u_transient: Vec<f64>,
     u_fixed_source: Vec<f64>,
-    u_north_shear: Vec<f64>,
-    u_south_shear: Vec<f64>,
-    u_north_conductance: Vec<f64>,
-    u_south_conductance: Vec<f64>,
-    // Copies of the step's voidages.
-    voidage: Vec<f64>,
     x_voidage: Vec<f64>,
     y_voidage: Vec<f64>,
+    // Flux-dependent, per iteration.
     x_flux_density: Vec<f64>,
     y_flux_density: Vec<f64>,
     cell_x_flux: Vec<f64>,
@@ -198,7 +190,9 @@ pub struct MomentumAssembly {
     x_stress: Vec<f64>,
     y_stress: Vec<f64>,
     corner_x_flux: Vec<f64>,
+    corner_x_diffusion: Vec<f64>,
     corner_y_flux: Vec<f64>,
+    corner_y_diffusion: Vec<f64>,
 }
 
 impl MomentumAssembly {
@@ -210,23 +204,19 @@ impl MomentumAssembly {
         MomentumAssembly {
             grid: grid.clone(),
             constants: None,
+            voidage: cells.clone(),
             x_conductance: cells.clone(),
             y_conductance: cells.clone(),
+            corner_x_conductance: x_faces.clone(),
+            corner_y_conductance: x_faces.clone(),
+            corner_x_shear: x_faces.clone(),
+            corner_y_shear: x_faces.clone(),
             v_transient: y_faces.clone(),
             v_fixed_source: y_faces.clone(),
             v_volume: y_faces.clone(),
             v_wall: y_faces.clone(),
-            v_east_shear: y_faces.clone(),
-            v_west_shear: y_faces.clone(),
-            v_east_conductance: y_faces.clone(),
-            v_west_conductance: y_faces.clone(),
             u_transient: x_faces.clone(),
             u_fixed_source: x_faces.clone(),
-            u_north_shear: x_faces.clone(),
-            u_south_shear: x_faces.clone(),
-            u_north_conductance: x_faces.clone(),
-            u_south_conductance: x_faces.clone(),
-            voidage: cells.clone(),
             x_voidage: x_faces.clone(),
             y_voidage: y_faces.clone(),
             x_flux_density: x_faces.clone(),
@@ -238,7 +228,9 @@ impl MomentumAssembly {
             x_stress: cells.clone(),
             y_stress: cells,
             corner_x_flux: x_faces.clone(),
-            corner_y_flux: x_faces,
+            corner_x_diffusion: x_faces.clone(),
+            corner_y_flux: x_faces.clone(),
+            corner_y_diffusion: x_faces,
         }
     }
 
@@ -247,11 +239,10 @@ impl MomentumAssembly {
         &self.v_volume
     }
 
-    /// Sets the terms fixed over a step: `mu eps A / dx` at the cells, the corner
-    /// voidages (mean of the four cells) as `mu eps_c` and `mu eps_c A / dx`, the
-    /// transient term `rho eps_f V / dt`, the fixed source
-    /// `rho eps_f^old V v^old / dt + K_f w_f`, `eps_f V` and the wall conductance
-    /// `mu eps_f A / (dx / 2)`.
+    /// Sets the terms fixed over a step: the conductances `mu eps A / dx` at the cells
+    /// and corners, the corner stress factors, the transient terms `rho eps_f V / dt`,
+    /// the fixed sources `rho eps_f^old V v^old / dt + K_f w_f`, `eps_f V` and the wall
+    /// conductance `mu eps_f A / (dx / 2)`.
     pub fn begin_step(&mut self, f: &StepFields, c: &Constants) {
         self.constants = Some(*c);
         self.voidage.copy_from_slice(f.voidage);
@@ -259,72 +250,63 @@ impl MomentumAssembly {
         self.y_voidage.copy_from_slice(f.y_voidage);
         let g = &self.grid;
         let (nx, dx, dy) = (g.nx, g.dx, g.dy);
+        let xw = nx + 1;
         let ax = dy * g.depth;
         let ay = dx * g.depth;
-        let volume = g.cell_volume();
-        let (rho, mu) = (c.density, c.viscosity);
-        for (cell, eps) in f.voidage.iter().enumerate() {
-            self.x_conductance[cell] = mu * eps * ax / dx;
-            self.y_conductance[cell] = mu * eps * ay / dy;
+        let mu = c.viscosity;
+        let (x_factor, y_factor) = (mu * ax / dx, mu * ay / dy);
+        for ((eps, x), y) in f
+            .voidage
+            .iter()
+            .zip(&mut self.x_conductance)
+            .zip(&mut self.y_conductance)
+        {
+            *x = eps * x_factor;
+            *y = eps * y_factor;
         }
+        let storage = c.density * g.cell_volume() / c.dt;
+        let wall_factor = mu * ax / (0.5 * dx);
         for k in 0..g.y_face_count() {
-            self.v_transient[k] = rho * f.y_voidage[k] * volume / c.dt;
-            self.v_fixed_source[k] =
-                rho * f.y_voidage_old[k] * volume / c.dt * f.v_old[k] + f.y_momentum[k];
-            self.v_volume[k] = f.y_voidage[k] * volume;
-            self.v_wall[k] = mu * f.y_voidage[k] * ax / (0.5 * dx);
+            self.v_transient[k] = f.y_voidage[k] * storage;
+            self.v_fixed_source[k] = f.y_voidage_old[k] * storage * f.v_old[k] + f.y_momentum[k];
+            self.v_volume[k] = f.y_voidage[k] * g.cell_volume();
+            self.v_wall[k] = f.y_voidage[k] * wall_factor;
         }
         for k in 0..g.x_face_count() {
-            self.u_transient[k] = rho * f.x_voidage[k] * volume / c.dt;
-            self.u_fixed_source[k] =
-                rho * f.x_voidage_old[k] * volume / c.dt * f.u_old[k] + f.x_momentum[k];
+            self.u_transient[k] = f.x_voidage[k] * storage;
+            self.u_fixed_source[k] = f.x_voidage_old[k] * storage * f.u_old[k] + f.x_momentum[k];
         }
-        let eps = f.voidage;
+        let (x_shear, y_shear) = (mu * ax / dy, mu * ay / dx);
         for j in 0..g.ny {
-            let (js, jn) = (g.south(j), g.north(j));
-            for i in 0..nx {
-                let k = g.y_face(i, j);
-                let (here, below) = (g.cell(i, j), g.cell(i, js));
-                if i + 1 < nx {
-                    let corner = 0.25
-                        * (eps[below] + eps[here] + eps[g.cell(i + 1, js)] + eps[g.cell(i + 1, j)]);
-                    self.v_east_shear[k] = corner * mu;
-                    self.v_east_conductance[k] = mu * corner * ax / dx;
-                }
-                if i > 0 {
-                    let corner = 0.25
-                        * (eps[below] + eps[here] + eps[g.cell(i - 1, js)] + eps[g.cell(i - 1, j)]);
-                    self.v_west_shear[k] = corner * mu;
-                    self.v_west_conductance[k] = mu * corner * ax / dx;
-                }
-            }
+            let (eps, eps_south) = (row(f.voidage, nx, j), row(f.voidage, nx, g.south(j)));
+            let corners = j * xw..(j + 1) * xw;
+            let x_conductance = &mut self.corner_x_conductance[corners.clone()];
+            let y_conductance = &mut self.corner_y_conductance[corners.clone()];
+            let x_shear_row = &mut self.corner_x_shear[corners.clone()];
+            let y_shear_row = &mut self.corner_y_shear[corners];
             for i in 1..nx {
-                let k = g.x_face(i, j);
-                let (west, east) = (g.cell(i - 1, j), g.cell(i, j));
-                let north =
-                    0.25 * (eps[west] + eps[east] + eps[g.cell(i - 1, jn)] + eps[g.cell(i, jn)]);
-                let south =
-                    0.25 * (eps[west] + eps[east] + eps[g.cell(i - 1, js)] + eps[g.cell(i, js)]);
-                self.u_north_shear[k] = north * mu;
-                self.u_south_shear[k] = south * mu;
-                self.u_north_conductance[k] = mu * north * ay / dy;
-                self.u_south_conductance[k] = mu * south * ay / dy;
+                let corner = 0.25 * (eps_south[i - 1] + eps_south[i] + eps[i - 1] + eps[i]);
+                x_conductance[i] = corner * x_factor;
+                y_conductance[i] = corner * y_factor;
+                x_shear_row[i] = corner * x_shear;
+                y_shear_row[i] = corner * y_shear;
             }
         }
     }
 
     /// Sets the flux-dependent terms of the iterate `u`, `v` (with its cell divergence):
     /// the mass fluxes through the staggered volumes' faces (means of the cells' face
-    /// fluxes), their power-law diffusion parts at the cell centres, and the lagged
-    /// stress `eps (mu dv/dy + (lambda - 2/3 mu) div u)` (and its x analogue) of each cell.
+    /// fluxes) with their power-law diffusion parts, and the lagged stress
+    /// `eps (mu dv/dy + (lambda - 2/3 mu) div u)` (and its x analogue) of each cell.
     pub fn update_fluxes(&mut self, u: &[f64], v: &[f64], divergence: &[f64]) {
         let c = self.constants.expect("begin_step before update_fluxes");
         let g = &self.grid;
-        let (nx, ny, dx, dy) = (g.nx, g.ny, g.dx, g.dy);
+        let (nx, ny) = (g.nx, g.ny);
         let xw = nx + 1;
-        let ax = dy * g.depth;
-        let ay = dx * g.depth;
-        let (rho, mu, lam) = (c.density, c.viscosity, c.dilatational_viscosity);
+        let ax = g.dy * g.depth;
+        let ay = g.dx * g.depth;
+        let (rho, lam) = (c.density, c.dilatational_viscosity);
+        let (x_gradient, y_gradient) = (c.viscosity / g.dx, c.viscosity / g.dy);
         for ((density, e), u) in self.x_flux_density.iter_mut().zip(&self.x_voidage).zip(u) {
             *density = e * u;
         }
@@ -334,43 +316,46 @@ impl MomentumAssembly {
         let (x_half, y_half) = (rho * ax * 0.5, rho * ay * 0.5);
         for j in 0..ny {
             let (js, jn) = (g.south(j), g.north(j));
-            let (epsu, epsu_south) = (
-                row(&self.x_flux_density, xw, j),
-                row(&self.x_flux_density, xw, js),
-            );
-            let (epsv, epsv_north) = (
-                row(&self.y_flux_density, nx, j),
-                row(&self.y_flux_density, nx, jn),
-            );
+            let epsu = row(&self.x_flux_density, xw, j);
+            let epsu_south = row(&self.x_flux_density, xw, js);
+            let epsv = row(&self.y_flux_density, nx, j);
+            let epsv_north = row(&self.y_flux_density, nx, jn);
             let (u_row, v_row, v_north) = (row(u, xw, j), row(v, nx, j), row(v, nx, jn));
             let cells = j * nx..(j + 1) * nx;
-            let cell_eps = &self.voidage[cells.clone()];
+            let eps = &self.voidage[cells.clone()];
             let div = &divergence[cells.clone()];
-            let (x_cond, y_cond) = (
-                &self.x_conductance[cells.clone()],
-                &self.y_conductance[cells.clone()],
-            );
+            let x_conductance = &self.x_conductance[cells.clone()];
+            let y_conductance = &self.y_conductance[cells.clone()];
             let cell_x_flux = &mut self.cell_x_flux[cells.clone()];
             let cell_x_diffusion = &mut self.cell_x_diffusion[cells.clone()];
             let cell_y_flux = &mut self.cell_y_flux[cells.clone()];
             let cell_y_diffusion = &mut self.cell_y_diffusion[cells.clone()];
             let x_stress = &mut self.x_stress[cells.clone()];
-            let y_stress = &mut self.y_stress[cells.clone()];
+            let y_stress = &mut self.y_stress[cells];
             for i in 0..nx {
                 let flux_x = x_half * (epsu[i] + epsu[i + 1]);
                 let flux_y = y_half * (epsv[i] + epsv_north[i]);
                 cell_x_flux[i] = flux_x;
                 cell_y_flux[i] = flux_y;
-                cell_x_diffusion[i] = diffusion_part(x_cond[i], flux_x);
-                cell_y_diffusion[i] = diffusion_part(y_cond[i], flux_y);
-                x_stress[i] = cell_eps[i] * (mu * (u_row[i + 1] - u_row[i]) / dx + lam * div[i]);
-                y_stress[i] = cell_eps[i] * (mu * (v_north[i] - v_row[i]) / dy + lam * div[i]);
+                cell_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
+                cell_y_diffusion[i] = diffusion_part(y_conductance[i], flux_y);
+                x_stress[i] = eps[i] * (x_gradient * (u_row[i + 1] - u_row[i]) + lam * div[i]);
+                y_stress[i] = eps[i] * (y_gradient * (v_north[i] - v_row[i]) + lam * div[i]);
             }
-            let corner_x_flux = &mut self.corner_x_flux[j * xw..(j + 1) * xw];
-            let corner_y_flux = &mut self.corner_y_flux[j * xw..(j + 1) * xw];
+            let corners = j * xw..(j + 1) * xw;
+            let x_conductance = &self.corner_x_conductance[corners.clone()];
+            let y_conductance = &self.corner_y_conductance[corners.clone()];
+            let corner_x_flux = &mut self.corner_x_flux[corners.clone()];
+            let corner_x_diffusion = &mut self.corner_x_diffusion[corners.clone()];
+            let corner_y_flux = &mut self.corner_y_flux[corners.clone()];
+            let corner_y_diffusion = &mut self.corner_y_diffusion[corners];
             for i in 1..nx {
-                corner_x_flux[i] = x_half * (epsu_south[i] + epsu[i]);
-                corner_y_flux[i] = y_half * (epsv[i - 1] + epsv[i]);
+                let flux_x = x_half * (epsu_south[i] + epsu[i]);
+                let flux_y = y_half * (epsv[i - 1] + epsv[i]);
+                corner_x_flux[i] = flux_x;
+                corner_y_flux[i] = flux_y;
+                corner_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
+                corner_y_diffusion[i] = diffusion_part(y_conductance[i], flux_y);
             }
         }
     }
@@ -389,16 +374,18 @@ impl MomentumAssembly {
     ) -> usize {
         let c = self.constants.expect("begin_step before assemble_v");
         let g = &self.grid;
-        let (nx, dy) = (g.nx, g.dy);
+        let nx = g.nx;
         let xw = nx + 1;
-        let ax = dy * g.depth;
         let ay = g.dx * g.depth;
         let body_force = driving_gradient - c.density * c.gravity;
         let mut deferred_faces = 0;
         for j in 0..g.ny {
             let js = g.south(j);
             let (u_row, u_south) = (row(u, xw, j), row(u, xw, js));
-            let corner_flux = row(&self.corner_x_flux, xw, j);
+            let corners = j * xw..(j + 1) * xw;
+            let corner_flux = &self.corner_x_flux[corners.clone()];
+            let corner_diffusion = &self.corner_x_diffusion[corners.clone()];
+            let corner_shear = &self.corner_x_shear[corners];
             for i in 0..nx {
                 let k = g.y_face(i, j);
                 let (here, below) = (k, g.cell(i, js));
@@ -411,18 +398,17 @@ impl MomentumAssembly {
                 let (mut a_e, mut a_w) = (0.0, 0.0);
                 let mut net_outflow = flux_n - flux_s;
                 if i + 1 < nx {
-                    let flux_e = corner_flux[i + 1];
-                    a_e = neighbour(self.v_east_conductance[k], flux_e);
-                    net_outflow += flux_e;
-                    extra += self.v_east_shear[k] * (u_row[i + 1] - u_south[i + 1]) / dy * ax;
+                    let east = i + 1;
+                    a_e = corner_diffusion[east] + (-corner_flux[east]).max(0.0);
+                    net_outflow += corner_flux[east];
+                    extra += corner_shear[east] * (u_row[east] - u_south[east]);
                 } else {
                     a_p += self.v_wall[k];
                 }
                 if i > 0 {
-                    let flux_w = corner_flux[i];
-                    a_w = neighbour(self.v_west_conductance[k], -flux_w);
-                    net_outflow -= flux_w;
-                    extra -= self.v_west_shear[k] * (u_row[i] - u_south[i]) / dy * ax;
+                    a_w = corner_diffusion[i] + corner_flux[i].max(0.0);
+                    net_outflow -= corner_flux[i];
+                    extra -= corner_shear[i] * (u_row[i] - u_south[i]);
                 } else {
                     a_p += self.v_wall[k];
                 }
@@ -451,35 +437,37 @@ impl MomentumAssembly {
         system: &mut FivePointSystem,
     ) -> usize {
         let g = &self.grid;
-        let (nx, dx) = (g.nx, g.dx);
+        let nx = g.nx;
         let xw = nx + 1;
         let ax = g.dy * g.depth;
-        let ay = dx * g.depth;
         let columns = nx - 1;
         let mut deferred_faces = 0;
         for j in 0..g.ny {
             let jn = g.north(j);
             let (v_row, v_north) = (row(v, nx, j), row(v, nx, jn));
-            let (corner_south, corner_north) = (
-                row(&self.corner_y_flux, xw, j),
-                row(&self.corner_y_flux, xw, jn),
+            let (south, north) = (j * xw..(j + 1) * xw, jn * xw..(jn + 1) * xw);
+            let (flux_south, flux_north) = (
+                &self.corner_y_flux[south.clone()],
+                &self.corner_y_flux[north.clone()],
             );
+            let diffusion_south = &self.corner_y_diffusion[south.clone()];
+            let diffusion_north = &self.corner_y_diffusion[north.clone()];
+            let (shear_south, shear_north) =
+                (&self.corner_y_shear[south], &self.corner_y_shear[north]);
             for i in 1..nx {
                 let k = g.x_face(i, j);
                 let unknown = j * columns + i - 1;
                 let (west, east) = (g.cell(i - 1, j), g.cell(i, j));
                 // East and west faces pass through the cell centres beside the face.
                 let (flux_e, flux_w) = (self.cell_x_flux[east], self.cell_x_flux[west]);
-                let (flux_n, flux_s) = (corner_north[i], corner_south[i]);
+                let (flux_n, flux_s) = (flux_north[i], flux_south[i]);
                 let a_e = self.cell_x_diffusion[east] + (-flux_e).max(0.0);
                 let a_w = self.cell_x_diffusion[west] + flux_w.max(0.0);
-                let a_n = neighbour(self.u_north_conductance[k], flux_n);
-                let a_s = neighbour(self.u_south_conductance[k], -flux_s);
+                let a_n = diffusion_north[i] + (-flux_n).max(0.0);
+                let a_s = diffusion_south[i] + flux_s.max(0.0);
                 let extra = (self.x_stress[east] - self.x_stress[west]) * ax
-                    + (self.u_north_shear[k] * (v_north[i] - v_north[i - 1])
-                        - self.u_south_shear[k] * (v_row[i] - v_row[i - 1]))
-                        / dx
-                        * ay;
+                    + (shear_north[i] * (v_north[i] - v_north[i - 1])
+                        - shear_south[i] * (v_row[i] - v_row[i - 1]));
                 let (implicit, deferred) =
                     transient_outflow(self.u_transient[k], flux_e - flux_w + flux_n - flux_s);
                 // Wall neighbours (u = 0) stay in a_P but leave the system.
@@ -553,49 +541,49 @@ fn one_off_assembly(
 pub fn face_voidage(grid: &Grid, voidage: &[f64], x_faces: &mut [f64], y_faces: &mut [f64]) {
     let nx = grid.nx;
     for j in 0..grid.ny {
-        let js = grid.south(j);
-        for i in 0..=nx {
-            let west = voidage[grid.cell(i.saturating_sub(1), j)];
-            let east = voidage[grid.cell(i.min(nx - 1), j)];
-            x_faces[grid.x_face(i, j)] = 0.5 * (west + east);
+        let (eps, eps_south) = (row(voidage, nx, j), row(voidage, nx, grid.south(j)));
+        let x_row = row_mut(x_faces, nx + 1, j);
+        x_row[0] = 0.5 * (eps[0] + eps[0]);
+        for i in 1..nx {
+            x_row[i] = 0.5 * (eps[i - 1] + eps[i]);
         }
-        for i in 0..nx {
-            y_faces[grid.y_face(i, j)] =
-                0.5 * (voidage[grid.cell(i, js)] + voidage[grid.cell(i, j)]);
+        x_row[nx] = 0.5 * (eps[nx - 1] + eps[nx - 1]);
+        for ((face, below), above) in row_mut(y_faces, nx, j).iter_mut().zip(eps_south).zip(eps) {
+            *face = 0.5 * (below + above);
         }
     }
 }
 
 /// Net volumetric outflow plus storage of every cell [m^3/s]:
-/// `(eps - eps_old) V / dt + sum_faces eps_f u_f A_f` (discrete continuity, SPEC §3.1).
-/// Returns the sum over cells, which is `sum (eps - eps_old) V / dt` up to round-off
-/// (the face fluxes telescope: periodic in y, zero at the walls).
-#[allow(clippy::too_many_arguments)]
+/// `(eps - eps_old) V / dt + sum_faces eps_f u_f A_f` (discrete continuity, SPEC §3.1),
+/// with the storage term `(eps - eps_old) V / dt` of each cell given in `storage`.
+/// Returns the sum over cells, which is the sum of `storage` up to round-off (the face
+/// fluxes telescope: periodic in y, zero at the walls).
 pub fn continuity_imbalance(
     grid: &Grid,
-    voidage: &[f64],
-    voidage_old: &[f64],
+    storage: &[f64],
     x_voidage: &[f64],
     y_voidage: &[f64],
     u: &[f64],
     v: &[f64],
-    dt: f64,
     out: &mut [f64],
 ) -> f64 {
     let ax = grid.dy * grid.depth;
     let ay = grid.dx * grid.depth;
-    let storage = grid.cell_volume() / dt;
+    let nx = grid.nx;
+    let xw = nx + 1;
     let mut sum = 0.0;
     for j in 0..grid.ny {
         let jn = grid.north(j);
-        for i in 0..grid.nx {
-            let (east, west) = (grid.x_face(i + 1, j), grid.x_face(i, j));
-            let (north, south) = (grid.y_face(i, jn), grid.y_face(i, j));
-            let c = grid.cell(i, j);
-            let r = (voidage[c] - voidage_old[c]) * storage
-                + ax * (x_voidage[east] * u[east] - x_voidage[west] * u[west])
-                + ay * (y_voidage[north] * v[north] - y_voidage[south] * v[south]);
-            out[c] = r;
+        let (x_eps, u_row) = (row(x_voidage, xw, j), row(u, xw, j));
+        let (y_eps, v_row) = (row(y_voidage, nx, j), row(v, nx, j));
+        let (y_eps_north, v_north) = (row(y_voidage, nx, jn), row(v, nx, jn));
+        let (storage_row, out_row) = (row(storage, nx, j), row_mut(out, nx, j));
+        for i in 0..nx {
+            let r = storage_row[i]
+                + ax * (x_eps[i + 1] * u_row[i + 1] - x_eps[i] * u_row[i])
+                + ay * (y_eps_north[i] * v_north[i] - y_eps[i] * v_row[i]);
+            out_row[i] = r;
             sum += r;
         }
     }
@@ -603,41 +591,42 @@ pub fn continuity_imbalance(
 }
 
 /// Pressure(-correction) coefficients from the velocity-pressure coefficients `d_f`
-/// (`u_f = u_hat_f + d_f (p_P - p_nb)`): `a_nb = eps_f A_f d_f`, `a_P = sum a_nb`.
+/// (`u_f = u_hat_f + d_f (p_P - p_nb)`): `a_nb = eps_f A_f d_f`, `a_P = sum a_nb`, with
+/// the face areas times voidage `eps_f A_f` given in `x_area` and `y_area`.
 pub fn assemble_pressure(
     grid: &Grid,
-    x_voidage: &[f64],
-    y_voidage: &[f64],
+    x_area: &[f64],
+    y_area: &[f64],
     u_d: &[f64],
     v_d: &[f64],
     system: &mut FivePointSystem,
 ) {
-    let ax = grid.dy * grid.depth;
-    let ay = grid.dx * grid.depth;
     let nx = grid.nx;
+    let xw = nx + 1;
     for j in 0..grid.ny {
         let jn = grid.north(j);
+        let (x_area_row, u_d_row) = (row(x_area, xw, j), row(u_d, xw, j));
+        let (y_area_row, v_d_row) = (row(y_area, nx, j), row(v_d, nx, j));
+        let (y_area_north, v_d_north) = (row(y_area, nx, jn), row(v_d, nx, jn));
+        let a_e = row_mut(&mut system.a_e, nx, j);
+        let a_w = row_mut(&mut system.a_w, nx, j);
+        let a_n = row_mut(&mut system.a_n, nx, j);
+        let a_s = row_mut(&mut system.a_s, nx, j);
+        let a_p = row_mut(&mut system.a_p, nx, j);
         for i in 0..nx {
-            let c = grid.cell(i, j);
-            let (east, west) = (grid.x_face(i + 1, j), grid.x_face(i, j));
-            let (north, south) = (grid.y_face(i, jn), grid.y_face(i, j));
-            let a_e = if i + 1 < nx {
-                ax * x_voidage[east] * u_d[east]
+            a_e[i] = if i + 1 < nx {
+                x_area_row[i + 1] * u_d_row[i + 1]
             } else {
                 0.0
             };
-            let a_w = if i > 0 {
-                ax * x_voidage[west] * u_d[west]
+            a_w[i] = if i > 0 {
+                x_area_row[i] * u_d_row[i]
             } else {
                 0.0
             };
-            let a_n = ay * y_voidage[north] * v_d[north];
-            let a_s = ay * y_voidage[south] * v_d[south];
-            system.a_e[c] = a_e;
-            system.a_w[c] = a_w;
-            system.a_n[c] = a_n;
-            system.a_s[c] = a_s;
-            system.a_p[c] = a_e + a_w + a_n + a_s;
+            a_n[i] = y_area_north[i] * v_d_north[i];
+            a_s[i] = y_area_row[i] * v_d_row[i];
+            a_p[i] = a_e[i] + a_w[i] + a_n[i] + a_s[i];
         }
     }
 }

@@ -23,6 +23,56 @@
 /// Jacobi (each sweep cuts the error by about that ratio) instead of line sweeps.
 const POINT_ITERATION_RATIO: f64 = 0.1;
 
+/// `out = b + a_N x_N + a_S x_S` over the whole system (rows of `columns` unknowns,
+/// periodic: row 0's south neighbour is the last row). Flat loops over the middle rows.
+fn vertical_sum(out: &mut [f64], b: &[f64], a_n: &[f64], a_s: &[f64], x: &[f64], columns: usize) {
+    let n = out.len();
+    let last = n - columns;
+    for j in [0, last / columns] {
+        let (north, south) = neighbour_rows(j, n / columns);
+        let row = j * columns..(j + 1) * columns;
+        let (x_n, x_s) = (
+            &x[north * columns..][..columns],
+            &x[south * columns..][..columns],
+        );
+        for (i, k) in row.enumerate() {
+            out[k] = b[k] + a_n[k] * x_n[i] + a_s[k] * x_s[i];
+        }
+    }
+    let middle = columns..last;
+    let (x_n, x_s) = (&x[2 * columns..], &x[..last - columns]);
+    for ((((out, b), (a_n, a_s)), x_n), x_s) in out[middle.clone()]
+        .iter_mut()
+        .zip(&b[middle.clone()])
+        .zip(a_n[middle.clone()].iter().zip(&a_s[middle]))
+        .zip(x_n)
+        .zip(x_s)
+    {
+        *out = b + a_n * x_n + a_s * x_s;
+    }
+}
+
+/// `out += a_E x_E`, then `out += a_W x_W`, as flat loops over the whole system: `a_E` is
+/// zero in the last column and `a_W` in the first ([`FivePointSystem::factor`] makes
+/// sure), so the products that reach across a row end add exactly zero.
+fn add_horizontal(out: &mut [f64], a_e: &[f64], a_w: &[f64], x: &[f64]) {
+    let n = out.len();
+    for ((out, a_e), x_e) in out[..n - 1].iter_mut().zip(&a_e[..n - 1]).zip(&x[1..]) {
+        *out += a_e * x_e;
+    }
+    for ((out, a_w), x_w) in out[1..].iter_mut().zip(&a_w[1..]).zip(&x[..n - 1]) {
+        *out += a_w * x_w;
+    }
+}
+
+/// Rows above and below row `j` of `rows` (periodic).
+#[inline]
+fn neighbour_rows(j: usize, rows: usize) -> (usize, usize) {
+    let north = if j + 1 == rows { 0 } else { j + 1 };
+    let south = if j == 0 { rows - 1 } else { j - 1 };
+    (north, south)
+}
+
 /// Thomas (LU) factors of a tridiagonal matrix
 /// `lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1]` (`lower[0]`, `upper[n-1]` unused).
 #[derive(Debug, Clone)]
@@ -157,6 +207,8 @@ pub struct FivePointSystem {
     /// adds to `b` before solving; the momentum assembly puts there the part of the net
     /// mass outflow it keeps out of `a_P` (see [`crate::gas::assembly`]). Zero otherwise.
     pub deferred: Vec<f64>,
+    /// `1 / a_P` of a non-singular system, set by [`Self::factor`].
+    pub inverse_a_p: Vec<f64>,
     residual: Vec<f64>,
     lines: LineFactors,
     block_line: Tridiagonal,
@@ -184,6 +236,7 @@ impl FivePointSystem {
             a_s: vec![0.0; n],
             b: vec![0.0; n],
             deferred: vec![0.0; n],
+            inverse_a_p: vec![1.0; n],
             residual: vec![0.0; n],
             lines: LineFactors::new(columns, rows),
             block_line: Tridiagonal::new(rows),
@@ -206,11 +259,7 @@ impl FivePointSystem {
         refactor: bool,
     ) -> LinearSolveOutcome {
         if refactor {
-            self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
-            if !self.point_iteration {
-                self.factor_lines();
-                self.factor_block();
-            }
+            self.factor();
         }
         let mut iterations = 0;
         let mut residual;
@@ -237,12 +286,35 @@ impl FivePointSystem {
         }
     }
 
-    /// Largest `sum a_nb / a_P` (below 1 for a diagonally dominant system).
+    /// Prepares the solver for the current coefficients (the right-hand side may change
+    /// afterwards): `1 / a_P` of a non-singular system, then point Jacobi if it is strongly
+    /// diagonally dominant, else the line and block factors. [`Self::solve`] with
+    /// `refactor = true` calls it.
+    pub fn factor(&mut self) {
+        // The walls: no east neighbour in the last column, no west one in the first.
+        for j in 0..self.rows {
+            self.a_w[j * self.columns] = 0.0;
+            self.a_e[(j + 1) * self.columns - 1] = 0.0;
+        }
+        if !self.singular {
+            for (inverse, a_p) in self.inverse_a_p.iter_mut().zip(&self.a_p) {
+                *inverse = 1.0 / a_p;
+            }
+        }
+        self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
+        if !self.point_iteration {
+            self.factor_lines();
+            self.factor_block();
+        }
+    }
+
+    /// Largest `sum a_nb / a_P` (below 1 for a diagonally dominant system; needs
+    /// `inverse_a_p`).
     fn dominance_ratio(&self) -> f64 {
         let mut largest: f64 = 0.0;
         for k in 0..self.a_p.len() {
             let off = self.a_e[k] + self.a_w[k] + self.a_n[k] + self.a_s[k];
-            largest = largest.max(off / self.a_p[k]);
+            largest = largest.max(off * self.inverse_a_p[k]);
         }
         largest
     }
@@ -251,24 +323,18 @@ impl FivePointSystem {
     /// so it pipelines; at `sum a_nb / a_P < 0.1` it converges about as fast as
     /// Gauss-Seidel); returns the largest `|a_P dx|`, the residual before the sweep.
     fn jacobi_sweep(&mut self, x: &mut [f64]) -> f64 {
-        let (nc, nr) = (self.columns, self.rows);
+        let nc = self.columns;
+        let sum = &mut self.residual;
+        vertical_sum(sum, &self.b, &self.a_n, &self.a_s, x, nc);
+        add_horizontal(sum, &self.a_e, &self.a_w, x);
         let mut largest: f64 = 0.0;
-        for j in 0..nr {
-            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
-            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
-            let row = j * nc;
-            for i in 0..nc {
-                let k = row + i;
-                let mut sum = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
-                if i + 1 < nc {
-                    sum += self.a_e[k] * x[k + 1];
-                }
-                if i > 0 {
-                    sum += self.a_w[k] * x[k - 1];
-                }
-                largest = largest.max((sum - self.a_p[k] * x[k]).abs());
-                self.residual[k] = sum / self.a_p[k];
-            }
+        for ((sum, inverse), (a_p, x)) in sum
+            .iter_mut()
+            .zip(&self.inverse_a_p)
+            .zip(self.a_p.iter().zip(x.iter()))
+        {
+            largest = largest.max((*sum - a_p * x).abs());
+            *sum *= inverse;
         }
         x.copy_from_slice(&self.residual);
         largest
@@ -276,31 +342,13 @@ impl FivePointSystem {
 
     /// Max-norm residual of `x`, also kept in the residual workspace.
     pub fn update_residual(&mut self, x: &[f64]) -> f64 {
-        let (nc, nr) = (self.columns, self.rows);
-        let mut largest: f64 = 0.0;
-        for j in 0..nr {
-            let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
-            let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
-            let row = j * nc..(j + 1) * nc;
-            let here = &x[row.clone()];
-            let (x_n, x_s) = (&x[north..north + nc], &x[south..south + nc]);
-            let residual = &mut self.residual[row.clone()];
-            let (a_p, b) = (&self.a_p[row.clone()], &self.b[row.clone()]);
-            let (a_n, a_s) = (&self.a_n[row.clone()], &self.a_s[row.clone()]);
-            let (a_e, a_w) = (&self.a_e[row.clone()], &self.a_w[row]);
-            for i in 0..nc {
-                let mut r = b[i] + a_n[i] * x_n[i] + a_s[i] * x_s[i] - a_p[i] * here[i];
-                if i + 1 < nc {
-                    r += a_e[i] * here[i + 1];
-                }
-                if i > 0 {
-                    r += a_w[i] * here[i - 1];
-                }
-                residual[i] = r;
-                largest = largest.max(r.abs());
-            }
+        let r = &mut self.residual;
+        vertical_sum(r, &self.b, &self.a_n, &self.a_s, x, self.columns);
+        for ((r, a_p), x) in r.iter_mut().zip(&self.a_p).zip(x) {
+            *r -= a_p * x;
         }
-        largest
+        add_horizontal(r, &self.a_e, &self.a_w, x);
+        r.iter().fold(0.0_f64, |m, r| m.max(r.abs()))
     }
 
     fn factor_lines(&mut self) {
@@ -450,25 +498,32 @@ impl LineFactors {
     /// (the same arithmetic as [`Tridiagonal::factor`] and [`CyclicTridiagonal::factor`]).
     fn factor(&mut self, a_p: &[f64], a_e: &[f64], a_w: &[f64], a_n: &[f64], a_s: &[f64]) {
         let (nc, nr) = (self.columns, self.rows);
-        for row in (0..nr).map(|j| j * nc) {
-            let mut previous_ratio = 0.0;
-            for k in row..row + nc {
-                let l = if k == row { 0.0 } else { -a_w[k] };
+        // Column by column across all rows at once, so the rows' recurrences overlap.
+        for i in 0..nc {
+            for k in (i..nr * nc).step_by(nc) {
+                let (l, previous_ratio) = if i == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (-a_w[k], self.row_ratio[k - 1])
+                };
                 let inverse = 1.0 / (a_p[k] - l * previous_ratio);
                 self.row_lower[k] = -a_w[k];
                 self.row_inverse[k] = inverse;
-                previous_ratio = -a_e[k] * inverse;
-                self.row_ratio[k] = previous_ratio;
+                self.row_ratio[k] = -a_e[k] * inverse;
             }
         }
         let last = (nr - 1) * nc;
         for i in 0..nc {
-            let alpha = -a_n[last + i];
-            let beta = -a_s[i];
-            let gamma = -a_p[i];
-            let mut previous_ratio = 0.0;
-            for j in 0..nr {
+            let (beta, gamma) = (-a_s[i], -a_p[i]);
+            self.beta_over_gamma[i] = beta / gamma;
+        }
+        // Row by row across all columns at once (the y-lines' recurrences overlap).
+        for j in 0..nr {
+            for i in 0..nc {
                 let k = j * nc + i;
+                // alpha = -a_N of the last row, beta = -a_S of the first, gamma = -a_P of
+                // the first (Numerical Recipes' corner terms).
+                let (alpha, beta, gamma) = (-a_n[last + i], -a_s[i], -a_p[i]);
                 let mut diagonal = a_p[k];
                 if j == 0 {
                     diagonal -= gamma;
@@ -476,17 +531,23 @@ impl LineFactors {
                 if j == nr - 1 {
                     diagonal -= alpha * beta / gamma;
                 }
-                let l = if j == 0 { 0.0 } else { -a_s[k] };
+                let (l, previous_ratio) = if j == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (-a_s[k], self.column_ratio[k - nc])
+                };
                 let inverse = 1.0 / (diagonal - l * previous_ratio);
                 self.column_lower[k] = -a_s[k];
                 self.column_inverse[k] = inverse;
-                previous_ratio = -a_n[k] * inverse;
-                self.column_ratio[k] = previous_ratio;
-                self.column_z[k] = 0.0;
+                self.column_ratio[k] = -a_n[k] * inverse;
+                self.column_z[k] = if j == 0 {
+                    gamma
+                } else if j == nr - 1 {
+                    alpha
+                } else {
+                    0.0
+                };
             }
-            self.column_z[i] = gamma;
-            self.column_z[last + i] = alpha;
-            self.beta_over_gamma[i] = beta / gamma;
         }
         let mut z = std::mem::take(&mut self.column_z);
         for parity in 0..2 {

@@ -5,7 +5,7 @@ use super::linear::{FivePointSystem, LinearSolveOutcome};
 use super::state::{
     Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
 };
-use crate::grid::Grid;
+use crate::grid::{row, row_mut, Grid};
 
 /// Relative residual to which the unit-G velocity response v_G is solved.
 const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
@@ -52,6 +52,11 @@ pub struct GasSolver {
     u_old: Vec<f64>,
     v_old: Vec<f64>,
     divergence: Vec<f64>,
+    /// `(eps - eps_old) V / dt` of each cell [m^3/s], fixed over a step.
+    storage: Vec<f64>,
+    /// `eps_f A_f` of each x- and y-face [m^2], fixed over a step.
+    x_area: Vec<f64>,
+    y_area: Vec<f64>,
     u_unknowns: Vec<f64>,
     u_hat: Vec<f64>,
     v_hat: Vec<f64>,
@@ -95,6 +100,9 @@ impl GasSolver {
             u_old: vec![0.0; x_faces],
             v_old: vec![0.0; y_faces],
             divergence: vec![0.0; cells],
+            storage: vec![0.0; cells],
+            x_area: vec![0.0; x_faces],
+            y_area: vec![0.0; y_faces],
             u_unknowns: vec![0.0; nx.saturating_sub(1).max(1) * ny],
             u_hat: vec![0.0; x_faces],
             v_hat: vec![0.0; y_faces],
@@ -184,7 +192,7 @@ impl GasSolver {
         let mut outer = 0;
         let (removed_imbalance, deferred_faces) = loop {
             outer += 1;
-            let outcome = self.iterate(state, source, dt, outer == 1)?;
+            let outcome = self.iterate(state, source, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
                 break (outcome.removed_imbalance, outcome.deferred_faces);
@@ -196,7 +204,7 @@ impl GasSolver {
                 });
             }
         };
-        let mass_residual = self.relative_mass_residual(state, dt);
+        let mass_residual = self.relative_mass_residual(state);
         state.voidage.copy_from_slice(new_voidage);
         state.time += dt;
         Ok(GasStepReport {
@@ -334,6 +342,18 @@ impl GasSolver {
         };
         let constants = self.constants(dt);
         self.momentum.begin_step(&step, &constants);
+        let g = &self.grid;
+        let storage = g.cell_volume() / dt;
+        for ((s, new), old) in self.storage.iter_mut().zip(new_voidage).zip(&state.voidage) {
+            *s = (new - old) * storage;
+        }
+        let (ax, ay) = (g.dy * g.depth, g.dx * g.depth);
+        for (area, e) in self.x_area.iter_mut().zip(&self.x_voidage) {
+            *area = e * ax;
+        }
+        for (area, e) in self.y_area.iter_mut().zip(&self.y_voidage) {
+            *area = e * ay;
+        }
         // Last step's unit-G responses as first guesses (v_G scales with dt; p_2 hardly).
         let ratio = if state.previous_time_step > 0.0 {
             dt / state.previous_time_step
@@ -369,7 +389,6 @@ impl GasSolver {
         &mut self,
         state: &mut GasState,
         source: &ParticleSource,
-        dt: f64,
         first: bool,
     ) -> Result<IterationOutcome, GasError> {
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
@@ -387,8 +406,8 @@ impl GasSolver {
         self.pseudo_velocities(state);
         assembly::assemble_pressure(
             &self.grid,
-            &self.x_voidage,
-            &self.y_voidage,
+            &self.x_area,
+            &self.y_area,
             &self.u_d,
             &self.v_d,
             &mut self.pressure_system,
@@ -399,7 +418,7 @@ impl GasSolver {
         let max_linear = self.settings.max_linear_iterations;
 
         // Pressure equation from the pseudo-velocities (SIMPLER step 3).
-        let removed_imbalance = self.set_mass_source(state, dt, VelocityField::Pseudo);
+        let removed_imbalance = self.set_mass_source(state, VelocityField::Pseudo);
         let outcome =
             self.pressure_system
                 .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
@@ -410,14 +429,10 @@ impl GasSolver {
         linear += self.solve_momentum(state, scale)?;
 
         // Pressure correction and drive (steps 5-6).
-        self.set_mass_source(state, dt, VelocityField::Current);
+        self.set_mass_source(state, VelocityField::Current);
         self.correction.fill(0.0);
         // With p' = 0 the residual is the source: no solve when continuity already holds.
-        let largest_source = self
-            .pressure_system
-            .b
-            .iter()
-            .fold(0.0_f64, |m, b| m.max(b.abs()));
+        let largest_source = largest_magnitude(&self.pressure_system.b);
         if largest_source > pressure_tolerance {
             let outcome = self.pressure_system.solve(
                 &mut self.correction,
@@ -463,96 +478,111 @@ impl GasSolver {
         }
     }
 
-    /// Adds the deferred outflow terms to `b` (they act on the latest iterate), then
-    /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.
+    /// Factors the momentum systems, adds the deferred outflow terms to `b` (they act on
+    /// the latest iterate), then `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P`
+    /// on every face.
     fn pseudo_velocities(&mut self, state: &GasState) {
+        self.v_system.factor();
+        self.u_system.factor();
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let ax = g.dy * g.depth;
-        let ay = g.dx * g.depth;
+        let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let s = &mut self.v_system;
-        for j in 0..ny {
-            let (js, jn) = (g.south(j), g.north(j));
+        for j in 0..g.ny {
+            let v = row(&state.v, nx, j);
+            let (v_north, v_south) = (row(&state.v, nx, g.north(j)), row(&state.v, nx, g.south(j)));
+            let (a_n, a_s) = (row(&s.a_n, nx, j), row(&s.a_s, nx, j));
+            let (a_e, a_w) = (row(&s.a_e, nx, j), row(&s.a_w, nx, j));
+            let (deferred, inverse) = (row(&s.deferred, nx, j), row(&s.inverse_a_p, nx, j));
+            let (area, b) = (row(&self.y_area, nx, j), row_mut(&mut s.b, nx, j));
+            let v_hat = row_mut(&mut self.v_hat, nx, j);
+            let v_d = row_mut(&mut self.v_d, nx, j);
             for i in 0..nx {
-                let k = g.y_face(i, j);
-                s.b[k] += s.deferred[k] * state.v[k];
-                let mut sum = s.b[k]
-                    + s.a_n[k] * state.v[g.y_face(i, jn)]
-                    + s.a_s[k] * state.v[g.y_face(i, js)];
+                b[i] += deferred[i] * v[i];
+                let mut sum = b[i] + a_n[i] * v_north[i] + a_s[i] * v_south[i];
                 if i + 1 < nx {
-                    sum += s.a_e[k] * state.v[k + 1];
+                    sum += a_e[i] * v[i + 1];
                 }
                 if i > 0 {
-                    sum += s.a_w[k] * state.v[k - 1];
+                    sum += a_w[i] * v[i - 1];
                 }
-                self.v_hat[k] = sum / s.a_p[k];
-                self.v_d[k] = self.y_voidage[k] * ay / s.a_p[k];
+                v_hat[i] = sum * inverse[i];
+                v_d[i] = area[i] * inverse[i];
             }
         }
         let s = &mut self.u_system;
-        let columns = nx - 1;
-        for j in 0..ny {
-            let (js, jn) = (g.south(j), g.north(j));
-            for i in 1..nx {
-                let k = g.x_face(i, j);
-                let row = j * columns + i - 1;
-                s.b[row] += s.deferred[row] * state.u[k];
-                let sum = s.b[row]
-                    + s.a_e[row] * state.u[k + 1]
-                    + s.a_w[row] * state.u[k - 1]
-                    + s.a_n[row] * state.u[g.x_face(i, jn)]
-                    + s.a_s[row] * state.u[g.x_face(i, js)];
-                self.u_hat[k] = sum / s.a_p[row];
-                self.u_d[k] = self.x_voidage[k] * ax / s.a_p[row];
+        for j in 0..g.ny {
+            // Unknown `i` of a row is x-face `i + 1` (the walls are not unknowns).
+            let u = row(&state.u, xw, j);
+            let (u_north, u_south) = (row(&state.u, xw, g.north(j)), row(&state.u, xw, g.south(j)));
+            let (a_n, a_s) = (row(&s.a_n, columns, j), row(&s.a_s, columns, j));
+            let (a_e, a_w) = (row(&s.a_e, columns, j), row(&s.a_w, columns, j));
+            let deferred = row(&s.deferred, columns, j);
+            let inverse = row(&s.inverse_a_p, columns, j);
+            let (area, b) = (row(&self.x_area, xw, j), row_mut(&mut s.b, columns, j));
+            let u_hat = row_mut(&mut self.u_hat, xw, j);
+            let u_d = row_mut(&mut self.u_d, xw, j);
+            for i in 0..columns {
+                b[i] += deferred[i] * u[i + 1];
+                let sum = b[i]
+                    + a_e[i] * u[i + 2]
+                    + a_w[i] * u[i]
+                    + a_n[i] * u_north[i + 1]
+                    + a_s[i] * u_south[i + 1];
+                u_hat[i + 1] = sum * inverse[i];
+                u_d[i + 1] = area[i + 1] * inverse[i];
             }
         }
     }
 
     /// Sets the pressure system's source to minus the mean-free continuity imbalance of
     /// the chosen velocities; returns the removed sum [m^3/s].
-    fn set_mass_source(&mut self, state: &GasState, dt: f64, field: VelocityField) -> f64 {
+    fn set_mass_source(&mut self, state: &GasState, field: VelocityField) -> f64 {
         let (u, v) = match field {
             VelocityField::Pseudo => (&self.u_hat, &self.v_hat),
             VelocityField::Current => (&state.u, &state.v),
         };
         let sum = assembly::continuity_imbalance(
             &self.grid,
-            &self.voidage_new,
-            &state.voidage,
+            &self.storage,
             &self.x_voidage,
             &self.y_voidage,
             u,
             v,
-            dt,
             &mut self.imbalance,
         );
+        self.set_mean_free_source(sum);
+        sum
+    }
+
+    /// Pressure source `b = mean - r` from the cell imbalances `r` (in `imbalance`) and
+    /// their sum.
+    fn set_mean_free_source(&mut self, sum: f64) {
         let mean = sum / self.imbalance.len() as f64;
         for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
             *b = mean - r;
         }
-        sum
     }
 
-    /// Adds the pressure terms to the momentum sources and solves u and v.
+    /// Adds the pressure terms to the momentum sources and solves u and v (factored in
+    /// [`Self::pseudo_velocities`]).
     fn solve_momentum(&mut self, state: &mut GasState, scale: f64) -> Result<usize, GasError> {
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let ax = g.dy * g.depth;
-        let ay = g.dx * g.depth;
+        let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let p = &state.pressure;
-        for j in 0..ny {
-            let js = g.south(j);
-            for i in 0..nx {
-                let k = g.y_face(i, j);
-                self.v_system.b[k] += self.y_voidage[k] * ay * (p[g.cell(i, js)] - p[g.cell(i, j)]);
+        for j in 0..g.ny {
+            let (p_row, p_south) = (row(p, nx, j), row(p, nx, g.south(j)));
+            let area = row(&self.y_area, nx, j);
+            for ((b, area), (below, above)) in row_mut(&mut self.v_system.b, nx, j)
+                .iter_mut()
+                .zip(area)
+                .zip(p_south.iter().zip(p_row))
+            {
+                *b += area * (below - above);
             }
-        }
-        let columns = nx - 1;
-        for j in 0..ny {
-            for i in 1..nx {
-                let k = g.x_face(i, j);
-                self.u_system.b[j * columns + i - 1] +=
-                    self.x_voidage[k] * ax * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
+            let area = row(&self.x_area, xw, j);
+            let b = row_mut(&mut self.u_system.b, columns, j);
+            for i in 0..columns {
+                b[i] += area[i + 1] * (p_row[i] - p_row[i + 1]);
             }
         }
         let tolerance = 0.1 * self.settings.tolerance * scale;
@@ -560,24 +590,20 @@ impl GasSolver {
         let v_tolerance = tolerance * mean(&self.v_system.a_p);
         let mut linear = check(
             self.v_system
-                .solve(&mut state.v, v_tolerance, max_linear, true),
+                .solve(&mut state.v, v_tolerance, max_linear, false),
             "v momentum",
         )?;
-        for j in 0..ny {
-            for i in 1..nx {
-                self.u_unknowns[j * columns + i - 1] = state.u[g.x_face(i, j)];
-            }
+        for j in 0..g.ny {
+            row_mut(&mut self.u_unknowns, columns, j).copy_from_slice(&row(&state.u, xw, j)[1..nx]);
         }
         let u_tolerance = tolerance * mean(&self.u_system.a_p);
         linear += check(
             self.u_system
-                .solve(&mut self.u_unknowns, u_tolerance, max_linear, true),
+                .solve(&mut self.u_unknowns, u_tolerance, max_linear, false),
             "u momentum",
         )?;
-        for j in 0..ny {
-            for i in 1..nx {
-                state.u[g.x_face(i, j)] = self.u_unknowns[j * columns + i - 1];
-            }
+        for j in 0..g.ny {
+            row_mut(&mut state.u, xw, j)[1..nx].copy_from_slice(row(&self.u_unknowns, columns, j));
         }
         Ok(linear)
     }
@@ -587,12 +613,8 @@ impl GasSolver {
     /// so the flux constraint is met in one step even when `a_P >> a_P - sum a_nb`
     /// (long dt), where the local estimate `eps_f V / a_P` overshoots and diverges.
     fn solve_velocity_response(&mut self) -> Result<usize, GasError> {
-        let volume = self.grid.cell_volume();
-        let mut largest: f64 = 0.0;
-        for (b, e) in self.v_system.b.iter_mut().zip(&self.y_voidage) {
-            *b = e * volume;
-            largest = largest.max(*b);
-        }
+        self.v_system.b.copy_from_slice(self.momentum.v_volume());
+        let largest = largest_magnitude(&self.v_system.b);
         if self.velocity_response.iter().all(|x| *x == 0.0) {
             for (x, (b, a)) in self
                 .velocity_response
@@ -618,23 +640,20 @@ impl GasSolver {
     /// Solves `L p_2 = -c`, `c` = the cell outflow of the unit-G response `v_G`.
     fn solve_gradient_response(&mut self, tolerance: f64) -> Result<usize, GasError> {
         let g = &self.grid;
-        let ay = g.dx * g.depth;
+        let (nx, ay) = (g.nx, g.dx * g.depth);
         let mut sum = 0.0;
         for j in 0..g.ny {
             let jn = g.north(j);
-            for i in 0..g.nx {
-                let (north, south) = (g.y_face(i, jn), g.y_face(i, j));
-                let outflow = ay
-                    * (self.y_voidage[north] * self.velocity_response[north]
-                        - self.y_voidage[south] * self.velocity_response[south]);
-                self.imbalance[g.cell(i, j)] = outflow;
-                sum += outflow;
+            let (e, e_north) = (row(&self.y_voidage, nx, j), row(&self.y_voidage, nx, jn));
+            let response = row(&self.velocity_response, nx, j);
+            let response_north = row(&self.velocity_response, nx, jn);
+            let outflow = row_mut(&mut self.imbalance, nx, j);
+            for i in 0..nx {
+                outflow[i] = ay * (e_north[i] * response_north[i] - e[i] * response[i]);
+                sum += outflow[i];
             }
         }
-        let mean = sum / self.imbalance.len() as f64;
-        for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
-            *b = mean - r;
-        }
+        self.set_mean_free_source(sum);
         // Starts from last step's p_2 (begin_step).
         let outcome = self.pressure_system.solve(
             &mut self.gradient_response,
@@ -649,19 +668,25 @@ impl GasSolver {
     /// `v_f += d_f (p'_S - p'_N) + v_G dG`, `p' = p_1 + dG p_2` (exact, linear in dG).
     fn gradient_change(&self, state: &GasState, target: f64) -> f64 {
         let g = &self.grid;
+        let nx = g.nx;
         let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
         for j in 0..g.ny {
             let js = g.south(j);
-            for i in 0..g.nx {
-                let k = g.y_face(i, j);
-                let (below, above) = (g.cell(i, js), g.cell(i, j));
-                let e = self.y_voidage[k];
-                flux += e * state.v[k];
-                first += e * self.v_d[k] * (self.correction[below] - self.correction[above]);
-                second += e
-                    * (self.v_d[k]
-                        * (self.gradient_response[below] - self.gradient_response[above])
-                        + self.velocity_response[k]);
+            let (e, v, d) = (
+                row(&self.y_voidage, nx, j),
+                row(&state.v, nx, j),
+                row(&self.v_d, nx, j),
+            );
+            let (p1, p1_south) = (row(&self.correction, nx, j), row(&self.correction, nx, js));
+            let (p2, p2_south) = (
+                row(&self.gradient_response, nx, j),
+                row(&self.gradient_response, nx, js),
+            );
+            let response = row(&self.velocity_response, nx, j);
+            for i in 0..nx {
+                flux += e[i] * v[i];
+                first += e[i] * d[i] * (p1_south[i] - p1[i]);
+                second += e[i] * (d[i] * (p2_south[i] - p2[i]) + response[i]);
             }
         }
         let n = g.y_face_count() as f64;
@@ -678,7 +703,7 @@ impl GasSolver {
     /// pressure solve starts from it.
     fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
         let g = &self.grid;
-        let mut largest: f64 = 0.0;
+        let (nx, xw) = (g.nx, g.nx + 1);
         let mut sum = 0.0;
         for ((p1, p2), p) in self
             .correction
@@ -694,38 +719,40 @@ impl GasSolver {
         for p in &mut state.pressure {
             *p -= mean;
         }
-        let p = &self.correction;
+        let (mut largest_v, mut largest_u): (f64, f64) = (0.0, 0.0);
         for j in 0..g.ny {
-            let js = g.south(j);
-            for i in 0..g.nx {
-                let k = g.y_face(i, j);
-                let delta = self.v_d[k] * (p[g.cell(i, js)] - p[g.cell(i, j)])
-                    + self.velocity_response[k] * gradient_change;
-                state.v[k] += delta;
-                largest = largest.max(delta.abs());
+            let (p, p_south) = (
+                row(&self.correction, nx, j),
+                row(&self.correction, nx, g.south(j)),
+            );
+            let (d, response) = (row(&self.v_d, nx, j), row(&self.velocity_response, nx, j));
+            let v = row_mut(&mut state.v, nx, j);
+            for i in 0..nx {
+                let delta = d[i] * (p_south[i] - p[i]) + response[i] * gradient_change;
+                v[i] += delta;
+                largest_v = largest_v.max(delta.abs());
             }
-            for i in 1..g.nx {
-                let k = g.x_face(i, j);
-                let delta = self.u_d[k] * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
-                state.u[k] += delta;
-                largest = largest.max(delta.abs());
+            let d = row(&self.u_d, xw, j);
+            let u = row_mut(&mut state.u, xw, j);
+            for i in 1..nx {
+                let delta = d[i] * (p[i - 1] - p[i]);
+                u[i] += delta;
+                largest_u = largest_u.max(delta.abs());
             }
         }
-        largest
+        largest_v.max(largest_u)
     }
 
     /// Largest mean-free cell continuity imbalance of `state` against the step's voidage,
     /// relative to `dx d_p` times the velocity scale.
-    fn relative_mass_residual(&mut self, state: &GasState, dt: f64) -> f64 {
+    fn relative_mass_residual(&mut self, state: &GasState) -> f64 {
         let sum = assembly::continuity_imbalance(
             &self.grid,
-            &self.voidage_new,
-            &state.voidage,
+            &self.storage,
             &self.x_voidage,
             &self.y_voidage,
             &state.u,
             &state.v,
-            dt,
             &mut self.imbalance,
         );
         let mean = sum / self.imbalance.len() as f64;
@@ -904,10 +931,23 @@ fn mean(values: &[f64]) -> f64 {
 
 /// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
 fn velocity_scale(state: &GasState, target: Option<f64>) -> f64 {
-    let largest = state
-        .v
-        .iter()
-        .chain(&state.u)
-        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    let largest = largest_magnitude(&state.v).max(largest_magnitude(&state.u));
     largest.max(target.map_or(0.0, f64::abs)).max(1e-12)
+}
+
+/// `max |x|` over `values` (0 if empty), in four running maxima so that the comparisons
+/// pipeline; the maximum is exact, so the grouping does not change it.
+fn largest_magnitude(values: &[f64]) -> f64 {
+    let mut largest = [0.0_f64; 4];
+    let mut chunks = values.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (m, x) in largest.iter_mut().zip(chunk) {
+            *m = m.max(x.abs());
+        }
+    }
+    let rest = chunks
+        .remainder()
+        .iter()
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    largest.iter().fold(rest, |m, x| m.max(*x))
 }
