@@ -42,13 +42,10 @@ use crate::grid::{row, row_mut, Grid};
 /// Patankar's power-law weight `A(|P|)`.
 #[inline]
 pub fn power_law(peclet: f64) -> f64 {
-    let t = 1.0 - 0.1 * peclet.abs();
-    if t <= 0.0 {
-        0.0
-    } else {
-        let t2 = t * t;
-        t2 * t2 * t
-    }
+    // max(0, t) as a select rather than a branch (|P| > 10 is data-dependent).
+    let t = (1.0 - 0.1 * peclet.abs()).max(0.0);
+    let t2 = t * t;
+    t2 * t2 * t
 }
 
 /// Diffusive part `D A(|F / D|)` of a neighbour coefficient for a face of conductance
@@ -58,13 +55,30 @@ pub fn power_law(peclet: f64) -> f64 {
 /// flux leaving that volume through the face.
 #[inline]
 fn diffusion_part(conductance: f64, flux: f64) -> f64 {
-    // |P| = |F / D| > 10.5 leaves A(|P|) = 0 whatever the rounding of the division: skip
-    // it (the usual case at the paper's cell Peclet numbers, ~2000).
+    // Without a branch (|P| > 10 gives exactly 0), so the loops over faces vectorize.
+    conductance * power_law(flux / conductance)
+}
+
+/// [`diffusion_part`] for faces that carry the main flow (along y), where `|P| > 10`
+/// (the usual case, cell Peclet numbers ~2000) is told by a branch that is predicted
+/// well, and the division skipped; the same number as [`diffusion_part`].
+#[inline]
+fn diffusion_part_skipping_convection(conductance: f64, flux: f64) -> f64 {
     if flux.abs() > 10.5 * conductance {
         0.0
     } else {
-        conductance * power_law(flux / conductance)
+        diffusion_part(conductance, flux)
     }
+}
+
+/// `out[k] = field[k + shift * width]` with the rows taken periodically (`width` values
+/// per row): the row `shift` rows up as a flat array, so loops over a field and its
+/// neighbour row need no index arithmetic.
+pub fn shift_rows(field: &[f64], width: usize, shift: usize, out: &mut [f64]) {
+    let split = shift * width;
+    let n = field.len();
+    out[..n - split].copy_from_slice(&field[split..]);
+    out[n - split..].copy_from_slice(&field[..split]);
 }
 
 /// Implicit part of the transient plus net-outflow term `rho eps V / dt + dF` and the
@@ -191,6 +205,10 @@ pub struct MomentumAssembly {
     y_stress: Vec<f64>,
     corner_x_flux: Vec<f64>,
     corner_x_diffusion: Vec<f64>,
+    /// Row-shifted copies (see [`shift_rows`]).
+    shifted_x: Vec<f64>,
+    shifted_y: Vec<f64>,
+    shifted_v: Vec<f64>,
     corner_y_flux: Vec<f64>,
     corner_y_diffusion: Vec<f64>,
 }
@@ -207,8 +225,9 @@ impl MomentumAssembly {
             voidage: cells.clone(),
             x_conductance: cells.clone(),
             y_conductance: cells.clone(),
-            corner_x_conductance: x_faces.clone(),
-            corner_y_conductance: x_faces.clone(),
+            // Wall entries (i = 0, nx) are never used; 1 keeps their F / D finite.
+            corner_x_conductance: vec![1.0; grid.x_face_count()],
+            corner_y_conductance: vec![1.0; grid.x_face_count()],
             corner_x_shear: x_faces.clone(),
             corner_y_shear: x_faces.clone(),
             v_transient: y_faces.clone(),
@@ -220,7 +239,7 @@ impl MomentumAssembly {
             x_voidage: x_faces.clone(),
             y_voidage: y_faces.clone(),
             x_flux_density: x_faces.clone(),
-            y_flux_density: y_faces,
+            y_flux_density: y_faces.clone(),
             cell_x_flux: cells.clone(),
             cell_x_diffusion: cells.clone(),
             cell_y_flux: cells.clone(),
@@ -228,6 +247,9 @@ impl MomentumAssembly {
             x_stress: cells.clone(),
             y_stress: cells,
             corner_x_flux: x_faces.clone(),
+            shifted_x: x_faces.clone(),
+            shifted_y: y_faces.clone(),
+            shifted_v: y_faces,
             corner_x_diffusion: x_faces.clone(),
             corner_y_flux: x_faces.clone(),
             corner_y_diffusion: x_faces,
@@ -301,61 +323,79 @@ impl MomentumAssembly {
     pub fn update_fluxes(&mut self, u: &[f64], v: &[f64], divergence: &[f64]) {
         let c = self.constants.expect("begin_step before update_fluxes");
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let xw = nx + 1;
+        let (nx, xw) = (g.nx, g.nx + 1);
         let ax = g.dy * g.depth;
         let ay = g.dx * g.depth;
         let (rho, lam) = (c.density, c.dilatational_viscosity);
         let (x_gradient, y_gradient) = (c.viscosity / g.dx, c.viscosity / g.dy);
+        let (x_half, y_half) = (rho * ax * 0.5, rho * ay * 0.5);
         for ((density, e), u) in self.x_flux_density.iter_mut().zip(&self.x_voidage).zip(u) {
             *density = e * u;
         }
         for ((density, e), v) in self.y_flux_density.iter_mut().zip(&self.y_voidage).zip(v) {
             *density = e * v;
         }
-        let (x_half, y_half) = (rho * ax * 0.5, rho * ay * 0.5);
-        for j in 0..ny {
-            let (js, jn) = (g.south(j), g.north(j));
+        // Through the cell centres along y (v volumes): flat loops over the cells, with
+        // the row above as a shifted copy.
+        shift_rows(&self.y_flux_density, nx, 1, &mut self.shifted_y);
+        shift_rows(v, nx, 1, &mut self.shifted_v);
+        for (((flux, diffusion), conductance), (here, north)) in self
+            .cell_y_flux
+            .iter_mut()
+            .zip(self.cell_y_diffusion.iter_mut())
+            .zip(&self.y_conductance)
+            .zip(self.y_flux_density.iter().zip(&self.shifted_y))
+        {
+            *flux = y_half * (here + north);
+            *diffusion = diffusion_part_skipping_convection(*conductance, *flux);
+        }
+        for ((stress, eps), ((v, v_north), div)) in self
+            .y_stress
+            .iter_mut()
+            .zip(&self.voidage)
+            .zip(v.iter().zip(&self.shifted_v).zip(divergence))
+        {
+            *stress = eps * (y_gradient * (v_north - v) + lam * div);
+        }
+        // Through the corners along x (v volumes): the x-face below as a shifted copy.
+        shift_rows(&self.x_flux_density, xw, g.ny - 1, &mut self.shifted_x);
+        for (((flux, diffusion), conductance), (here, south)) in self
+            .corner_x_flux
+            .iter_mut()
+            .zip(self.corner_x_diffusion.iter_mut())
+            .zip(&self.corner_x_conductance)
+            .zip(self.x_flux_density.iter().zip(&self.shifted_x))
+        {
+            *flux = x_half * (south + here);
+            *diffusion = diffusion_part(*conductance, *flux);
+        }
+        // Along x through the cell centres and along y through the corners (u volumes):
+        // row by row, as x-faces and cells are laid out differently.
+        for j in 0..g.ny {
             let epsu = row(&self.x_flux_density, xw, j);
-            let epsu_south = row(&self.x_flux_density, xw, js);
             let epsv = row(&self.y_flux_density, nx, j);
-            let epsv_north = row(&self.y_flux_density, nx, jn);
-            let (u_row, v_row, v_north) = (row(u, xw, j), row(v, nx, j), row(v, nx, jn));
+            let u_row = row(u, xw, j);
             let cells = j * nx..(j + 1) * nx;
-            let eps = &self.voidage[cells.clone()];
-            let div = &divergence[cells.clone()];
+            let (eps, div) = (&self.voidage[cells.clone()], &divergence[cells.clone()]);
             let x_conductance = &self.x_conductance[cells.clone()];
-            let y_conductance = &self.y_conductance[cells.clone()];
             let cell_x_flux = &mut self.cell_x_flux[cells.clone()];
             let cell_x_diffusion = &mut self.cell_x_diffusion[cells.clone()];
-            let cell_y_flux = &mut self.cell_y_flux[cells.clone()];
-            let cell_y_diffusion = &mut self.cell_y_diffusion[cells.clone()];
-            let x_stress = &mut self.x_stress[cells.clone()];
-            let y_stress = &mut self.y_stress[cells];
+            let x_stress = &mut self.x_stress[cells];
             for i in 0..nx {
                 let flux_x = x_half * (epsu[i] + epsu[i + 1]);
-                let flux_y = y_half * (epsv[i] + epsv_north[i]);
                 cell_x_flux[i] = flux_x;
-                cell_y_flux[i] = flux_y;
                 cell_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
-                cell_y_diffusion[i] = diffusion_part(y_conductance[i], flux_y);
                 x_stress[i] = eps[i] * (x_gradient * (u_row[i + 1] - u_row[i]) + lam * div[i]);
-                y_stress[i] = eps[i] * (y_gradient * (v_north[i] - v_row[i]) + lam * div[i]);
             }
             let corners = j * xw..(j + 1) * xw;
-            let x_conductance = &self.corner_x_conductance[corners.clone()];
             let y_conductance = &self.corner_y_conductance[corners.clone()];
-            let corner_x_flux = &mut self.corner_x_flux[corners.clone()];
-            let corner_x_diffusion = &mut self.corner_x_diffusion[corners.clone()];
             let corner_y_flux = &mut self.corner_y_flux[corners.clone()];
             let corner_y_diffusion = &mut self.corner_y_diffusion[corners];
             for i in 1..nx {
-                let flux_x = x_half * (epsu_south[i] + epsu[i]);
                 let flux_y = y_half * (epsv[i - 1] + epsv[i]);
-                corner_x_flux[i] = flux_x;
                 corner_y_flux[i] = flux_y;
-                corner_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
-                corner_y_diffusion[i] = diffusion_part(y_conductance[i], flux_y);
+                corner_y_diffusion[i] =
+                    diffusion_part_skipping_convection(y_conductance[i], flux_y);
             }
         }
     }
@@ -374,54 +414,69 @@ impl MomentumAssembly {
     ) -> usize {
         let c = self.constants.expect("begin_step before assemble_v");
         let g = &self.grid;
-        let nx = g.nx;
-        let xw = nx + 1;
+        let (nx, xw) = (g.nx, g.nx + 1);
         let ay = g.dx * g.depth;
-        let body_force = driving_gradient - c.density * c.gravity;
-        let mut deferred_faces = 0;
+        // Partial sums are kept in the system's arrays until the last pass: a_P without
+        // a_E, a_W and the transient part in `a_p`, the lagged stress in `b`, the net
+        // outflow in `deferred`.
+        let s = system;
         for j in 0..g.ny {
             let js = g.south(j);
-            let (u_row, u_south) = (row(u, xw, j), row(u, xw, js));
-            let corners = j * xw..(j + 1) * xw;
-            let corner_flux = &self.corner_x_flux[corners.clone()];
-            let corner_diffusion = &self.corner_x_diffusion[corners.clone()];
-            let corner_shear = &self.corner_x_shear[corners];
+            // North and south faces pass through the cell centres above and below.
+            let (flux_n, flux_s) = (
+                row(&self.cell_y_flux, nx, j),
+                row(&self.cell_y_flux, nx, js),
+            );
+            let (diffusion_n, diffusion_s) = (
+                row(&self.cell_y_diffusion, nx, j),
+                row(&self.cell_y_diffusion, nx, js),
+            );
+            let (stress, stress_s) = (row(&self.y_stress, nx, j), row(&self.y_stress, nx, js));
+            let (a_n, a_s) = (row_mut(&mut s.a_n, nx, j), row_mut(&mut s.a_s, nx, j));
+            let (a_e, a_w) = (row_mut(&mut s.a_e, nx, j), row_mut(&mut s.a_w, nx, j));
+            let (a_p, extra) = (row_mut(&mut s.a_p, nx, j), row_mut(&mut s.b, nx, j));
+            let net_outflow = row_mut(&mut s.deferred, nx, j);
             for i in 0..nx {
-                let k = g.y_face(i, j);
-                let (here, below) = (k, g.cell(i, js));
-                // North and south faces pass through the cell centres above and below.
-                let (flux_n, flux_s) = (self.cell_y_flux[here], self.cell_y_flux[below]);
-                let a_n = self.cell_y_diffusion[here] + (-flux_n).max(0.0);
-                let a_s = self.cell_y_diffusion[below] + flux_s.max(0.0);
-                let mut a_p = a_n + a_s;
-                let mut extra = (self.y_stress[here] - self.y_stress[below]) * ay;
-                let (mut a_e, mut a_w) = (0.0, 0.0);
-                let mut net_outflow = flux_n - flux_s;
-                if i + 1 < nx {
-                    let east = i + 1;
-                    a_e = corner_diffusion[east] + (-corner_flux[east]).max(0.0);
-                    net_outflow += corner_flux[east];
-                    extra += corner_shear[east] * (u_row[east] - u_south[east]);
-                } else {
-                    a_p += self.v_wall[k];
-                }
-                if i > 0 {
-                    a_w = corner_diffusion[i] + corner_flux[i].max(0.0);
-                    net_outflow -= corner_flux[i];
-                    extra -= corner_shear[i] * (u_row[i] - u_south[i]);
-                } else {
-                    a_p += self.v_wall[k];
-                }
-                let (implicit, deferred) = transient_outflow(self.v_transient[k], net_outflow);
-                system.a_e[k] = a_e;
-                system.a_w[k] = a_w;
-                system.a_n[k] = a_n;
-                system.a_s[k] = a_s;
-                system.a_p[k] = a_p + a_e + a_w + implicit + coefficient[k];
-                system.deferred[k] = deferred;
-                deferred_faces += usize::from(deferred > 0.0);
-                system.b[k] = self.v_fixed_source[k] + self.v_volume[k] * body_force + extra;
+                a_n[i] = diffusion_n[i] + (-flux_n[i]).max(0.0);
+                a_s[i] = diffusion_s[i] + flux_s[i].max(0.0);
+                a_p[i] = a_n[i] + a_s[i];
+                extra[i] = (stress[i] - stress_s[i]) * ay;
+                net_outflow[i] = flux_n[i] - flux_s[i];
             }
+            // East faces at corner i + 1, west faces at corner i; the walls instead in the
+            // last and first columns.
+            let (u_row, u_south) = (row(u, xw, j), row(u, xw, js));
+            let corner_flux = row(&self.corner_x_flux, xw, j);
+            let corner_diffusion = row(&self.corner_x_diffusion, xw, j);
+            let corner_shear = row(&self.corner_x_shear, xw, j);
+            let wall = row(&self.v_wall, nx, j);
+            for i in 0..nx - 1 {
+                let east = i + 1;
+                a_e[i] = corner_diffusion[east] + (-corner_flux[east]).max(0.0);
+                net_outflow[i] += corner_flux[east];
+                extra[i] += corner_shear[east] * (u_row[east] - u_south[east]);
+            }
+            a_e[nx - 1] = 0.0;
+            a_p[nx - 1] += wall[nx - 1];
+            for i in 1..nx {
+                a_w[i] = corner_diffusion[i] + corner_flux[i].max(0.0);
+                net_outflow[i] -= corner_flux[i];
+                extra[i] -= corner_shear[i] * (u_row[i] - u_south[i]);
+            }
+            a_w[0] = 0.0;
+            a_p[0] += wall[0];
+        }
+        let body_force = driving_gradient - c.density * c.gravity;
+        let mut deferred_faces = 0;
+        // (Indexes eight arrays in step; a zip of them would read worse.)
+        #[allow(clippy::needless_range_loop)]
+        for k in 0..g.y_face_count() {
+            let (implicit, deferred) = transient_outflow(self.v_transient[k], s.deferred[k]);
+            s.a_p[k] = s.a_p[k] + s.a_e[k] + s.a_w[k] + implicit + coefficient[k];
+            s.deferred[k] = deferred;
+            deferred_faces += usize::from(deferred > 0.0);
+            // b = (fixed + eps_f V (G - rho g)) + stress: `+=` adds the same two numbers.
+            s.b[k] += self.v_fixed_source[k] + self.v_volume[k] * body_force;
         }
         deferred_faces
     }
@@ -437,49 +492,65 @@ impl MomentumAssembly {
         system: &mut FivePointSystem,
     ) -> usize {
         let g = &self.grid;
-        let nx = g.nx;
-        let xw = nx + 1;
+        let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let ax = g.dy * g.depth;
-        let columns = nx - 1;
+        let s = system;
         let mut deferred_faces = 0;
         for j in 0..g.ny {
             let jn = g.north(j);
             let (v_row, v_north) = (row(v, nx, j), row(v, nx, jn));
-            let (south, north) = (j * xw..(j + 1) * xw, jn * xw..(jn + 1) * xw);
-            let (flux_south, flux_north) = (
-                &self.corner_y_flux[south.clone()],
-                &self.corner_y_flux[north.clone()],
+            // East and west faces pass through the cell centres beside the face (cells
+            // `i` and `i - 1` of x-face `i`), north and south faces through corners.
+            let (cell_flux, stress) = (row(&self.cell_x_flux, nx, j), row(&self.x_stress, nx, j));
+            let cell_diffusion = row(&self.cell_x_diffusion, nx, j);
+            let (flux_s, flux_n) = (
+                row(&self.corner_y_flux, xw, j),
+                row(&self.corner_y_flux, xw, jn),
             );
-            let diffusion_south = &self.corner_y_diffusion[south.clone()];
-            let diffusion_north = &self.corner_y_diffusion[north.clone()];
-            let (shear_south, shear_north) =
-                (&self.corner_y_shear[south], &self.corner_y_shear[north]);
-            for i in 1..nx {
-                let k = g.x_face(i, j);
-                let unknown = j * columns + i - 1;
-                let (west, east) = (g.cell(i - 1, j), g.cell(i, j));
-                // East and west faces pass through the cell centres beside the face.
-                let (flux_e, flux_w) = (self.cell_x_flux[east], self.cell_x_flux[west]);
-                let (flux_n, flux_s) = (flux_north[i], flux_south[i]);
-                let a_e = self.cell_x_diffusion[east] + (-flux_e).max(0.0);
-                let a_w = self.cell_x_diffusion[west] + flux_w.max(0.0);
-                let a_n = diffusion_north[i] + (-flux_n).max(0.0);
-                let a_s = diffusion_south[i] + flux_s.max(0.0);
-                let extra = (self.x_stress[east] - self.x_stress[west]) * ax
-                    + (shear_north[i] * (v_north[i] - v_north[i - 1])
-                        - shear_south[i] * (v_row[i] - v_row[i - 1]));
+            let diffusion_s = row(&self.corner_y_diffusion, xw, j);
+            let diffusion_n = row(&self.corner_y_diffusion, xw, jn);
+            let (shear_s, shear_n) = (
+                row(&self.corner_y_shear, xw, j),
+                row(&self.corner_y_shear, xw, jn),
+            );
+            let (transient, fixed) = (
+                row(&self.u_transient, xw, j),
+                row(&self.u_fixed_source, xw, j),
+            );
+            let coefficient = row(coefficient, xw, j);
+            let (a_e, a_w) = (
+                row_mut(&mut s.a_e, columns, j),
+                row_mut(&mut s.a_w, columns, j),
+            );
+            let (a_n, a_s) = (
+                row_mut(&mut s.a_n, columns, j),
+                row_mut(&mut s.a_s, columns, j),
+            );
+            let (a_p, b) = (
+                row_mut(&mut s.a_p, columns, j),
+                row_mut(&mut s.b, columns, j),
+            );
+            let deferred_row = row_mut(&mut s.deferred, columns, j);
+            // Unknown `i` is x-face `f = i + 1`, between cells `i` and `i + 1`.
+            for i in 0..columns {
+                let f = i + 1;
+                let (flux_e, flux_w) = (cell_flux[f], cell_flux[i]);
+                a_e[i] = cell_diffusion[f] + (-flux_e).max(0.0);
+                a_w[i] = cell_diffusion[i] + flux_w.max(0.0);
+                a_n[i] = diffusion_n[f] + (-flux_n[f]).max(0.0);
+                a_s[i] = diffusion_s[f] + flux_s[f].max(0.0);
+                let extra = (stress[f] - stress[i]) * ax
+                    + (shear_n[f] * (v_north[f] - v_north[i]) - shear_s[f] * (v_row[f] - v_row[i]));
                 let (implicit, deferred) =
-                    transient_outflow(self.u_transient[k], flux_e - flux_w + flux_n - flux_s);
-                // Wall neighbours (u = 0) stay in a_P but leave the system.
-                system.a_e[unknown] = if i + 1 < nx { a_e } else { 0.0 };
-                system.a_w[unknown] = if i > 1 { a_w } else { 0.0 };
-                system.a_n[unknown] = a_n;
-                system.a_s[unknown] = a_s;
-                system.a_p[unknown] = a_e + a_w + a_n + a_s + implicit + coefficient[k];
-                system.deferred[unknown] = deferred;
+                    transient_outflow(transient[f], flux_e - flux_w + flux_n[f] - flux_s[f]);
+                a_p[i] = a_e[i] + a_w[i] + a_n[i] + a_s[i] + implicit + coefficient[f];
+                deferred_row[i] = deferred;
                 deferred_faces += usize::from(deferred > 0.0);
-                system.b[unknown] = self.u_fixed_source[k] + extra;
+                b[i] = fixed[f] + extra;
             }
+            // Wall neighbours (u = 0) stay in a_P but leave the system.
+            a_e[columns - 1] = 0.0;
+            a_w[0] = 0.0;
         }
         deferred_faces
     }
@@ -556,9 +627,11 @@ pub fn face_voidage(grid: &Grid, voidage: &[f64], x_faces: &mut [f64], y_faces: 
 
 /// Net volumetric outflow plus storage of every cell [m^3/s]:
 /// `(eps - eps_old) V / dt + sum_faces eps_f u_f A_f` (discrete continuity, SPEC §3.1),
-/// with the storage term `(eps - eps_old) V / dt` of each cell given in `storage`.
-/// Returns the sum over cells, which is the sum of `storage` up to round-off (the face
-/// fluxes telescope: periodic in y, zero at the walls).
+/// with the storage term `(eps - eps_old) V / dt` of each cell given in `storage`;
+/// `y_flux` and `y_flux_north` are scratch space of the y-faces' size. Returns the sum
+/// over cells, which is the sum of `storage` up to round-off (the face fluxes
+/// telescope: periodic in y, zero at the walls).
+#[allow(clippy::too_many_arguments)]
 pub fn continuity_imbalance(
     grid: &Grid,
     storage: &[f64],
@@ -567,25 +640,26 @@ pub fn continuity_imbalance(
     u: &[f64],
     v: &[f64],
     out: &mut [f64],
+    (y_flux, y_flux_north): (&mut [f64], &mut [f64]),
 ) -> f64 {
     let ax = grid.dy * grid.depth;
     let ay = grid.dx * grid.depth;
-    let nx = grid.nx;
-    let xw = nx + 1;
-    let mut sum = 0.0;
+    let (nx, xw) = (grid.nx, grid.nx + 1);
     for j in 0..grid.ny {
-        let jn = grid.north(j);
         let (x_eps, u_row) = (row(x_voidage, xw, j), row(u, xw, j));
-        let (y_eps, v_row) = (row(y_voidage, nx, j), row(v, nx, j));
-        let (y_eps_north, v_north) = (row(y_voidage, nx, jn), row(v, nx, jn));
         let (storage_row, out_row) = (row(storage, nx, j), row_mut(out, nx, j));
         for i in 0..nx {
-            let r = storage_row[i]
-                + ax * (x_eps[i + 1] * u_row[i + 1] - x_eps[i] * u_row[i])
-                + ay * (y_eps_north[i] * v_north[i] - y_eps[i] * v_row[i]);
-            out_row[i] = r;
-            sum += r;
+            out_row[i] = storage_row[i] + ax * (x_eps[i + 1] * u_row[i + 1] - x_eps[i] * u_row[i]);
         }
+    }
+    for ((flux, e), v) in y_flux.iter_mut().zip(y_voidage).zip(v) {
+        *flux = e * v;
+    }
+    shift_rows(y_flux, nx, 1, y_flux_north);
+    let mut sum = 0.0;
+    for (r, (south, north)) in out.iter_mut().zip(y_flux.iter().zip(y_flux_north.iter())) {
+        *r += ay * (north - south);
+        sum += *r;
     }
     sum
 }

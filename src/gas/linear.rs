@@ -24,8 +24,22 @@
 const POINT_ITERATION_RATIO: f64 = 0.1;
 
 /// `out = b + a_N x_N + a_S x_S` over the whole system (rows of `columns` unknowns,
-/// periodic: row 0's south neighbour is the last row). Flat loops over the middle rows.
-fn vertical_sum(out: &mut [f64], b: &[f64], a_n: &[f64], a_s: &[f64], x: &[f64], columns: usize) {
+/// periodic: row 0's south neighbour is the last row).
+pub fn vertical_sum(
+    out: &mut [f64],
+    b: &[f64],
+    a_n: &[f64],
+    a_s: &[f64],
+    x: &[f64],
+    columns: usize,
+) {
+    out.copy_from_slice(b);
+    add_vertical(out, a_n, a_s, x, columns);
+}
+
+/// `out += a_N x_N`, then `out += a_S x_S` (periodic rows of `columns` unknowns); flat
+/// loops over the middle rows.
+pub fn add_vertical(out: &mut [f64], a_n: &[f64], a_s: &[f64], x: &[f64], columns: usize) {
     let n = out.len();
     let last = n - columns;
     for j in [0, last / columns] {
@@ -36,26 +50,25 @@ fn vertical_sum(out: &mut [f64], b: &[f64], a_n: &[f64], a_s: &[f64], x: &[f64],
             &x[south * columns..][..columns],
         );
         for (i, k) in row.enumerate() {
-            out[k] = b[k] + a_n[k] * x_n[i] + a_s[k] * x_s[i];
+            out[k] = out[k] + a_n[k] * x_n[i] + a_s[k] * x_s[i];
         }
     }
     let middle = columns..last;
     let (x_n, x_s) = (&x[2 * columns..], &x[..last - columns]);
-    for ((((out, b), (a_n, a_s)), x_n), x_s) in out[middle.clone()]
+    for (((out, (a_n, a_s)), x_n), x_s) in out[middle.clone()]
         .iter_mut()
-        .zip(&b[middle.clone()])
         .zip(a_n[middle.clone()].iter().zip(&a_s[middle]))
         .zip(x_n)
         .zip(x_s)
     {
-        *out = b + a_n * x_n + a_s * x_s;
+        *out = *out + a_n * x_n + a_s * x_s;
     }
 }
 
 /// `out += a_E x_E`, then `out += a_W x_W`, as flat loops over the whole system: `a_E` is
 /// zero in the last column and `a_W` in the first ([`FivePointSystem::factor`] makes
 /// sure), so the products that reach across a row end add exactly zero.
-fn add_horizontal(out: &mut [f64], a_e: &[f64], a_w: &[f64], x: &[f64]) {
+pub fn add_horizontal(out: &mut [f64], a_e: &[f64], a_w: &[f64], x: &[f64]) {
     let n = out.len();
     for ((out, a_e), x_e) in out[..n - 1].iter_mut().zip(&a_e[..n - 1]).zip(&x[1..]) {
         *out += a_e * x_e;
@@ -434,6 +447,26 @@ impl FivePointSystem {
     /// y-line sweep in zebra order (even columns, then odd), interleaved as the rows.
     fn sweep_columns(&mut self, x: &mut [f64]) {
         let (nc, nr) = (self.columns, self.rows);
+        if nc % 2 == 0 {
+            // With an even row length the columns of one parity are the entries of that
+            // parity of the flat array: the same order and arithmetic as below, as flat
+            // strided loops (a_E, a_W are zero at the walls, see `factor`).
+            let n = nc * nr;
+            for parity in 0..2 {
+                for k in (parity..n).step_by(2) {
+                    let mut rhs = self.b[k];
+                    if k + 1 < n {
+                        rhs += self.a_e[k] * x[k + 1];
+                    }
+                    if k > 0 {
+                        rhs += self.a_w[k] * x[k - 1];
+                    }
+                    x[k] = rhs;
+                }
+                self.lines.solve_columns(x, parity);
+            }
+            return;
+        }
         for parity in 0..2 {
             for j in 0..nr {
                 let row = j * nc;
@@ -550,9 +583,7 @@ impl LineFactors {
             }
         }
         let mut z = std::mem::take(&mut self.column_z);
-        for parity in 0..2 {
-            self.solve_column_lines(&mut z, parity);
-        }
+        self.solve_every_column_line(&mut z);
         for i in 0..nc {
             self.inverse_denominator[i] =
                 1.0 / (1.0 + z[i] + self.beta_over_gamma[i] * z[last + i]);
@@ -581,10 +612,41 @@ impl LineFactors {
         }
     }
 
+    /// Solves the inner (non-cyclic) tridiagonal systems of all y-lines in place at once
+    /// (the same arithmetic as [`Self::solve_column_lines`] for each column): flat loops,
+    /// row after row.
+    fn solve_every_column_line(&self, x: &mut [f64]) {
+        let (nc, n) = (self.columns, self.columns * self.rows);
+        for (x, inverse) in x[..nc].iter_mut().zip(&self.column_inverse[..nc]) {
+            *x *= inverse;
+        }
+        for k in nc..n {
+            x[k] = (x[k] - self.column_lower[k] * x[k - nc]) * self.column_inverse[k];
+        }
+        for k in (0..n - nc).rev() {
+            x[k] -= self.column_ratio[k] * x[k + nc];
+        }
+    }
+
     /// Solves the inner (non-cyclic) tridiagonal systems of the y-lines of columns
     /// `parity, parity + 2, ..` in place.
     fn solve_column_lines(&self, x: &mut [f64], parity: usize) {
         let (nc, nr) = (self.columns, self.rows);
+        if nc % 2 == 0 {
+            // Even row length: the columns of one parity are the flat entries of that
+            // parity (same order per column as below).
+            let n = nc * nr;
+            for k in (parity..nc).step_by(2) {
+                x[k] *= self.column_inverse[k];
+            }
+            for k in (nc + parity..n).step_by(2) {
+                x[k] = (x[k] - self.column_lower[k] * x[k - nc]) * self.column_inverse[k];
+            }
+            for k in (parity..n - nc).step_by(2).rev() {
+                x[k] -= self.column_ratio[k] * x[k + nc];
+            }
+            return;
+        }
         for k in (parity..nc).step_by(2) {
             x[k] *= self.column_inverse[k];
         }

@@ -1,7 +1,7 @@
 //! The SIMPLER gas step (Patankar 1980, §6.7) with the periodic drive of SPEC §3.3.
 
 use super::assembly::{self, Constants, MomentumAssembly, StepFields};
-use super::linear::{FivePointSystem, LinearSolveOutcome};
+use super::linear::{self, FivePointSystem, LinearSolveOutcome};
 use super::state::{
     Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
 };
@@ -44,13 +44,10 @@ pub struct GasSolver {
     u_system: FivePointSystem,
     v_system: FivePointSystem,
     pressure_system: FivePointSystem,
-    voidage_new: Vec<f64>,
     x_voidage: Vec<f64>,
     x_voidage_old: Vec<f64>,
     y_voidage: Vec<f64>,
     y_voidage_old: Vec<f64>,
-    u_old: Vec<f64>,
-    v_old: Vec<f64>,
     divergence: Vec<f64>,
     /// `(eps - eps_old) V / dt` of each cell [m^3/s], fixed over a step.
     storage: Vec<f64>,
@@ -58,6 +55,12 @@ pub struct GasSolver {
     x_area: Vec<f64>,
     y_area: Vec<f64>,
     u_unknowns: Vec<f64>,
+    u_neighbour_sum: Vec<f64>,
+    /// Scratch space of the cells' size, and row-shifted copies
+    /// ([`assembly::shift_rows`]).
+    scratch: Vec<f64>,
+    shifted: Vec<f64>,
+    shifted_second: Vec<f64>,
     u_hat: Vec<f64>,
     v_hat: Vec<f64>,
     u_d: Vec<f64>,
@@ -92,18 +95,19 @@ impl GasSolver {
             u_system: FivePointSystem::new(nx.saturating_sub(1).max(1), ny, false),
             v_system: FivePointSystem::new(nx, ny, false),
             pressure_system: FivePointSystem::new(nx, ny, true),
-            voidage_new: vec![1.0; cells],
             x_voidage: vec![1.0; x_faces],
             x_voidage_old: vec![1.0; x_faces],
             y_voidage: vec![1.0; y_faces],
             y_voidage_old: vec![1.0; y_faces],
-            u_old: vec![0.0; x_faces],
-            v_old: vec![0.0; y_faces],
             divergence: vec![0.0; cells],
             storage: vec![0.0; cells],
             x_area: vec![0.0; x_faces],
             y_area: vec![0.0; y_faces],
             u_unknowns: vec![0.0; nx.saturating_sub(1).max(1) * ny],
+            u_neighbour_sum: vec![0.0; nx.saturating_sub(1).max(1) * ny],
+            scratch: vec![0.0; cells],
+            shifted: vec![0.0; cells],
+            shifted_second: vec![0.0; cells],
             u_hat: vec![0.0; x_faces],
             v_hat: vec![0.0; y_faces],
             u_d: vec![0.0; x_faces],
@@ -207,11 +211,18 @@ impl GasSolver {
         let mass_residual = self.relative_mass_residual(state);
         state.voidage.copy_from_slice(new_voidage);
         state.time += dt;
+        // <eps_f v_f> with the step's face voidage (state.voidage is now new_voidage).
+        let superficial_velocity = self
+            .y_voidage
+            .iter()
+            .zip(&state.v)
+            .fold(0.0, |sum, (e, v)| sum + e * v)
+            / self.grid.y_face_count() as f64;
         Ok(GasStepReport {
             outer_iterations: outer,
             linear_iterations,
             mass_residual,
-            superficial_velocity: self.superficial_velocity(state),
+            superficial_velocity,
             driving_gradient: state.driving_gradient,
             removed_imbalance,
             deferred_faces,
@@ -293,11 +304,8 @@ impl GasSolver {
         }
         check_voidage("new_voidage", new_voidage, g.cell_count())?;
         check_voidage("state.voidage", &state.voidage, g.cell_count())?;
-        if source
-            .x_face_coefficient
-            .iter()
-            .chain(&source.y_face_coefficient)
-            .any(|k| k.is_nan() || *k < 0.0)
+        if !(all_non_negative(&source.x_face_coefficient)
+            && all_non_negative(&source.y_face_coefficient))
         {
             return Err(GasError::InvalidInput(
                 "particle coefficients K_f must be >= 0".into(),
@@ -313,7 +321,6 @@ impl GasSolver {
         source: &ParticleSource,
         dt: f64,
     ) {
-        self.voidage_new.copy_from_slice(new_voidage);
         assembly::face_voidage(
             &self.grid,
             new_voidage,
@@ -326,17 +333,15 @@ impl GasSolver {
             &mut self.x_voidage_old,
             &mut self.y_voidage_old,
         );
-        self.u_old.copy_from_slice(&state.u);
-        self.v_old.copy_from_slice(&state.v);
         let step = StepFields {
             grid: &self.grid,
-            voidage: &self.voidage_new,
+            voidage: new_voidage,
             x_voidage: &self.x_voidage,
             x_voidage_old: &self.x_voidage_old,
             y_voidage: &self.y_voidage,
             y_voidage_old: &self.y_voidage_old,
-            u_old: &self.u_old,
-            v_old: &self.v_old,
+            u_old: &state.u,
+            v_old: &state.v,
             x_momentum: &source.x_face_momentum,
             y_momentum: &source.y_face_momentum,
         };
@@ -482,54 +487,49 @@ impl GasSolver {
     /// the latest iterate), then `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P`
     /// on every face.
     fn pseudo_velocities(&mut self, state: &GasState) {
-        self.v_system.factor();
-        self.u_system.factor();
         let g = &self.grid;
         let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let s = &mut self.v_system;
+        s.factor();
+        for ((b, deferred), v) in s.b.iter_mut().zip(&s.deferred).zip(&state.v) {
+            *b += deferred * v;
+        }
+        // sum a_nb v_nb + b (a_E, a_W are zero at the walls).
+        linear::vertical_sum(&mut self.v_hat, &s.b, &s.a_n, &s.a_s, &state.v, nx);
+        linear::add_horizontal(&mut self.v_hat, &s.a_e, &s.a_w, &state.v);
+        for ((v_hat, v_d), (inverse, area)) in self
+            .v_hat
+            .iter_mut()
+            .zip(self.v_d.iter_mut())
+            .zip(s.inverse_a_p.iter().zip(&self.y_area))
+        {
+            *v_hat *= inverse;
+            *v_d = area * inverse;
+        }
+        // u unknowns: the interior x-faces (unknown `i` of a row is x-face `i + 1`); they
+        // stay in `u_unknowns` for the momentum solve.
         for j in 0..g.ny {
-            let v = row(&state.v, nx, j);
-            let (v_north, v_south) = (row(&state.v, nx, g.north(j)), row(&state.v, nx, g.south(j)));
-            let (a_n, a_s) = (row(&s.a_n, nx, j), row(&s.a_s, nx, j));
-            let (a_e, a_w) = (row(&s.a_e, nx, j), row(&s.a_w, nx, j));
-            let (deferred, inverse) = (row(&s.deferred, nx, j), row(&s.inverse_a_p, nx, j));
-            let (area, b) = (row(&self.y_area, nx, j), row_mut(&mut s.b, nx, j));
-            let v_hat = row_mut(&mut self.v_hat, nx, j);
-            let v_d = row_mut(&mut self.v_d, nx, j);
-            for i in 0..nx {
-                b[i] += deferred[i] * v[i];
-                let mut sum = b[i] + a_n[i] * v_north[i] + a_s[i] * v_south[i];
-                if i + 1 < nx {
-                    sum += a_e[i] * v[i + 1];
-                }
-                if i > 0 {
-                    sum += a_w[i] * v[i - 1];
-                }
-                v_hat[i] = sum * inverse[i];
-                v_d[i] = area[i] * inverse[i];
-            }
+            row_mut(&mut self.u_unknowns, columns, j).copy_from_slice(&row(&state.u, xw, j)[1..nx]);
         }
         let s = &mut self.u_system;
+        s.factor();
+        let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
+        for ((b, deferred), x) in s.b.iter_mut().zip(&s.deferred).zip(x) {
+            *b += deferred * x;
+        }
+        sum.copy_from_slice(&s.b);
+        linear::add_horizontal(sum, &s.a_e, &s.a_w, x);
+        linear::add_vertical(sum, &s.a_n, &s.a_s, x, columns);
         for j in 0..g.ny {
-            // Unknown `i` of a row is x-face `i + 1` (the walls are not unknowns).
-            let u = row(&state.u, xw, j);
-            let (u_north, u_south) = (row(&state.u, xw, g.north(j)), row(&state.u, xw, g.south(j)));
-            let (a_n, a_s) = (row(&s.a_n, columns, j), row(&s.a_s, columns, j));
-            let (a_e, a_w) = (row(&s.a_e, columns, j), row(&s.a_w, columns, j));
-            let deferred = row(&s.deferred, columns, j);
-            let inverse = row(&s.inverse_a_p, columns, j);
-            let (area, b) = (row(&self.x_area, xw, j), row_mut(&mut s.b, columns, j));
-            let u_hat = row_mut(&mut self.u_hat, xw, j);
-            let u_d = row_mut(&mut self.u_d, xw, j);
-            for i in 0..columns {
-                b[i] += deferred[i] * u[i + 1];
-                let sum = b[i]
-                    + a_e[i] * u[i + 2]
-                    + a_w[i] * u[i]
-                    + a_n[i] * u_north[i + 1]
-                    + a_s[i] * u_south[i + 1];
-                u_hat[i + 1] = sum * inverse[i];
-                u_d[i + 1] = area[i + 1] * inverse[i];
+            let (sum, inverse) = (row(sum, columns, j), row(&s.inverse_a_p, columns, j));
+            let area = &row(&self.x_area, xw, j)[1..nx];
+            let u_hat = &mut row_mut(&mut self.u_hat, xw, j)[1..nx];
+            for (u_hat, (sum, inverse)) in u_hat.iter_mut().zip(sum.iter().zip(inverse)) {
+                *u_hat = sum * inverse;
+            }
+            let u_d = &mut row_mut(&mut self.u_d, xw, j)[1..nx];
+            for (u_d, (area, inverse)) in u_d.iter_mut().zip(area.iter().zip(inverse)) {
+                *u_d = area * inverse;
             }
         }
     }
@@ -549,6 +549,7 @@ impl GasSolver {
             u,
             v,
             &mut self.imbalance,
+            (&mut self.scratch, &mut self.shifted),
         );
         self.set_mean_free_source(sum);
         sum
@@ -569,16 +570,18 @@ impl GasSolver {
         let g = &self.grid;
         let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let p = &state.pressure;
+        assembly::shift_rows(p, nx, g.ny - 1, &mut self.shifted);
+        for ((b, area), (below, above)) in self
+            .v_system
+            .b
+            .iter_mut()
+            .zip(&self.y_area)
+            .zip(self.shifted.iter().zip(p))
+        {
+            *b += area * (below - above);
+        }
         for j in 0..g.ny {
-            let (p_row, p_south) = (row(p, nx, j), row(p, nx, g.south(j)));
-            let area = row(&self.y_area, nx, j);
-            for ((b, area), (below, above)) in row_mut(&mut self.v_system.b, nx, j)
-                .iter_mut()
-                .zip(area)
-                .zip(p_south.iter().zip(p_row))
-            {
-                *b += area * (below - above);
-            }
+            let p_row = row(p, nx, j);
             let area = row(&self.x_area, xw, j);
             let b = row_mut(&mut self.u_system.b, columns, j);
             for i in 0..columns {
@@ -593,9 +596,7 @@ impl GasSolver {
                 .solve(&mut state.v, v_tolerance, max_linear, false),
             "v momentum",
         )?;
-        for j in 0..g.ny {
-            row_mut(&mut self.u_unknowns, columns, j).copy_from_slice(&row(&state.u, xw, j)[1..nx]);
-        }
+        // (u_unknowns holds u, copied in by pseudo_velocities.)
         let u_tolerance = tolerance * mean(&self.u_system.a_p);
         linear += check(
             self.u_system
@@ -641,17 +642,23 @@ impl GasSolver {
     fn solve_gradient_response(&mut self, tolerance: f64) -> Result<usize, GasError> {
         let g = &self.grid;
         let (nx, ay) = (g.nx, g.dx * g.depth);
+        for ((flux, e), response) in self
+            .scratch
+            .iter_mut()
+            .zip(&self.y_voidage)
+            .zip(&self.velocity_response)
+        {
+            *flux = e * response;
+        }
+        assembly::shift_rows(&self.scratch, nx, 1, &mut self.shifted);
         let mut sum = 0.0;
-        for j in 0..g.ny {
-            let jn = g.north(j);
-            let (e, e_north) = (row(&self.y_voidage, nx, j), row(&self.y_voidage, nx, jn));
-            let response = row(&self.velocity_response, nx, j);
-            let response_north = row(&self.velocity_response, nx, jn);
-            let outflow = row_mut(&mut self.imbalance, nx, j);
-            for i in 0..nx {
-                outflow[i] = ay * (e_north[i] * response_north[i] - e[i] * response[i]);
-                sum += outflow[i];
-            }
+        for (outflow, (south, north)) in self
+            .imbalance
+            .iter_mut()
+            .zip(self.scratch.iter().zip(&self.shifted))
+        {
+            *outflow = ay * (north - south);
+            sum += *outflow;
         }
         self.set_mean_free_source(sum);
         // Starts from last step's p_2 (begin_step).
@@ -666,28 +673,24 @@ impl GasSolver {
 
     /// dG from the flux constraint `<eps_f v_f> = target` after the correction
     /// `v_f += d_f (p'_S - p'_N) + v_G dG`, `p' = p_1 + dG p_2` (exact, linear in dG).
-    fn gradient_change(&self, state: &GasState, target: f64) -> f64 {
+    fn gradient_change(&mut self, state: &GasState, target: f64) -> f64 {
         let g = &self.grid;
-        let nx = g.nx;
+        let south = g.ny - 1;
+        assembly::shift_rows(&self.correction, g.nx, south, &mut self.shifted);
+        assembly::shift_rows(
+            &self.gradient_response,
+            g.nx,
+            south,
+            &mut self.shifted_second,
+        );
         let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
-        for j in 0..g.ny {
-            let js = g.south(j);
-            let (e, v, d) = (
-                row(&self.y_voidage, nx, j),
-                row(&state.v, nx, j),
-                row(&self.v_d, nx, j),
-            );
-            let (p1, p1_south) = (row(&self.correction, nx, j), row(&self.correction, nx, js));
-            let (p2, p2_south) = (
-                row(&self.gradient_response, nx, j),
-                row(&self.gradient_response, nx, js),
-            );
-            let response = row(&self.velocity_response, nx, j);
-            for i in 0..nx {
-                flux += e[i] * v[i];
-                first += e[i] * d[i] * (p1_south[i] - p1[i]);
-                second += e[i] * (d[i] * (p2_south[i] - p2[i]) + response[i]);
-            }
+        for k in 0..g.y_face_count() {
+            let (e, d) = (self.y_voidage[k], self.v_d[k]);
+            flux += e * state.v[k];
+            first += e * d * (self.shifted[k] - self.correction[k]);
+            second += e
+                * (d * (self.shifted_second[k] - self.gradient_response[k])
+                    + self.velocity_response[k]);
         }
         let n = g.y_face_count() as f64;
         (target * n - flux - first) / second
@@ -720,18 +723,19 @@ impl GasSolver {
             *p -= mean;
         }
         let (mut largest_v, mut largest_u): (f64, f64) = (0.0, 0.0);
+        assembly::shift_rows(&self.correction, nx, g.ny - 1, &mut self.shifted);
+        for (v, ((d, response), (south, here))) in state.v.iter_mut().zip(
+            self.v_d
+                .iter()
+                .zip(&self.velocity_response)
+                .zip(self.shifted.iter().zip(&self.correction)),
+        ) {
+            let delta = d * (south - here) + response * gradient_change;
+            *v += delta;
+            largest_v = largest_v.max(delta.abs());
+        }
         for j in 0..g.ny {
-            let (p, p_south) = (
-                row(&self.correction, nx, j),
-                row(&self.correction, nx, g.south(j)),
-            );
-            let (d, response) = (row(&self.v_d, nx, j), row(&self.velocity_response, nx, j));
-            let v = row_mut(&mut state.v, nx, j);
-            for i in 0..nx {
-                let delta = d[i] * (p_south[i] - p[i]) + response[i] * gradient_change;
-                v[i] += delta;
-                largest_v = largest_v.max(delta.abs());
-            }
+            let p = row(&self.correction, nx, j);
             let d = row(&self.u_d, xw, j);
             let u = row_mut(&mut state.u, xw, j);
             for i in 1..nx {
@@ -754,6 +758,7 @@ impl GasSolver {
             &state.u,
             &state.v,
             &mut self.imbalance,
+            (&mut self.scratch, &mut self.shifted),
         );
         let mean = sum / self.imbalance.len() as f64;
         let largest = self
@@ -917,12 +922,21 @@ fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(
             found: voidage.len(),
         });
     }
-    match voidage.iter().find(|e| !(**e > 0.0 && **e <= 1.0)) {
-        Some(bad) => Err(GasError::InvalidInput(format!(
-            "{field} must lie in (0, 1], got {bad}"
-        ))),
-        None => Ok(()),
+    let in_range = |e: &f64| *e > 0.0 && *e <= 1.0;
+    // A branch-free scan first (it vectorizes); the search only on failure.
+    if voidage.iter().fold(true, |ok, e| ok & in_range(e)) {
+        return Ok(());
     }
+    let bad = voidage.iter().find(|e| !in_range(e)).copied();
+    Err(GasError::InvalidInput(format!(
+        "{field} must lie in (0, 1], got {}",
+        bad.unwrap_or(f64::NAN)
+    )))
+}
+
+/// Whether every value is `>= 0` (NaN is not), as one branch-free scan.
+fn all_non_negative(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, k| ok & (*k >= 0.0))
 }
 
 fn mean(values: &[f64]) -> f64 {
