@@ -468,15 +468,19 @@ impl MomentumAssembly {
         }
         let body_force = driving_gradient - c.density * c.gravity;
         let mut deferred_faces = 0;
-        // (Indexes eight arrays in step; a zip of them would read worse.)
-        #[allow(clippy::needless_range_loop)]
-        for k in 0..g.y_face_count() {
-            let (implicit, deferred) = transient_outflow(self.v_transient[k], s.deferred[k]);
-            s.a_p[k] = s.a_p[k] + s.a_e[k] + s.a_w[k] + implicit + coefficient[k];
-            s.deferred[k] = deferred;
+        let n = g.y_face_count();
+        // Every array cut to length n, so the indexing needs no bounds checks.
+        let (a_p, a_e, a_w) = (&mut s.a_p[..n], &s.a_e[..n], &s.a_w[..n]);
+        let (b, net_outflow) = (&mut s.b[..n], &mut s.deferred[..n]);
+        let (transient, coefficient) = (&self.v_transient[..n], &coefficient[..n]);
+        let (fixed, volume) = (&self.v_fixed_source[..n], &self.v_volume[..n]);
+        for k in 0..n {
+            let (implicit, deferred) = transient_outflow(transient[k], net_outflow[k]);
+            a_p[k] = a_p[k] + a_e[k] + a_w[k] + implicit + coefficient[k];
+            net_outflow[k] = deferred;
             deferred_faces += usize::from(deferred > 0.0);
             // b = (fixed + eps_f V (G - rho g)) + stress: `+=` adds the same two numbers.
-            s.b[k] += self.v_fixed_source[k] + self.v_volume[k] * body_force;
+            b[k] += fixed[k] + volume[k] * body_force;
         }
         deferred_faces
     }

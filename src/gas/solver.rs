@@ -684,13 +684,15 @@ impl GasSolver {
             &mut self.shifted_second,
         );
         let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
-        for k in 0..g.y_face_count() {
-            let (e, d) = (self.y_voidage[k], self.v_d[k]);
-            flux += e * state.v[k];
-            first += e * d * (self.shifted[k] - self.correction[k]);
-            second += e
-                * (d * (self.shifted_second[k] - self.gradient_response[k])
-                    + self.velocity_response[k]);
+        let n = g.y_face_count();
+        let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &state.v[..n]);
+        let (p1, p1_south) = (&self.correction[..n], &self.shifted[..n]);
+        let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
+        let response = &self.velocity_response[..n];
+        for k in 0..n {
+            flux += e[k] * v[k];
+            first += e[k] * d[k] * (p1_south[k] - p1[k]);
+            second += e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]);
         }
         let n = g.y_face_count() as f64;
         (target * n - flux - first) / second
