@@ -420,29 +420,16 @@ impl MomentumAssembly {
         // a_E, a_W and the transient part in `a_p`, the lagged stress in `b`, the net
         // outflow in `deferred`.
         let s = system;
+        // North and south faces pass through the cell centres above and below: flat over
+        // the rows with a row below, then the first row (below it: the last row).
+        let (n, last) = (g.y_face_count(), g.y_face_count() - nx);
+        self.v_vertical_terms(s, nx..n, 0..last, ay);
+        self.v_vertical_terms(s, 0..nx, last..n, ay);
         for j in 0..g.ny {
             let js = g.south(j);
-            // North and south faces pass through the cell centres above and below.
-            let (flux_n, flux_s) = (
-                row(&self.cell_y_flux, nx, j),
-                row(&self.cell_y_flux, nx, js),
-            );
-            let (diffusion_n, diffusion_s) = (
-                row(&self.cell_y_diffusion, nx, j),
-                row(&self.cell_y_diffusion, nx, js),
-            );
-            let (stress, stress_s) = (row(&self.y_stress, nx, j), row(&self.y_stress, nx, js));
-            let (a_n, a_s) = (row_mut(&mut s.a_n, nx, j), row_mut(&mut s.a_s, nx, j));
             let (a_e, a_w) = (row_mut(&mut s.a_e, nx, j), row_mut(&mut s.a_w, nx, j));
             let (a_p, extra) = (row_mut(&mut s.a_p, nx, j), row_mut(&mut s.b, nx, j));
             let net_outflow = row_mut(&mut s.deferred, nx, j);
-            for i in 0..nx {
-                a_n[i] = diffusion_n[i] + (-flux_n[i]).max(0.0);
-                a_s[i] = diffusion_s[i] + flux_s[i].max(0.0);
-                a_p[i] = a_n[i] + a_s[i];
-                extra[i] = (stress[i] - stress_s[i]) * ay;
-                net_outflow[i] = flux_n[i] - flux_s[i];
-            }
             // East faces at corner i + 1, west faces at corner i; the walls instead in the
             // last and first columns.
             let (u_row, u_south) = (row(u, xw, j), row(u, xw, js));
@@ -483,6 +470,45 @@ impl MomentumAssembly {
             b[k] += fixed[k] + volume[k] * body_force;
         }
         deferred_faces
+    }
+
+    /// The north/south parts of the v equations of the faces `here` (their south cells
+    /// are `south`): `a_N`, `a_S`, `a_P = a_N + a_S` so far, the lagged stress into `b`
+    /// and the net outflow `F_n - F_s` into `deferred` (see [`Self::assemble_v`]).
+    fn v_vertical_terms(
+        &self,
+        s: &mut FivePointSystem,
+        here: std::ops::Range<usize>,
+        south: std::ops::Range<usize>,
+        ay: f64,
+    ) {
+        let (flux_n, flux_s) = (
+            &self.cell_y_flux[here.clone()],
+            &self.cell_y_flux[south.clone()],
+        );
+        let diffusion_n = &self.cell_y_diffusion[here.clone()];
+        let diffusion_s = &self.cell_y_diffusion[south.clone()];
+        let (stress_n, stress_s) = (&self.y_stress[here.clone()], &self.y_stress[south]);
+        let (a_n, a_s) = (&mut s.a_n[here.clone()], &mut s.a_s[here.clone()]);
+        let (a_p, extra) = (&mut s.a_p[here.clone()], &mut s.b[here.clone()]);
+        let net_outflow = &mut s.deferred[here];
+        let coefficients = a_n.iter_mut().zip(a_s.iter_mut()).zip(a_p.iter_mut());
+        let sources = extra.iter_mut().zip(net_outflow.iter_mut());
+        let fluxes = flux_n
+            .iter()
+            .zip(flux_s)
+            .zip(diffusion_n.iter().zip(diffusion_s));
+        for ((((a_n, a_s), a_p), (extra, net)), (((f_n, f_s), (d_n, d_s)), (t_n, t_s))) in
+            coefficients
+                .zip(sources)
+                .zip(fluxes.zip(stress_n.iter().zip(stress_s)))
+        {
+            *a_n = d_n + (-f_n).max(0.0);
+            *a_s = d_s + f_s.max(0.0);
+            *a_p = *a_n + *a_s;
+            *extra = (t_n - t_s) * ay;
+            *net = f_n - f_s;
+        }
     }
 
     /// Assembles the u equations of the interior x-faces `i = 1..nx` into `system`
