@@ -162,10 +162,11 @@ pub struct StepFields<'a> {
 /// share it, so the two see the same number (the fluxes telescope).
 ///
 /// Two kinds of points carry the shared values: the cell centres (the north/south faces
-/// of a v volume, the east/west faces of a u volume pass through them) and the corners,
-/// stored at x-face `(i, j)` for the point `(x_i, y_j)` between rows `j - 1` and `j`
-/// (the east/west faces of a v volume, the north/south faces of a u volume). A corner's
-/// voidage is the mean of its four cells. Constant factors such as `mu A / dx` are
+/// of a v volume, the east/west faces of a u volume pass through them) and the corners
+/// `(x_i, y_j)`, `i = 1..nx`, between rows `j - 1` and `j` (the east/west faces of a v
+/// volume, the north/south faces of a u volume), stored at x-face `(i, j)` for the v
+/// volumes and at y-face `(i, j)` for the u volumes, so that each is formed by a flat
+/// loop over the faces it is made of. A corner's voidage is the mean of its four cells. Constant factors such as `mu A / dx` are
 /// formed once per step, so the loops multiply instead of divide.
 #[derive(Debug, Clone)]
 pub struct MomentumAssembly {
@@ -176,7 +177,8 @@ pub struct MomentumAssembly {
     /// `mu eps A_x / dx` and `mu eps A_y / dy` \[kg/s\].
     x_conductance: Vec<f64>,
     y_conductance: Vec<f64>,
-    // Per corner (x-face index), fixed over a step.
+    // Per corner (x-face index for the x parts, y-face index for the y parts), fixed
+    // over a step.
     /// `mu eps_c A_x / dx`, `mu eps_c A_y / dy` \[kg/s\].
     corner_x_conductance: Vec<f64>,
     corner_y_conductance: Vec<f64>,
@@ -227,9 +229,9 @@ impl MomentumAssembly {
             y_conductance: cells.clone(),
             // Wall entries (i = 0, nx) are never used; 1 keeps their F / D finite.
             corner_x_conductance: vec![1.0; grid.x_face_count()],
-            corner_y_conductance: vec![1.0; grid.x_face_count()],
+            corner_y_conductance: vec![1.0; grid.y_face_count()],
             corner_x_shear: x_faces.clone(),
-            corner_y_shear: x_faces.clone(),
+            corner_y_shear: y_faces.clone(),
             v_transient: y_faces.clone(),
             v_fixed_source: y_faces.clone(),
             v_volume: y_faces.clone(),
@@ -249,10 +251,10 @@ impl MomentumAssembly {
             corner_x_flux: x_faces.clone(),
             shifted_x: x_faces.clone(),
             shifted_y: y_faces.clone(),
-            shifted_v: y_faces,
+            shifted_v: y_faces.clone(),
             corner_x_diffusion: x_faces.clone(),
-            corner_y_flux: x_faces.clone(),
-            corner_y_diffusion: x_faces,
+            corner_y_flux: y_faces.clone(),
+            corner_y_diffusion: y_faces,
         }
     }
 
@@ -303,9 +305,10 @@ impl MomentumAssembly {
             let (eps, eps_south) = (row(f.voidage, nx, j), row(f.voidage, nx, g.south(j)));
             let corners = j * xw..(j + 1) * xw;
             let x_conductance = &mut self.corner_x_conductance[corners.clone()];
-            let y_conductance = &mut self.corner_y_conductance[corners.clone()];
-            let x_shear_row = &mut self.corner_x_shear[corners.clone()];
-            let y_shear_row = &mut self.corner_y_shear[corners];
+            let x_shear_row = &mut self.corner_x_shear[corners];
+            // (The u volumes' corner values are kept in the y-faces' layout.)
+            let y_conductance = row_mut(&mut self.corner_y_conductance, nx, j);
+            let y_shear_row = row_mut(&mut self.corner_y_shear, nx, j);
             for i in 1..nx {
                 let corner = 0.25 * (eps_south[i - 1] + eps_south[i] + eps[i - 1] + eps[i]);
                 x_conductance[i] = corner * x_factor;
@@ -373,7 +376,6 @@ impl MomentumAssembly {
         // row by row, as x-faces and cells are laid out differently.
         for j in 0..g.ny {
             let epsu = row(&self.x_flux_density, xw, j);
-            let epsv = row(&self.y_flux_density, nx, j);
             let u_row = row(u, xw, j);
             let cells = j * nx..(j + 1) * nx;
             let (eps, div) = (&self.voidage[cells.clone()], &divergence[cells.clone()]);
@@ -387,16 +389,22 @@ impl MomentumAssembly {
                 cell_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
                 x_stress[i] = eps[i] * (x_gradient * (u_row[i + 1] - u_row[i]) + lam * div[i]);
             }
-            let corners = j * xw..(j + 1) * xw;
-            let y_conductance = &self.corner_y_conductance[corners.clone()];
-            let corner_y_flux = &mut self.corner_y_flux[corners.clone()];
-            let corner_y_diffusion = &mut self.corner_y_diffusion[corners];
-            for i in 1..nx {
-                let flux_y = y_half * (epsv[i - 1] + epsv[i]);
-                corner_y_flux[i] = flux_y;
-                corner_y_diffusion[i] =
-                    diffusion_part_skipping_convection(y_conductance[i], flux_y);
-            }
+        }
+        // Along y through the corners (u volumes), in the y-faces' layout: corner (i, j)
+        // at index j nx + i, between y-faces i - 1 and i of row j (at i = 0 a value that
+        // mixes two rows is formed and never read).
+        let n = self.y_flux_density.len();
+        let pairs = self.y_flux_density[..n - 1]
+            .iter()
+            .zip(&self.y_flux_density[1..]);
+        for (((flux, diffusion), conductance), (west, east)) in self.corner_y_flux[1..]
+            .iter_mut()
+            .zip(self.corner_y_diffusion[1..].iter_mut())
+            .zip(&self.corner_y_conductance[1..])
+            .zip(pairs)
+        {
+            *flux = y_half * (west + east);
+            *diffusion = diffusion_part_skipping_convection(*conductance, *flux);
         }
     }
 
@@ -534,14 +542,14 @@ impl MomentumAssembly {
             let (cell_flux, stress) = (row(&self.cell_x_flux, nx, j), row(&self.x_stress, nx, j));
             let cell_diffusion = row(&self.cell_x_diffusion, nx, j);
             let (flux_s, flux_n) = (
-                row(&self.corner_y_flux, xw, j),
-                row(&self.corner_y_flux, xw, jn),
+                row(&self.corner_y_flux, nx, j),
+                row(&self.corner_y_flux, nx, jn),
             );
-            let diffusion_s = row(&self.corner_y_diffusion, xw, j);
-            let diffusion_n = row(&self.corner_y_diffusion, xw, jn);
+            let diffusion_s = row(&self.corner_y_diffusion, nx, j);
+            let diffusion_n = row(&self.corner_y_diffusion, nx, jn);
             let (shear_s, shear_n) = (
-                row(&self.corner_y_shear, xw, j),
-                row(&self.corner_y_shear, xw, jn),
+                row(&self.corner_y_shear, nx, j),
+                row(&self.corner_y_shear, nx, jn),
             );
             let (transient, fixed) = (
                 row(&self.u_transient, xw, j),
@@ -708,15 +716,9 @@ pub fn assemble_pressure(
     let nx = grid.nx;
     let xw = nx + 1;
     for j in 0..grid.ny {
-        let jn = grid.north(j);
         let (x_area_row, u_d_row) = (row(x_area, xw, j), row(u_d, xw, j));
-        let (y_area_row, v_d_row) = (row(y_area, nx, j), row(v_d, nx, j));
-        let (y_area_north, v_d_north) = (row(y_area, nx, jn), row(v_d, nx, jn));
         let a_e = row_mut(&mut system.a_e, nx, j);
         let a_w = row_mut(&mut system.a_w, nx, j);
-        let a_n = row_mut(&mut system.a_n, nx, j);
-        let a_s = row_mut(&mut system.a_s, nx, j);
-        let a_p = row_mut(&mut system.a_p, nx, j);
         for i in 0..nx {
             a_e[i] = if i + 1 < nx {
                 x_area_row[i + 1] * u_d_row[i + 1]
@@ -728,9 +730,27 @@ pub fn assemble_pressure(
             } else {
                 0.0
             };
-            a_n[i] = y_area_north[i] * v_d_north[i];
-            a_s[i] = y_area_row[i] * v_d_row[i];
-            a_p[i] = a_e[i] + a_w[i] + a_n[i] + a_s[i];
         }
+    }
+    // a_S from the cell's own south face, a_N from the south face of the row above.
+    for ((a_s, area), d) in system.a_s.iter_mut().zip(y_area).zip(v_d) {
+        *a_s = area * d;
+    }
+    let n = system.a_n.len();
+    let (a_n, a_n_last) = system.a_n.split_at_mut(n - nx);
+    for (a_n, (area, d)) in a_n.iter_mut().zip(y_area[nx..].iter().zip(&v_d[nx..])) {
+        *a_n = area * d;
+    }
+    for (a_n, (area, d)) in a_n_last.iter_mut().zip(y_area[..nx].iter().zip(&v_d[..nx])) {
+        *a_n = area * d;
+    }
+    for (a_p, ((a_e, a_w), (a_n, a_s))) in system.a_p.iter_mut().zip(
+        system
+            .a_e
+            .iter()
+            .zip(&system.a_w)
+            .zip(system.a_n.iter().zip(&system.a_s)),
+    ) {
+        *a_p = a_e + a_w + a_n + a_s;
     }
 }
