@@ -666,7 +666,7 @@ pub fn face_voidage(grid: &Grid, voidage: &[f64], x_faces: &mut [f64], y_faces: 
 /// Net volumetric outflow plus storage of every cell [m^3/s]:
 /// `(eps - eps_old) V / dt + sum_faces eps_f u_f A_f` (discrete continuity, SPEC §3.1),
 /// with the storage term `(eps - eps_old) V / dt` of each cell given in `storage`;
-/// `y_flux` and `y_flux_north` are scratch space of the y-faces' size. Returns the sum
+/// `y_flux` and `x_flux` are scratch space of the y- and x-faces' sizes. Returns the sum
 /// over cells, which is the sum of `storage` up to round-off (the face fluxes
 /// telescope: periodic in y, zero at the walls).
 #[allow(clippy::too_many_arguments)]
@@ -678,28 +678,40 @@ pub fn continuity_imbalance(
     u: &[f64],
     v: &[f64],
     out: &mut [f64],
-    (y_flux, y_flux_north): (&mut [f64], &mut [f64]),
+    (y_flux, x_flux): (&mut [f64], &mut [f64]),
 ) -> f64 {
     let ax = grid.dy * grid.depth;
     let ay = grid.dx * grid.depth;
     let (nx, xw) = (grid.nx, grid.nx + 1);
-    for j in 0..grid.ny {
-        let (x_eps, u_row) = (row(x_voidage, xw, j), row(u, xw, j));
-        let (storage_row, out_row) = (row(storage, nx, j), row_mut(out, nx, j));
-        for i in 0..nx {
-            out_row[i] = storage_row[i] + ax * (x_eps[i + 1] * u_row[i + 1] - x_eps[i] * u_row[i]);
+    for ((flux, e), u) in x_flux.iter_mut().zip(x_voidage).zip(u) {
+        *flux = e * u;
+    }
+    for ((out_row, storage_row), flux_row) in out
+        .chunks_exact_mut(nx)
+        .zip(storage.chunks_exact(nx))
+        .zip(x_flux.chunks_exact(xw))
+    {
+        let faces = flux_row[1..].iter().zip(&flux_row[..nx]);
+        for ((r, storage), (east, west)) in out_row.iter_mut().zip(storage_row).zip(faces) {
+            *r = storage + ax * (east - west);
         }
     }
     for ((flux, e), v) in y_flux.iter_mut().zip(y_voidage).zip(v) {
         *flux = e * v;
     }
-    shift_rows(y_flux, nx, 1, y_flux_north);
-    let mut sum = 0.0;
-    for (r, (south, north)) in out.iter_mut().zip(y_flux.iter().zip(y_flux_north.iter())) {
+    // North face of cell k: the south face of the cell above (of row 0 for the last row).
+    let last = out.len() - nx;
+    let (middle, last_row) = out.split_at_mut(last);
+    for (r, (south, north)) in middle.iter_mut().zip(y_flux.iter().zip(&y_flux[nx..])) {
         *r += ay * (north - south);
-        sum += *r;
     }
-    sum
+    for (r, (south, north)) in last_row
+        .iter_mut()
+        .zip(y_flux[last..].iter().zip(&y_flux[..nx]))
+    {
+        *r += ay * (north - south);
+    }
+    out.iter().sum()
 }
 
 /// Pressure(-correction) coefficients from the velocity-pressure coefficients `d_f`

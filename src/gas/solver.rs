@@ -56,9 +56,10 @@ pub struct GasSolver {
     y_area: Vec<f64>,
     u_unknowns: Vec<f64>,
     u_neighbour_sum: Vec<f64>,
-    /// Scratch space of the cells' size, and row-shifted copies
+    /// Scratch space of the cells' and x-faces' sizes, and row-shifted copies
     /// ([`assembly::shift_rows`]).
     scratch: Vec<f64>,
+    x_scratch: Vec<f64>,
     shifted: Vec<f64>,
     shifted_second: Vec<f64>,
     u_hat: Vec<f64>,
@@ -106,6 +107,7 @@ impl GasSolver {
             u_unknowns: vec![0.0; nx.saturating_sub(1).max(1) * ny],
             u_neighbour_sum: vec![0.0; nx.saturating_sub(1).max(1) * ny],
             scratch: vec![0.0; cells],
+            x_scratch: vec![0.0; x_faces],
             shifted: vec![0.0; cells],
             shifted_second: vec![0.0; cells],
             u_hat: vec![0.0; x_faces],
@@ -549,7 +551,7 @@ impl GasSolver {
             u,
             v,
             &mut self.imbalance,
-            (&mut self.scratch, &mut self.shifted),
+            (&mut self.scratch, &mut self.x_scratch),
         );
         self.set_mean_free_source(sum);
         sum
@@ -760,7 +762,7 @@ impl GasSolver {
             &state.u,
             &state.v,
             &mut self.imbalance,
-            (&mut self.scratch, &mut self.shifted),
+            (&mut self.scratch, &mut self.x_scratch),
         );
         let mean = sum / self.imbalance.len() as f64;
         let largest = self
