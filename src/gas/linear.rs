@@ -300,9 +300,11 @@ impl FivePointSystem {
     }
 
     /// Prepares the solver for the current coefficients (the right-hand side may change
-    /// afterwards): `1 / a_P` of a non-singular system, then point Jacobi if it is strongly
-    /// diagonally dominant, else the line and block factors. [`Self::solve`] with
-    /// `refactor = true` calls it.
+    /// afterwards): sets `a_W = 0` in the first column and `a_E = 0` in the last (the walls,
+    /// which the solver never couples across; its flat loops rely on the zeros), forms
+    /// `1 / a_P` of a non-singular system, then chooses point Jacobi if the system is
+    /// strongly diagonally dominant, else forms the line and block factors.
+    /// [`Self::solve`] with `refactor = true` calls it.
     pub fn factor(&mut self) {
         // The walls: no east neighbour in the last column, no west one in the first.
         for j in 0..self.rows {
