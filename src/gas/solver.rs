@@ -1,11 +1,11 @@
 //! The SIMPLER gas step (Patankar 1980, §6.7) with the periodic drive of SPEC §3.3.
 
-use super::assembly::{self, Constants, Fields};
-use super::linear::{FivePointSystem, LinearSolveOutcome};
+use super::assembly::{self, Constants, MomentumAssembly, StepFields};
+use super::linear::{self, FivePointSystem, LinearSolveOutcome};
 use super::state::{
     Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
 };
-use crate::grid::Grid;
+use crate::grid::{row, row_mut, Grid};
 
 /// Relative residual to which the unit-G velocity response v_G is solved.
 const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
@@ -40,18 +40,28 @@ pub struct GasSolver {
     properties: GasProperties,
     drive: Drive,
     settings: SolverSettings,
+    momentum: MomentumAssembly,
     u_system: FivePointSystem,
     v_system: FivePointSystem,
     pressure_system: FivePointSystem,
-    voidage_new: Vec<f64>,
     x_voidage: Vec<f64>,
     x_voidage_old: Vec<f64>,
     y_voidage: Vec<f64>,
     y_voidage_old: Vec<f64>,
-    u_old: Vec<f64>,
-    v_old: Vec<f64>,
     divergence: Vec<f64>,
+    /// `(eps - eps_old) V / dt` of each cell [m^3/s], fixed over a step.
+    storage: Vec<f64>,
+    /// `eps_f A_f` of each x- and y-face [m^2], fixed over a step.
+    x_area: Vec<f64>,
+    y_area: Vec<f64>,
     u_unknowns: Vec<f64>,
+    u_neighbour_sum: Vec<f64>,
+    /// Scratch space of the cells' and x-faces' sizes, and row-shifted copies
+    /// ([`assembly::shift_rows`]).
+    scratch: Vec<f64>,
+    x_scratch: Vec<f64>,
+    shifted: Vec<f64>,
+    shifted_second: Vec<f64>,
     u_hat: Vec<f64>,
     v_hat: Vec<f64>,
     u_d: Vec<f64>,
@@ -82,18 +92,24 @@ impl GasSolver {
         let x_faces = grid.x_face_count();
         let y_faces = grid.y_face_count();
         GasSolver {
+            momentum: MomentumAssembly::new(&grid),
             u_system: FivePointSystem::new(nx.saturating_sub(1).max(1), ny, false),
             v_system: FivePointSystem::new(nx, ny, false),
             pressure_system: FivePointSystem::new(nx, ny, true),
-            voidage_new: vec![1.0; cells],
             x_voidage: vec![1.0; x_faces],
             x_voidage_old: vec![1.0; x_faces],
             y_voidage: vec![1.0; y_faces],
             y_voidage_old: vec![1.0; y_faces],
-            u_old: vec![0.0; x_faces],
-            v_old: vec![0.0; y_faces],
             divergence: vec![0.0; cells],
+            storage: vec![0.0; cells],
+            x_area: vec![0.0; x_faces],
+            y_area: vec![0.0; y_faces],
             u_unknowns: vec![0.0; nx.saturating_sub(1).max(1) * ny],
+            u_neighbour_sum: vec![0.0; nx.saturating_sub(1).max(1) * ny],
+            scratch: vec![0.0; cells],
+            x_scratch: vec![0.0; x_faces],
+            shifted: vec![0.0; cells],
+            shifted_second: vec![0.0; cells],
             u_hat: vec![0.0; x_faces],
             v_hat: vec![0.0; y_faces],
             u_d: vec![0.0; x_faces],
@@ -173,7 +189,7 @@ impl GasSolver {
         dt: f64,
     ) -> Result<GasStepReport, GasError> {
         self.validate(state, new_voidage, source, dt)?;
-        self.begin_step(state, new_voidage, dt);
+        self.begin_step(state, new_voidage, source, dt);
         extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
@@ -182,7 +198,7 @@ impl GasSolver {
         let mut outer = 0;
         let (removed_imbalance, deferred_faces) = loop {
             outer += 1;
-            let outcome = self.iterate(state, source, dt, outer == 1)?;
+            let outcome = self.iterate(state, source, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
                 break (outcome.removed_imbalance, outcome.deferred_faces);
@@ -194,14 +210,21 @@ impl GasSolver {
                 });
             }
         };
-        let mass_residual = self.relative_mass_residual(state, dt);
+        let mass_residual = self.relative_mass_residual(state);
         state.voidage.copy_from_slice(new_voidage);
         state.time += dt;
+        // <eps_f v_f> with the step's face voidage (state.voidage is now new_voidage).
+        let superficial_velocity = self
+            .y_voidage
+            .iter()
+            .zip(&state.v)
+            .fold(0.0, |sum, (e, v)| sum + e * v)
+            / self.grid.y_face_count() as f64;
         Ok(GasStepReport {
             outer_iterations: outer,
             linear_iterations,
             mass_residual,
-            superficial_velocity: self.superficial_velocity(state),
+            superficial_velocity,
             driving_gradient: state.driving_gradient,
             removed_imbalance,
             deferred_faces,
@@ -283,11 +306,8 @@ impl GasSolver {
         }
         check_voidage("new_voidage", new_voidage, g.cell_count())?;
         check_voidage("state.voidage", &state.voidage, g.cell_count())?;
-        if source
-            .x_face_coefficient
-            .iter()
-            .chain(&source.y_face_coefficient)
-            .any(|k| k.is_nan() || *k < 0.0)
+        if !(all_non_negative(&source.x_face_coefficient)
+            && all_non_negative(&source.y_face_coefficient))
         {
             return Err(GasError::InvalidInput(
                 "particle coefficients K_f must be >= 0".into(),
@@ -296,8 +316,13 @@ impl GasSolver {
         Ok(())
     }
 
-    fn begin_step(&mut self, state: &GasState, new_voidage: &[f64], dt: f64) {
-        self.voidage_new.copy_from_slice(new_voidage);
+    fn begin_step(
+        &mut self,
+        state: &GasState,
+        new_voidage: &[f64],
+        source: &ParticleSource,
+        dt: f64,
+    ) {
         assembly::face_voidage(
             &self.grid,
             new_voidage,
@@ -310,8 +335,32 @@ impl GasSolver {
             &mut self.x_voidage_old,
             &mut self.y_voidage_old,
         );
-        self.u_old.copy_from_slice(&state.u);
-        self.v_old.copy_from_slice(&state.v);
+        let step = StepFields {
+            grid: &self.grid,
+            voidage: new_voidage,
+            x_voidage: &self.x_voidage,
+            x_voidage_old: &self.x_voidage_old,
+            y_voidage: &self.y_voidage,
+            y_voidage_old: &self.y_voidage_old,
+            u_old: &state.u,
+            v_old: &state.v,
+            x_momentum: &source.x_face_momentum,
+            y_momentum: &source.y_face_momentum,
+        };
+        let constants = self.constants(dt);
+        self.momentum.begin_step(&step, &constants);
+        let g = &self.grid;
+        let storage = g.cell_volume() / dt;
+        for ((s, new), old) in self.storage.iter_mut().zip(new_voidage).zip(&state.voidage) {
+            *s = (new - old) * storage;
+        }
+        let (ax, ay) = (g.dy * g.depth, g.dx * g.depth);
+        for (area, e) in self.x_area.iter_mut().zip(&self.x_voidage) {
+            *area = e * ax;
+        }
+        for (area, e) in self.y_area.iter_mut().zip(&self.y_voidage) {
+            *area = e * ay;
+        }
         // Last step's unit-G responses as first guesses (v_G scales with dt; p_2 hardly).
         let ratio = if state.previous_time_step > 0.0 {
             dt / state.previous_time_step
@@ -347,17 +396,25 @@ impl GasSolver {
         &mut self,
         state: &mut GasState,
         source: &ParticleSource,
-        dt: f64,
         first: bool,
     ) -> Result<IterationOutcome, GasError> {
-        let constants = self.constants(dt);
         assembly::divergence(&self.grid, &state.u, &state.v, &mut self.divergence);
-        let deferred_faces = self.assemble_momentum(state, source, &constants);
+        self.momentum
+            .update_fluxes(&state.u, &state.v, &self.divergence);
+        let deferred_faces =
+            self.momentum.assemble_v(
+                &state.u,
+                state.driving_gradient,
+                &source.y_face_coefficient,
+                &mut self.v_system,
+            ) + self
+                .momentum
+                .assemble_u(&state.v, &source.x_face_coefficient, &mut self.u_system);
         self.pseudo_velocities(state);
         assembly::assemble_pressure(
             &self.grid,
-            &self.x_voidage,
-            &self.y_voidage,
+            &self.x_area,
+            &self.y_area,
             &self.u_d,
             &self.v_d,
             &mut self.pressure_system,
@@ -368,7 +425,7 @@ impl GasSolver {
         let max_linear = self.settings.max_linear_iterations;
 
         // Pressure equation from the pseudo-velocities (SIMPLER step 3).
-        let removed_imbalance = self.set_mass_source(state, dt, VelocityField::Pseudo);
+        let removed_imbalance = self.set_mass_source(state, VelocityField::Pseudo);
         let outcome =
             self.pressure_system
                 .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
@@ -379,14 +436,10 @@ impl GasSolver {
         linear += self.solve_momentum(state, scale)?;
 
         // Pressure correction and drive (steps 5-6).
-        self.set_mass_source(state, dt, VelocityField::Current);
+        self.set_mass_source(state, VelocityField::Current);
         self.correction.fill(0.0);
         // With p' = 0 the residual is the source: no solve when continuity already holds.
-        let largest_source = self
-            .pressure_system
-            .b
-            .iter()
-            .fold(0.0_f64, |m, b| m.max(b.abs()));
+        let largest_source = largest_magnitude(&self.pressure_system.b);
         if largest_source > pressure_tolerance {
             let outcome = self.pressure_system.solve(
                 &mut self.correction,
@@ -432,135 +485,109 @@ impl GasSolver {
         }
     }
 
-    /// Assembles u and v (the deferred outflow terms join `b` in
-    /// [`Self::pseudo_velocities`]); returns the number of deferred faces.
-    fn assemble_momentum(
-        &mut self,
-        state: &GasState,
-        source: &ParticleSource,
-        constants: &Constants,
-    ) -> usize {
-        let fields = Fields {
-            grid: &self.grid,
-            voidage: &self.voidage_new,
-            x_voidage: &self.x_voidage,
-            x_voidage_old: &self.x_voidage_old,
-            y_voidage: &self.y_voidage,
-            y_voidage_old: &self.y_voidage_old,
-            u: &state.u,
-            v: &state.v,
-            u_old: &self.u_old,
-            v_old: &self.v_old,
-            divergence: &self.divergence,
-        };
-        let deferred_v = assembly::assemble_v(
-            &fields,
-            constants,
-            state.driving_gradient,
-            &source.y_face_coefficient,
-            &source.y_face_momentum,
-            &mut self.v_system,
-        );
-        let deferred_u = assembly::assemble_u(
-            &fields,
-            constants,
-            &source.x_face_coefficient,
-            &source.x_face_momentum,
-            &mut self.u_system,
-        );
-        deferred_u + deferred_v
-    }
-
-    /// Adds the deferred outflow terms to `b` (they act on the latest iterate), then
-    /// `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P` on every face.
+    /// Factors the momentum systems, adds the deferred outflow terms to `b` (they act on
+    /// the latest iterate), then `u_hat = (sum a_nb u_nb + b) / a_P` and `d = eps_f A / a_P`
+    /// on every face.
     fn pseudo_velocities(&mut self, state: &GasState) {
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let ax = g.dy * g.depth;
-        let ay = g.dx * g.depth;
+        let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let s = &mut self.v_system;
-        for j in 0..ny {
-            let (js, jn) = (g.south(j), g.north(j));
-            for i in 0..nx {
-                let k = g.y_face(i, j);
-                s.b[k] += s.deferred[k] * state.v[k];
-                let mut sum = s.b[k]
-                    + s.a_n[k] * state.v[g.y_face(i, jn)]
-                    + s.a_s[k] * state.v[g.y_face(i, js)];
-                if i + 1 < nx {
-                    sum += s.a_e[k] * state.v[k + 1];
-                }
-                if i > 0 {
-                    sum += s.a_w[k] * state.v[k - 1];
-                }
-                self.v_hat[k] = sum / s.a_p[k];
-                self.v_d[k] = self.y_voidage[k] * ay / s.a_p[k];
-            }
+        s.factor();
+        for ((b, deferred), v) in s.b.iter_mut().zip(&s.deferred).zip(&state.v) {
+            *b += deferred * v;
+        }
+        // sum a_nb v_nb + b (a_E, a_W are zero at the walls).
+        linear::vertical_sum(&mut self.v_hat, &s.b, &s.a_n, &s.a_s, &state.v, nx);
+        linear::add_horizontal(&mut self.v_hat, &s.a_e, &s.a_w, &state.v);
+        for ((v_hat, v_d), (inverse, area)) in self
+            .v_hat
+            .iter_mut()
+            .zip(self.v_d.iter_mut())
+            .zip(s.inverse_a_p.iter().zip(&self.y_area))
+        {
+            *v_hat *= inverse;
+            *v_d = area * inverse;
+        }
+        // u unknowns: the interior x-faces (unknown `i` of a row is x-face `i + 1`); they
+        // stay in `u_unknowns` for the momentum solve.
+        for j in 0..g.ny {
+            row_mut(&mut self.u_unknowns, columns, j).copy_from_slice(&row(&state.u, xw, j)[1..nx]);
         }
         let s = &mut self.u_system;
-        let columns = nx - 1;
-        for j in 0..ny {
-            let (js, jn) = (g.south(j), g.north(j));
-            for i in 1..nx {
-                let k = g.x_face(i, j);
-                let row = j * columns + i - 1;
-                s.b[row] += s.deferred[row] * state.u[k];
-                let sum = s.b[row]
-                    + s.a_e[row] * state.u[k + 1]
-                    + s.a_w[row] * state.u[k - 1]
-                    + s.a_n[row] * state.u[g.x_face(i, jn)]
-                    + s.a_s[row] * state.u[g.x_face(i, js)];
-                self.u_hat[k] = sum / s.a_p[row];
-                self.u_d[k] = self.x_voidage[k] * ax / s.a_p[row];
+        s.factor();
+        let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
+        for ((b, deferred), x) in s.b.iter_mut().zip(&s.deferred).zip(x) {
+            *b += deferred * x;
+        }
+        sum.copy_from_slice(&s.b);
+        linear::add_horizontal(sum, &s.a_e, &s.a_w, x);
+        linear::add_vertical(sum, &s.a_n, &s.a_s, x, columns);
+        for j in 0..g.ny {
+            let (sum, inverse) = (row(sum, columns, j), row(&s.inverse_a_p, columns, j));
+            let area = &row(&self.x_area, xw, j)[1..nx];
+            let u_hat = &mut row_mut(&mut self.u_hat, xw, j)[1..nx];
+            for (u_hat, (sum, inverse)) in u_hat.iter_mut().zip(sum.iter().zip(inverse)) {
+                *u_hat = sum * inverse;
+            }
+            let u_d = &mut row_mut(&mut self.u_d, xw, j)[1..nx];
+            for (u_d, (area, inverse)) in u_d.iter_mut().zip(area.iter().zip(inverse)) {
+                *u_d = area * inverse;
             }
         }
     }
 
     /// Sets the pressure system's source to minus the mean-free continuity imbalance of
     /// the chosen velocities; returns the removed sum [m^3/s].
-    fn set_mass_source(&mut self, state: &GasState, dt: f64, field: VelocityField) -> f64 {
+    fn set_mass_source(&mut self, state: &GasState, field: VelocityField) -> f64 {
         let (u, v) = match field {
             VelocityField::Pseudo => (&self.u_hat, &self.v_hat),
             VelocityField::Current => (&state.u, &state.v),
         };
         let sum = assembly::continuity_imbalance(
             &self.grid,
-            &self.voidage_new,
-            &state.voidage,
+            &self.storage,
             &self.x_voidage,
             &self.y_voidage,
             u,
             v,
-            dt,
             &mut self.imbalance,
+            (&mut self.scratch, &mut self.x_scratch),
         );
+        self.set_mean_free_source(sum);
+        sum
+    }
+
+    /// Pressure source `b = mean - r` from the cell imbalances `r` (in `imbalance`) and
+    /// their sum.
+    fn set_mean_free_source(&mut self, sum: f64) {
         let mean = sum / self.imbalance.len() as f64;
         for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
             *b = mean - r;
         }
-        sum
     }
 
-    /// Adds the pressure terms to the momentum sources and solves u and v.
+    /// Adds the pressure terms to the momentum sources and solves u and v (factored in
+    /// [`Self::pseudo_velocities`]).
     fn solve_momentum(&mut self, state: &mut GasState, scale: f64) -> Result<usize, GasError> {
         let g = &self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let ax = g.dy * g.depth;
-        let ay = g.dx * g.depth;
+        let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
         let p = &state.pressure;
-        for j in 0..ny {
-            let js = g.south(j);
-            for i in 0..nx {
-                let k = g.y_face(i, j);
-                self.v_system.b[k] += self.y_voidage[k] * ay * (p[g.cell(i, js)] - p[g.cell(i, j)]);
-            }
+        assembly::shift_rows(p, nx, g.ny - 1, &mut self.shifted);
+        for ((b, area), (below, above)) in self
+            .v_system
+            .b
+            .iter_mut()
+            .zip(&self.y_area)
+            .zip(self.shifted.iter().zip(p))
+        {
+            *b += area * (below - above);
         }
-        let columns = nx - 1;
-        for j in 0..ny {
-            for i in 1..nx {
-                let k = g.x_face(i, j);
-                self.u_system.b[j * columns + i - 1] +=
-                    self.x_voidage[k] * ax * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
+        for j in 0..g.ny {
+            let p_row = row(p, nx, j);
+            let area = row(&self.x_area, xw, j);
+            let b = row_mut(&mut self.u_system.b, columns, j);
+            for i in 0..columns {
+                b[i] += area[i + 1] * (p_row[i] - p_row[i + 1]);
             }
         }
         let tolerance = 0.1 * self.settings.tolerance * scale;
@@ -568,24 +595,18 @@ impl GasSolver {
         let v_tolerance = tolerance * mean(&self.v_system.a_p);
         let mut linear = check(
             self.v_system
-                .solve(&mut state.v, v_tolerance, max_linear, true),
+                .solve(&mut state.v, v_tolerance, max_linear, false),
             "v momentum",
         )?;
-        for j in 0..ny {
-            for i in 1..nx {
-                self.u_unknowns[j * columns + i - 1] = state.u[g.x_face(i, j)];
-            }
-        }
+        // (u_unknowns holds u, copied in by pseudo_velocities.)
         let u_tolerance = tolerance * mean(&self.u_system.a_p);
         linear += check(
             self.u_system
-                .solve(&mut self.u_unknowns, u_tolerance, max_linear, true),
+                .solve(&mut self.u_unknowns, u_tolerance, max_linear, false),
             "u momentum",
         )?;
-        for j in 0..ny {
-            for i in 1..nx {
-                state.u[g.x_face(i, j)] = self.u_unknowns[j * columns + i - 1];
-            }
+        for j in 0..g.ny {
+            row_mut(&mut state.u, xw, j)[1..nx].copy_from_slice(row(&self.u_unknowns, columns, j));
         }
         Ok(linear)
     }
@@ -595,12 +616,8 @@ impl GasSolver {
     /// so the flux constraint is met in one step even when `a_P >> a_P - sum a_nb`
     /// (long dt), where the local estimate `eps_f V / a_P` overshoots and diverges.
     fn solve_velocity_response(&mut self) -> Result<usize, GasError> {
-        let volume = self.grid.cell_volume();
-        let mut largest: f64 = 0.0;
-        for (b, e) in self.v_system.b.iter_mut().zip(&self.y_voidage) {
-            *b = e * volume;
-            largest = largest.max(*b);
-        }
+        self.v_system.b.copy_from_slice(self.momentum.v_volume());
+        let largest = largest_magnitude(&self.v_system.b);
         if self.velocity_response.iter().all(|x| *x == 0.0) {
             for (x, (b, a)) in self
                 .velocity_response
@@ -626,23 +643,26 @@ impl GasSolver {
     /// Solves `L p_2 = -c`, `c` = the cell outflow of the unit-G response `v_G`.
     fn solve_gradient_response(&mut self, tolerance: f64) -> Result<usize, GasError> {
         let g = &self.grid;
-        let ay = g.dx * g.depth;
+        let (nx, ay) = (g.nx, g.dx * g.depth);
+        for ((flux, e), response) in self
+            .scratch
+            .iter_mut()
+            .zip(&self.y_voidage)
+            .zip(&self.velocity_response)
+        {
+            *flux = e * response;
+        }
+        assembly::shift_rows(&self.scratch, nx, 1, &mut self.shifted);
         let mut sum = 0.0;
-        for j in 0..g.ny {
-            let jn = g.north(j);
-            for i in 0..g.nx {
-                let (north, south) = (g.y_face(i, jn), g.y_face(i, j));
-                let outflow = ay
-                    * (self.y_voidage[north] * self.velocity_response[north]
-                        - self.y_voidage[south] * self.velocity_response[south]);
-                self.imbalance[g.cell(i, j)] = outflow;
-                sum += outflow;
-            }
+        for (outflow, (south, north)) in self
+            .imbalance
+            .iter_mut()
+            .zip(self.scratch.iter().zip(&self.shifted))
+        {
+            *outflow = ay * (north - south);
+            sum += *outflow;
         }
-        let mean = sum / self.imbalance.len() as f64;
-        for (b, r) in self.pressure_system.b.iter_mut().zip(&self.imbalance) {
-            *b = mean - r;
-        }
+        self.set_mean_free_source(sum);
         // Starts from last step's p_2 (begin_step).
         let outcome = self.pressure_system.solve(
             &mut self.gradient_response,
@@ -655,22 +675,26 @@ impl GasSolver {
 
     /// dG from the flux constraint `<eps_f v_f> = target` after the correction
     /// `v_f += d_f (p'_S - p'_N) + v_G dG`, `p' = p_1 + dG p_2` (exact, linear in dG).
-    fn gradient_change(&self, state: &GasState, target: f64) -> f64 {
+    fn gradient_change(&mut self, state: &GasState, target: f64) -> f64 {
         let g = &self.grid;
+        let south = g.ny - 1;
+        assembly::shift_rows(&self.correction, g.nx, south, &mut self.shifted);
+        assembly::shift_rows(
+            &self.gradient_response,
+            g.nx,
+            south,
+            &mut self.shifted_second,
+        );
         let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
-        for j in 0..g.ny {
-            let js = g.south(j);
-            for i in 0..g.nx {
-                let k = g.y_face(i, j);
-                let (below, above) = (g.cell(i, js), g.cell(i, j));
-                let e = self.y_voidage[k];
-                flux += e * state.v[k];
-                first += e * self.v_d[k] * (self.correction[below] - self.correction[above]);
-                second += e
-                    * (self.v_d[k]
-                        * (self.gradient_response[below] - self.gradient_response[above])
-                        + self.velocity_response[k]);
-            }
+        let n = g.y_face_count();
+        let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &state.v[..n]);
+        let (p1, p1_south) = (&self.correction[..n], &self.shifted[..n]);
+        let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
+        let response = &self.velocity_response[..n];
+        for k in 0..n {
+            flux += e[k] * v[k];
+            first += e[k] * d[k] * (p1_south[k] - p1[k]);
+            second += e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]);
         }
         let n = g.y_face_count() as f64;
         (target * n - flux - first) / second
@@ -686,7 +710,7 @@ impl GasSolver {
     /// pressure solve starts from it.
     fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
         let g = &self.grid;
-        let mut largest: f64 = 0.0;
+        let (nx, xw) = (g.nx, g.nx + 1);
         let mut sum = 0.0;
         for ((p1, p2), p) in self
             .correction
@@ -702,39 +726,43 @@ impl GasSolver {
         for p in &mut state.pressure {
             *p -= mean;
         }
-        let p = &self.correction;
+        let (mut largest_v, mut largest_u): (f64, f64) = (0.0, 0.0);
+        assembly::shift_rows(&self.correction, nx, g.ny - 1, &mut self.shifted);
+        for (v, ((d, response), (south, here))) in state.v.iter_mut().zip(
+            self.v_d
+                .iter()
+                .zip(&self.velocity_response)
+                .zip(self.shifted.iter().zip(&self.correction)),
+        ) {
+            let delta = d * (south - here) + response * gradient_change;
+            *v += delta;
+            largest_v = largest_v.max(delta.abs());
+        }
         for j in 0..g.ny {
-            let js = g.south(j);
-            for i in 0..g.nx {
-                let k = g.y_face(i, j);
-                let delta = self.v_d[k] * (p[g.cell(i, js)] - p[g.cell(i, j)])
-                    + self.velocity_response[k] * gradient_change;
-                state.v[k] += delta;
-                largest = largest.max(delta.abs());
-            }
-            for i in 1..g.nx {
-                let k = g.x_face(i, j);
-                let delta = self.u_d[k] * (p[g.cell(i - 1, j)] - p[g.cell(i, j)]);
-                state.u[k] += delta;
-                largest = largest.max(delta.abs());
+            let p = row(&self.correction, nx, j);
+            let d = row(&self.u_d, xw, j);
+            let u = row_mut(&mut state.u, xw, j);
+            for i in 1..nx {
+                let delta = d[i] * (p[i - 1] - p[i]);
+                u[i] += delta;
+                largest_u = largest_u.max(delta.abs());
             }
         }
-        largest
+        largest_v.max(largest_u)
     }
 
     /// Largest mean-free cell continuity imbalance of `state` against the step's voidage,
     /// relative to `dx d_p` times the velocity scale.
-    fn relative_mass_residual(&mut self, state: &GasState, dt: f64) -> f64 {
+    fn relative_mass_residual(&mut self, state: &GasState) -> f64 {
         let sum = assembly::continuity_imbalance(
             &self.grid,
-            &self.voidage_new,
-            &state.voidage,
+            &self.storage,
             &self.x_voidage,
             &self.y_voidage,
             &state.u,
             &state.v,
-            dt,
             &mut self.imbalance,
+            (&mut self.scratch, &mut self.x_scratch),
         );
         let mean = sum / self.imbalance.len() as f64;
         let largest = self
@@ -898,12 +926,21 @@ fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(
             found: voidage.len(),
         });
     }
-    match voidage.iter().find(|e| !(**e > 0.0 && **e <= 1.0)) {
-        Some(bad) => Err(GasError::InvalidInput(format!(
-            "{field} must lie in (0, 1], got {bad}"
-        ))),
-        None => Ok(()),
+    let in_range = |e: &f64| *e > 0.0 && *e <= 1.0;
+    // A branch-free scan first (it vectorizes); the search only on failure.
+    if voidage.iter().fold(true, |ok, e| ok & in_range(e)) {
+        return Ok(());
     }
+    let bad = voidage.iter().find(|e| !in_range(e)).copied();
+    Err(GasError::InvalidInput(format!(
+        "{field} must lie in (0, 1], got {}",
+        bad.unwrap_or(f64::NAN)
+    )))
+}
+
+/// Whether every value is `>= 0` (NaN is not), as one branch-free scan.
+fn all_non_negative(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, k| ok & (*k >= 0.0))
 }
 
 fn mean(values: &[f64]) -> f64 {
@@ -912,10 +949,23 @@ fn mean(values: &[f64]) -> f64 {
 
 /// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
 fn velocity_scale(state: &GasState, target: Option<f64>) -> f64 {
-    let largest = state
-        .v
-        .iter()
-        .chain(&state.u)
-        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    let largest = largest_magnitude(&state.v).max(largest_magnitude(&state.u));
     largest.max(target.map_or(0.0, f64::abs)).max(1e-12)
+}
+
+/// `max |x|` over `values` (0 if empty), in four running maxima so that the comparisons
+/// pipeline; the maximum is exact, so the grouping does not change it.
+fn largest_magnitude(values: &[f64]) -> f64 {
+    let mut largest = [0.0_f64; 4];
+    let mut chunks = values.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (m, x) in largest.iter_mut().zip(chunk) {
+            *m = m.max(x.abs());
+        }
+    }
+    let rest = chunks
+        .remainder()
+        .iter()
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    largest.iter().fold(rest, |m, x| m.max(*x))
 }
