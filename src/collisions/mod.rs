@@ -36,6 +36,7 @@
 //! every step, so particles `r` rows deep keep speeds ~ `r g dt`; in a 1000-particle bed
 //! the simplified scheme also keeps overlaps of about 2 % d_p (tests/particles_settling.rs).
 
+mod candidate_order;
 mod event_driven;
 mod neighbours;
 mod rule;

@@ -17,7 +17,7 @@ pub(crate) struct Candidate(u128);
 
 impl Candidate {
     #[inline]
-    fn new(time: f64, a: u32, b: u32) -> Self {
+    pub(super) fn new(time: f64, a: u32, b: u32) -> Self {
         let bits = time.to_bits();
         // Order-preserving map of f64 onto u64: negatives reversed below positives.
         let time = if bits >> 63 == 1 {
@@ -26,6 +26,12 @@ impl Candidate {
             bits | 1 << 63
         };
         Candidate((time as u128) << 64 | (a as u128) << 32 | b as u128)
+    }
+
+    /// The packed key.
+    #[inline]
+    pub(super) fn key(self) -> u128 {
+        self.0
     }
 
     /// Contact time into the sub-step \[s\] (exactly as given to `new`).
@@ -68,7 +74,7 @@ impl ParticleStepper {
         }
         let mut candidates = std::mem::take(&mut self.candidates);
         for pass in 1..=passes {
-            sort_candidates(&mut candidates, &mut self.sort_keys, &mut self.sort_scratch);
+            self.candidate_order.sort(&mut candidates);
             self.skipped.clear();
             self.resolve_candidates(p, acceleration, &candidates, pass < passes, h, start, stats);
             if self.skipped.is_empty() || pass == passes {
@@ -600,43 +606,6 @@ impl SeparationOrder {
             *start += 1;
         }
     }
-}
-
-/// Bits of a sort key that hold the candidate's index; the rest holds the top of its
-/// time key.
-const INDEX_BITS: u32 = 20;
-
-/// Sorts the candidates into key order, exactly as `sort_unstable` would (keys are
-/// distinct), but faster: a sort of plain `u64`s, each the top 44 bits of the time key
-/// with the candidate's index below, then each run of tied truncated times (times within
-/// a relative 2e-10, or equal, as for particles resting on a floor) by full key.
-fn sort_candidates(
-    candidates: &mut Vec<Candidate>,
-    keys: &mut Vec<u64>,
-    scratch: &mut Vec<Candidate>,
-) {
-    let len = candidates.len();
-    if !(64..1 << INDEX_BITS).contains(&len) {
-        candidates.sort_unstable();
-        return;
-    }
-    let coarse = |c: &Candidate| (c.0 >> 64) as u64 >> INDEX_BITS << INDEX_BITS;
-    keys.clear();
-    keys.extend((candidates.iter().enumerate()).map(|(i, c)| coarse(c) | i as u64));
-    keys.sort_unstable();
-    let index_mask = (1u64 << INDEX_BITS) - 1;
-    scratch.clear();
-    scratch.extend(keys.iter().map(|&k| candidates[(k & index_mask) as usize]));
-    let mut start = 0;
-    for end in 1..=len {
-        if end == len || keys[end] >> INDEX_BITS != keys[start] >> INDEX_BITS {
-            if end - start > 1 {
-                scratch[start..end].sort_unstable();
-            }
-            start = end;
-        }
-    }
-    std::mem::swap(candidates, scratch);
 }
 
 /// Whether a pair in linear relative motion (`r = r_a - r_b`, `w = v_a - v_b`) touches

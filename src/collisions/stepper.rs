@@ -7,6 +7,7 @@
 //! virtual state back into the real one. This keeps every particle on its own exact
 //! trajectory without per-particle clocks.
 
+use super::candidate_order::CandidateOrder;
 use super::event_driven::Queued;
 use super::neighbours::NeighbourList;
 use super::simplified::{Candidate, SeparationOrder};
@@ -112,8 +113,7 @@ pub struct ParticleStepper {
     pub(super) flags: Vec<u8>,
     pub(super) candidates: Vec<Candidate>,
     /// Simplified scheme: workspaces of the candidate sort.
-    pub(super) sort_keys: Vec<u64>,
-    pub(super) sort_scratch: Vec<Candidate>,
+    pub(super) candidate_order: CandidateOrder,
     pub(super) overlapping: Vec<(u32, u32)>,
     /// Simplified scheme: the order in which overlaps are separated.
     pub(super) separation_order: SeparationOrder,
@@ -150,8 +150,7 @@ impl ParticleStepper {
             cells,
             flags: vec![0; count],
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
-            sort_keys: Vec::new(),
-            sort_scratch: Vec::new(),
+            candidate_order: CandidateOrder::default(),
             overlapping: Vec::with_capacity(if event_driven { 0 } else { count / 4 }),
             skipped: Vec::new(),
             separation_order: SeparationOrder::default(),
@@ -181,9 +180,8 @@ impl ParticleStepper {
         let n = count.max(1) as f64;
         self.cells.bytes_per_particle(count)
             + (self.flags.capacity()
-                + (self.candidates.capacity() + self.sort_scratch.capacity())
-                    * std::mem::size_of::<Candidate>()
-                + 8 * self.sort_keys.capacity()
+                + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+                + self.candidate_order.bytes()
                 + (self.overlapping.capacity() + self.skipped.capacity()) * 8
                 + self.last_tau.capacity() * 8
                 + self.neighbours.bytes()
