@@ -566,6 +566,8 @@ impl ParticleStepper {
 /// Workspaces of the separation order.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SeparationOrder {
+    /// Cell of each particle slot (dense packings only).
+    particle_cell: Vec<u32>,
     /// Cell of each pair's lower partner.
     cell: Vec<u32>,
     /// Pairs per cell, then where each cell's pairs start.
@@ -577,16 +579,33 @@ pub(crate) struct SeparationOrder {
 impl SeparationOrder {
     /// Bytes held (capacity included).
     pub(crate) fn bytes(&self) -> usize {
-        4 * (self.cell.capacity() + self.starts.capacity() + self.order.capacity())
+        4 * (self.particle_cell.capacity()
+            + self.cell.capacity()
+            + self.starts.capacity()
+            + self.order.capacity())
     }
 
     /// Counting sort of `pairs` by the row-major cell of the lower partner (stable).
     fn sort(&mut self, pairs: &[(u32, u32)], x: &[f64], y: &[f64], cells: &CellList) {
+        let lower = |(a, b): (u32, u32)| if y[a as usize] <= y[b as usize] { a } else { b };
         self.cell.clear();
-        self.cell.extend(pairs.iter().map(|&(a, b)| {
-            let lower = if y[a as usize] <= y[b as usize] { a } else { b } as usize;
-            cells.cell_at(x[lower], y[lower])
-        }));
+        if 2 * pairs.len() > x.len() {
+            // A dense packing: each particle is the lower partner of about two pairs,
+            // so its cell is located once (in one pass that overlaps the divisions).
+            self.particle_cell.clear();
+            (self.particle_cell).extend(x.iter().zip(y).map(|(&x, &y)| cells.cell_at(x, y)));
+            let particle_cell = &self.particle_cell[..x.len()];
+            (self.cell).extend(
+                pairs
+                    .iter()
+                    .map(|&pair| particle_cell[lower(pair) as usize]),
+            );
+        } else {
+            self.cell.extend(pairs.iter().map(|&pair| {
+                let lower = lower(pair) as usize;
+                cells.cell_at(x[lower], y[lower])
+            }));
+        }
         self.starts.clear();
         self.starts.resize(cells.cell_count() + 1, 0);
         for &c in &self.cell {
