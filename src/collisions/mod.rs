@@ -40,6 +40,7 @@ mod candidate_order;
 mod event_driven;
 mod neighbours;
 mod rule;
+mod separation;
 mod settings;
 mod simplified;
 mod stepper;

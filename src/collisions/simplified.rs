@@ -5,7 +5,7 @@
 
 use super::rule;
 use super::stepper::{Acceleration, ParticleStepper, StepStats, USED, WALL};
-use crate::particles::{CellList, Particles};
+use crate::particles::{Container, ParticleProperties, Particles};
 
 /// A contact predicted for the step: time into the sub-step, particle, partner (a
 /// particle slot or `WALL + wall`), packed into one integer that sorts as contact time
@@ -96,45 +96,32 @@ impl ParticleStepper {
     /// order of the cell of the lower partner (list order within a cell), so
     /// that in a bed each push can be passed on upwards in the same pass, as in the
     /// former cell-by-cell search (in list order a settling bed of 1000 kept overlaps of
-    /// 4.7 % d_p instead of 1.7 %).
+    /// 4.7 % d_p instead of 1.7 %). Pairs without a common particle commute, so
+    /// [`SeparationOrder::for_each`] may interleave independent parts of that order.
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
         if self.overlapping.is_empty() {
             return 0;
         }
-        let d = self.properties.diameter;
-        // Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
-        let clear = d * d * (1.0 + 4.0 * f64::EPSILON);
-        // Centres pushed into a wall go back to contact (y only in a closed box).
-        let r = self.properties.radius();
-        let (x_low, x_high) = (r, self.container.width - r);
-        let (y_low, y_high) = if self.container.is_periodic() {
-            (f64::NEG_INFINITY, f64::INFINITY)
-        } else {
-            (r, self.container.height - r)
-        };
-        let container = &self.container;
+        let separation = Separation::new(&self.properties, &self.container);
         let n = p.len();
         let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
         let order = &mut self.separation_order;
         order.sort(&self.overlapping, x, y, &self.cells);
-        for &i in &order.order {
-            let (a, b) = self.overlapping[i as usize];
-            let (a, b) = (a as usize, b as usize);
-            let k = (x[a] - x[b], container.nearest_image(y[a] - y[b]));
-            let r2 = k.0 * k.0 + k.1 * k.1;
-            if r2 > clear {
-                continue;
+        let overlapping = &self.overlapping;
+        let pair = |i: usize| {
+            let (a, b) = overlapping[i];
+            (a as usize, b as usize)
+        };
+        order.for_each(|batch| {
+            // The pairs of a batch are independent: two at a time, side by side.
+            let mut twos = batch.chunks_exact(2);
+            for two in &mut twos {
+                separation.push_two(x, y, [pair(two[0]), pair(two[1])]);
             }
-            let distance = r2.sqrt();
-            if distance >= d || distance == 0.0 {
-                continue;
+            for &i in twos.remainder() {
+                separation.push_lanes(x, y, [pair(i); 1]);
             }
-            let push = 0.5 * (d - distance) / distance;
-            x[a] = (x[a] + push * k.0).clamp(x_low, x_high);
-            y[a] = (y[a] + push * k.1).clamp(y_low, y_high);
-            x[b] = (x[b] - push * k.0).clamp(x_low, x_high);
-            y[b] = (y[b] - push * k.1).clamp(y_low, y_high);
-        }
+        });
         self.overlapping.len() as u64
     }
 
@@ -462,6 +449,156 @@ impl ParticleStepper {
     }
 }
 
+/// One push of overlap separation.
+struct Separation<'c> {
+    /// d_p \[m\].
+    d: f64,
+    /// Above this r^2 the distance is surely >= d (4 ulps of margin): no sqrt needed.
+    clear: f64,
+    /// Centres pushed into a wall go back to contact (y only in a closed box) \[m\].
+    x_low: f64,
+    x_high: f64,
+    y_low: f64,
+    y_high: f64,
+    container: &'c Container,
+}
+
+impl<'c> Separation<'c> {
+    fn new(properties: &ParticleProperties, container: &'c Container) -> Self {
+        let d = properties.diameter;
+        let r = properties.radius();
+        let (y_low, y_high) = if container.is_periodic() {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (r, container.height - r)
+        };
+        Separation {
+            d,
+            clear: d * d * (1.0 + 4.0 * f64::EPSILON),
+            x_low: r,
+            x_high: container.width - r,
+            y_low,
+            y_high,
+            container,
+        }
+    }
+
+    /// Pushes each of `L` independent pairs `(a, b)` apart to contact along `k`, half
+    /// each, if it overlaps. The lanes run side by side without branches (a pair that
+    /// is clear keeps its positions; the same operations per lane as one pair alone),
+    /// so the square roots and divisions of the lanes overlap.
+    #[inline(always)]
+    fn push_lanes<const L: usize>(&self, x: &mut [f64], y: &mut [f64], pairs: [(usize, usize); L]) {
+        let d = self.d;
+        let xa = pairs.map(|(a, _)| x[a]);
+        let ya = pairs.map(|(a, _)| y[a]);
+        let xb = pairs.map(|(_, b)| x[b]);
+        let yb = pairs.map(|(_, b)| y[b]);
+        let mut kx = [0.0; L];
+        let mut ky = [0.0; L];
+        let mut distance = [0.0; L];
+        let mut pushes = [false; L];
+        for lane in 0..L {
+            (kx[lane], ky[lane]) = (
+                xa[lane] - xb[lane],
+                self.container.nearest_image(ya[lane] - yb[lane]),
+            );
+            let r2 = kx[lane] * kx[lane] + ky[lane] * ky[lane];
+            distance[lane] = r2.sqrt();
+            pushes[lane] = !(r2 > self.clear || distance[lane] >= d || distance[lane] == 0.0);
+        }
+        for lane in 0..L {
+            let push = 0.5 * (d - distance[lane]) / distance[lane];
+            let (a, b) = pairs[lane];
+            let keep = |old: f64, new: f64| if pushes[lane] { new } else { old };
+            x[a] = keep(
+                xa[lane],
+                clamp(xa[lane] + push * kx[lane], self.x_low, self.x_high),
+            );
+            y[a] = keep(
+                ya[lane],
+                clamp(ya[lane] + push * ky[lane], self.y_low, self.y_high),
+            );
+            x[b] = keep(
+                xb[lane],
+                clamp(xb[lane] - push * kx[lane], self.x_low, self.x_high),
+            );
+            y[b] = keep(
+                yb[lane],
+                clamp(yb[lane] - push * ky[lane], self.y_low, self.y_high),
+            );
+        }
+    }
+}
+
+impl Separation<'_> {
+    /// [`Self::push_lanes`] for two pairs in the two lanes of SSE2 registers (part of
+    /// every x86-64 processor): the same IEEE operations on each lane.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn push_two(&self, x: &mut [f64], y: &mut [f64], pairs: [(usize, usize); 2]) {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of every x86-64 processor (the target's baseline).
+        unsafe {
+            let [(a0, b0), (a1, b1)] = pairs;
+            let lanes = |v: [f64; 2]| _mm_set_pd(v[1], v[0]);
+            let (xa, xb) = (lanes([x[a0], x[a1]]), lanes([x[b0], x[b1]]));
+            let (ya, yb) = (lanes([y[a0], y[a1]]), lanes([y[b0], y[b1]]));
+            let image = |a: usize, b: usize| self.container.nearest_image(y[a] - y[b]);
+            let kx = _mm_sub_pd(xa, xb);
+            let ky = lanes([image(a0, b0), image(a1, b1)]);
+            let r2 = _mm_add_pd(_mm_mul_pd(kx, kx), _mm_mul_pd(ky, ky));
+            let distance = _mm_sqrt_pd(r2);
+            let d = _mm_set1_pd(self.d);
+            let skip = _mm_or_pd(
+                _mm_cmpgt_pd(r2, _mm_set1_pd(self.clear)),
+                _mm_or_pd(
+                    _mm_cmpge_pd(distance, d),
+                    _mm_cmpeq_pd(distance, _mm_setzero_pd()),
+                ),
+            );
+            let push = _mm_div_pd(
+                _mm_mul_pd(_mm_set1_pd(0.5), _mm_sub_pd(d, distance)),
+                distance,
+            );
+            // max(low, v) is `if v < low { low } else { v }`, min(high, v) likewise.
+            let clamp = |v: __m128d, low: f64, high: f64| {
+                _mm_min_pd(_mm_set1_pd(high), _mm_max_pd(_mm_set1_pd(low), v))
+            };
+            let keep = |old: __m128d, new: __m128d| {
+                _mm_or_pd(_mm_and_pd(skip, old), _mm_andnot_pd(skip, new))
+            };
+            let (dx, dy) = (_mm_mul_pd(push, kx), _mm_mul_pd(push, ky));
+            let new_xa = keep(xa, clamp(_mm_add_pd(xa, dx), self.x_low, self.x_high));
+            let new_ya = keep(ya, clamp(_mm_add_pd(ya, dy), self.y_low, self.y_high));
+            let new_xb = keep(xb, clamp(_mm_sub_pd(xb, dx), self.x_low, self.x_high));
+            let new_yb = keep(yb, clamp(_mm_sub_pd(yb, dy), self.y_low, self.y_high));
+            let low = |v: __m128d| _mm_cvtsd_f64(v);
+            let high = |v: __m128d| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+            (x[a0], y[a0], x[b0], y[b0]) = (low(new_xa), low(new_ya), low(new_xb), low(new_yb));
+            (x[a1], y[a1], x[b1], y[b1]) = (high(new_xa), high(new_ya), high(new_xb), high(new_yb));
+        }
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn push_two(&self, x: &mut [f64], y: &mut [f64], pairs: [(usize, usize); 2]) {
+        self.push_lanes(x, y, pairs);
+    }
+}
+
+/// `v.clamp(low, high)` as `f64::clamp` computes it (NaN passes), without its check
+/// that `low <= high`.
+#[inline(always)]
+fn clamp(v: f64, low: f64, high: f64) -> f64 {
+    let v = if v < low { low } else { v };
+    if v > high {
+        high
+    } else {
+        v
+    }
+}
+
 /// Pairs per chunk of the pair search.
 const CHUNK: usize = 64;
 
@@ -563,70 +700,6 @@ impl ParticleStepper {
     }
 }
 
-/// Workspaces of the separation order.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct SeparationOrder {
-    /// Cell of each particle slot (dense packings only).
-    particle_cell: Vec<u32>,
-    /// Cell of each pair's lower partner.
-    cell: Vec<u32>,
-    /// Pairs per cell, then where each cell's pairs start.
-    starts: Vec<u32>,
-    /// Pair indices, lower partner's row-major cell first, list order within a cell.
-    pub(crate) order: Vec<u32>,
-}
-
-impl SeparationOrder {
-    /// Bytes held (capacity included).
-    pub(crate) fn bytes(&self) -> usize {
-        4 * (self.particle_cell.capacity()
-            + self.cell.capacity()
-            + self.starts.capacity()
-            + self.order.capacity())
-    }
-
-    /// Counting sort of `pairs` by the row-major cell of the lower partner (stable).
-    fn sort(&mut self, pairs: &[(u32, u32)], x: &[f64], y: &[f64], cells: &CellList) {
-        let lower = |(a, b): (u32, u32)| if y[a as usize] <= y[b as usize] { a } else { b };
-        self.cell.clear();
-        if 2 * pairs.len() > x.len() {
-            // A dense packing: each particle is the lower partner of about two pairs,
-            // so its cell is located once (in one pass that overlaps the divisions).
-            self.particle_cell.clear();
-            (self.particle_cell).extend(x.iter().zip(y).map(|(&x, &y)| cells.cell_at(x, y)));
-            let particle_cell = &self.particle_cell[..x.len()];
-            (self.cell).extend(
-                pairs
-                    .iter()
-                    .map(|&pair| particle_cell[lower(pair) as usize]),
-            );
-        } else {
-            self.cell.extend(pairs.iter().map(|&pair| {
-                let lower = lower(pair) as usize;
-                cells.cell_at(x[lower], y[lower])
-            }));
-        }
-        self.starts.clear();
-        self.starts.resize(cells.cell_count() + 1, 0);
-        for &c in &self.cell {
-            self.starts[c as usize + 1] += 1;
-        }
-        // Running sum in a register (through memory each cell waits for the last store).
-        let mut sum = 0;
-        for s in &mut self.starts {
-            sum += *s;
-            *s = sum;
-        }
-        self.order.clear();
-        self.order.resize(pairs.len(), 0);
-        for (i, &c) in self.cell.iter().enumerate() {
-            let start = &mut self.starts[c as usize];
-            self.order[*start as usize] = i as u32;
-            *start += 1;
-        }
-    }
-}
-
 /// Whether a pair in linear relative motion (`r = r_a - r_b`, `w = v_a - v_b`) touches
 /// while approaching within `horizon`, and when: exactly the outcome of
 /// [`rule::pair_contact_time`] (`Some(u)`, with `u = 0` for an overlapping pair replaced
@@ -693,6 +766,91 @@ mod tests {
         let mut o: Vec<_> = found.overlapping.iter().map(|&(a, b)| pair(a, b)).collect();
         o.sort_unstable();
         (c, o)
+    }
+
+    /// The Gauss-Seidel pass of `separate_overlaps` as first written: the pairs one by
+    /// one in row-major order of the lower partner's cell (stable).
+    fn separate_in_cell_order(stepper: &ParticleStepper, p: &mut Particles) {
+        let d = stepper.properties.diameter;
+        let r = stepper.properties.radius();
+        let container = &stepper.container;
+        let (y_low, y_high) = if container.is_periodic() {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (r, container.height - r)
+        };
+        let cell_of_lower = |&(a, b): &(u32, u32)| {
+            let lower = if p.y[a as usize] <= p.y[b as usize] {
+                a
+            } else {
+                b
+            } as usize;
+            stepper.cells.cell_at(p.x[lower], p.y[lower])
+        };
+        let mut pairs = stepper.overlapping.clone();
+        pairs.sort_by_key(cell_of_lower);
+        for (a, b) in pairs {
+            let (a, b) = (a as usize, b as usize);
+            let k = (p.x[a] - p.x[b], container.nearest_image(p.y[a] - p.y[b]));
+            let distance = (k.0 * k.0 + k.1 * k.1).sqrt();
+            if distance >= d || distance == 0.0 {
+                continue;
+            }
+            let push = 0.5 * (d - distance) / distance;
+            let (x_low, x_high) = (r, container.width - r);
+            p.x[a] = (p.x[a] + push * k.0).clamp(x_low, x_high);
+            p.y[a] = (p.y[a] + push * k.1).clamp(y_low, y_high);
+            p.x[b] = (p.x[b] - push * k.0).clamp(x_low, x_high);
+            p.y[b] = (p.y[b] - push * k.1).clamp(y_low, y_high);
+        }
+    }
+
+    #[test]
+    fn separation_in_streams_gives_the_positions_of_the_pass_in_cell_order() {
+        // A squeezed, jittered hexagonal bed (pitch 0.97 d_p: every contact overlaps,
+        // pushes pass on from pair to pair): handing the independent pairs out from
+        // several streams, side by side, must move every particle exactly as the pass
+        // in cell order does, bit for bit, closed and periodic (pairs across the seam).
+        for axial in [Axial::Closed, Axial::Periodic] {
+            let container = Container {
+                width: 0.06,
+                height: 0.045,
+                axial,
+            };
+            let properties = ParticleProperties::paper();
+            let d = properties.diameter;
+            let mut random = Random::new(3);
+            let mut p = Particles::default();
+            let pitch = 0.97 * d;
+            let row_pitch = pitch * 0.75f64.sqrt();
+            for row in 0..((container.height - d) / row_pitch) as usize {
+                let shift = if row % 2 == 1 { 0.5 * pitch } else { 0.0 };
+                for column in 0..((container.width - d - shift) / pitch) as usize {
+                    let jitter = |random: &mut Random| random.uniform(-0.02, 0.02) * d;
+                    let x = 0.5 * d + shift + column as f64 * pitch + jitter(&mut random);
+                    let y = 0.5 * d + row as f64 * row_pitch + jitter(&mut random);
+                    p.push(x, y, 0.0, 0.0);
+                }
+            }
+            let settings = CollisionSettings::default();
+            let mut stepper = ParticleStepper::new(properties, container, settings, p.len());
+            for a in 0..p.len() {
+                for b in a + 1..p.len() {
+                    let dy = container.nearest_image(p.y[a] - p.y[b]);
+                    if (p.x[a] - p.x[b]).hypot(dy) < d {
+                        stepper.overlapping.push((a as u32, b as u32));
+                    }
+                }
+            }
+            let mut expected = p.clone();
+            separate_in_cell_order(&stepper, &mut expected);
+            let separated = stepper.separate_overlaps(&mut p);
+            assert!(stepper.separation_order.uses_streams(), "{axial:?}");
+            assert!(separated > 2 * p.len() as u64, "{axial:?}: {separated}");
+            let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&p.x), bits(&expected.x), "{axial:?}");
+            assert_eq!(bits(&p.y), bits(&expected.y), "{axial:?}");
+        }
     }
 
     #[test]

@@ -10,7 +10,8 @@
 use super::candidate_order::CandidateOrder;
 use super::event_driven::Queued;
 use super::neighbours::NeighbourList;
-use super::simplified::{Candidate, SeparationOrder};
+use super::separation::SeparationOrder;
+use super::simplified::Candidate;
 use super::{rule, CollisionScheme, CollisionSettings, Flight};
 use crate::particles::{
     kinetic_energy, mean_velocity, CellList, Container, GranularSample, ParticleProperties,

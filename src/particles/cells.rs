@@ -49,9 +49,27 @@ impl CellList {
     /// Cell index of a position (positions just outside the box go to the edge cells).
     #[inline]
     fn locate(&self, x: f64, y: f64) -> u32 {
-        let column = ((x / self.cell_width) as isize).clamp(0, self.columns as isize - 1);
-        let row = ((y / self.cell_height) as isize).clamp(0, self.rows as isize - 1);
-        (row as usize * self.columns + column as usize) as u32
+        let (column, row) = self.column_and_row(x, y);
+        (row * self.columns + column) as u32
+    }
+
+    /// Column and row of the cell of a position (positions just outside the box go to
+    /// the edge cells).
+    #[inline]
+    fn column_and_row(&self, x: f64, y: f64) -> (usize, usize) {
+        (self.column_at(x), self.row_at(y))
+    }
+
+    /// Cell column of a position across the pipe `x` \[m\] (edge columns just outside).
+    #[inline]
+    pub fn column_at(&self, x: f64) -> usize {
+        ((x / self.cell_width) as isize).clamp(0, self.columns as isize - 1) as usize
+    }
+
+    /// Cell row of a position along the pipe `y` \[m\] (edge rows just outside).
+    #[inline]
+    pub fn row_at(&self, y: f64) -> usize {
+        ((y / self.cell_height) as isize).clamp(0, self.rows as isize - 1) as usize
     }
 
     /// Row-major cell index of a position (positions just outside go to the edge cells).
