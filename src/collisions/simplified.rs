@@ -98,6 +98,9 @@ impl ParticleStepper {
     /// former cell-by-cell search (in list order a settling bed of 1000 kept overlaps of
     /// 4.7 % d_p instead of 1.7 %). Pairs without a common particle commute, so
     /// [`SeparationOrder::for_each`] may interleave independent parts of that order.
+    /// Out of line: called once per sub-step, and inlined it crowded the pair search
+    /// (free fall 1.5 % slower).
+    #[inline(never)]
     fn separate_overlaps(&mut self, p: &mut Particles) -> u64 {
         if self.overlapping.is_empty() {
             return 0;
