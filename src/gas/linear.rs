@@ -533,57 +533,20 @@ impl LineFactors {
     /// (the same arithmetic as [`Tridiagonal::factor`] and [`CyclicTridiagonal::factor`]).
     fn factor(&mut self, a_p: &[f64], a_e: &[f64], a_w: &[f64], a_n: &[f64], a_s: &[f64]) {
         let (nc, nr) = (self.columns, self.rows);
-        // Column by column across all rows at once, so the rows' recurrences overlap.
-        for i in 0..nc {
-            for k in (i..nr * nc).step_by(nc) {
-                let (l, previous_ratio) = if i == 0 {
-                    (0.0, 0.0)
-                } else {
-                    (-a_w[k], self.row_ratio[k - 1])
-                };
-                let inverse = 1.0 / (a_p[k] - l * previous_ratio);
-                self.row_lower[k] = -a_w[k];
-                self.row_inverse[k] = inverse;
-                self.row_ratio[k] = -a_e[k] * inverse;
-            }
+        let n = nc * nr;
+        for (lower, a_w) in self.row_lower.iter_mut().zip(&a_w[..n]) {
+            *lower = -a_w;
         }
-        let last = (nr - 1) * nc;
+        for (lower, a_s) in self.column_lower.iter_mut().zip(&a_s[..n]) {
+            *lower = -a_s;
+        }
+        self.factor_row_lines(a_p, a_e);
         for i in 0..nc {
             let (beta, gamma) = (-a_s[i], -a_p[i]);
             self.beta_over_gamma[i] = beta / gamma;
         }
-        // Row by row across all columns at once (the y-lines' recurrences overlap).
-        for j in 0..nr {
-            for i in 0..nc {
-                let k = j * nc + i;
-                // alpha = -a_N of the last row, beta = -a_S of the first, gamma = -a_P of
-                // the first (Numerical Recipes' corner terms).
-                let (alpha, beta, gamma) = (-a_n[last + i], -a_s[i], -a_p[i]);
-                let mut diagonal = a_p[k];
-                if j == 0 {
-                    diagonal -= gamma;
-                }
-                if j == nr - 1 {
-                    diagonal -= alpha * beta / gamma;
-                }
-                let (l, previous_ratio) = if j == 0 {
-                    (0.0, 0.0)
-                } else {
-                    (-a_s[k], self.column_ratio[k - nc])
-                };
-                let inverse = 1.0 / (diagonal - l * previous_ratio);
-                self.column_lower[k] = -a_s[k];
-                self.column_inverse[k] = inverse;
-                self.column_ratio[k] = -a_n[k] * inverse;
-                self.column_z[k] = if j == 0 {
-                    gamma
-                } else if j == nr - 1 {
-                    alpha
-                } else {
-                    0.0
-                };
-            }
-        }
+        self.factor_column_rows(a_p, a_n, a_s);
+        let last = (nr - 1) * nc;
         let mut z = std::mem::take(&mut self.column_z);
         self.solve_every_column_line(&mut z);
         for i in 0..nc {
@@ -591,6 +554,71 @@ impl LineFactors {
                 1.0 / (1.0 + z[i] + self.beta_over_gamma[i] * z[last + i]);
         }
         self.column_z = z;
+    }
+
+    /// The x-lines' Thomas factors column by column across all rows at once, so that the
+    /// rows' recurrences overlap (the first column has no lower term). Needs `row_lower`.
+    fn factor_row_lines(&mut self, a_p: &[f64], a_e: &[f64]) {
+        let nc = self.columns;
+        for i in 0..nc {
+            let rows = self
+                .row_ratio
+                .chunks_exact_mut(nc)
+                .zip(self.row_inverse.chunks_exact_mut(nc))
+                .zip(self.row_lower.chunks_exact(nc))
+                .zip(a_p.chunks_exact(nc).zip(a_e.chunks_exact(nc)));
+            for (((ratio, inverse), lower), (a_p, a_e)) in rows {
+                let (l, previous_ratio) = if i == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (lower[i], ratio[i - 1])
+                };
+                let pivot = 1.0 / (a_p[i] - l * previous_ratio);
+                inverse[i] = pivot;
+                ratio[i] = -a_e[i] * pivot;
+            }
+        }
+    }
+
+    /// The y-lines' Thomas factors row by row across all columns at once (the columns'
+    /// recurrences are independent): Numerical Recipes' corner terms `alpha = -a_N` of
+    /// the last row, `beta = -a_S`, `gamma = -a_P` of the first modify the first and last
+    /// diagonals, and `z` starts as `(gamma, 0, .., 0, alpha)`. Needs `column_lower`.
+    fn factor_column_rows(&mut self, a_p: &[f64], a_n: &[f64], a_s: &[f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        let last = (nr - 1) * nc;
+        for j in 0..nr {
+            let row = j * nc..(j + 1) * nc;
+            let (done, rest) = self.column_ratio.split_at_mut(row.start);
+            let previous = &done[row.start.saturating_sub(nc)..];
+            let ratio = &mut rest[..nc];
+            let inverse = &mut self.column_inverse[row.clone()];
+            let z = &mut self.column_z[row.clone()];
+            let (lower, a_p_row, a_n_row) = (
+                &self.column_lower[row.clone()],
+                &a_p[row.clone()],
+                &a_n[row],
+            );
+            for i in 0..nc {
+                let (alpha, beta, gamma) = (-a_n[last + i], -a_s[i], -a_p[i]);
+                let (diagonal, l, previous_ratio, z_start) = if j == 0 {
+                    (a_p_row[i] - gamma, 0.0, 0.0, gamma)
+                } else if j == nr - 1 {
+                    (
+                        a_p_row[i] - alpha * beta / gamma,
+                        lower[i],
+                        previous[i],
+                        alpha,
+                    )
+                } else {
+                    (a_p_row[i], lower[i], previous[i], 0.0)
+                };
+                let pivot = 1.0 / (diagonal - l * previous_ratio);
+                inverse[i] = pivot;
+                ratio[i] = -a_n_row[i] * pivot;
+                z[i] = z_start;
+            }
+        }
     }
 
     /// Solves the x-lines of rows `first, first + 2, ..` below `end` in place.
