@@ -453,20 +453,20 @@ impl FivePointSystem {
             // With an even row length the columns of one parity are the entries of that
             // parity of the flat array: the same order and arithmetic as below, as flat
             // strided loops (a_E, a_W are zero at the walls, see `factor`).
+            // The first entry has no west neighbour and the last (odd, as n is even) no
+            // east one; every other entry has both.
             let n = nc * nr;
-            for parity in 0..2 {
-                for k in (parity..n).step_by(2) {
-                    let mut rhs = self.b[k];
-                    if k + 1 < n {
-                        rhs += self.a_e[k] * x[k + 1];
-                    }
-                    if k > 0 {
-                        rhs += self.a_w[k] * x[k - 1];
-                    }
-                    x[k] = rhs;
-                }
-                self.lines.solve_columns(x, parity);
+            let (b, a_e, a_w) = (&self.b[..n], &self.a_e[..n], &self.a_w[..n]);
+            x[0] = b[0] + a_e[0] * x[1];
+            for k in (2..n).step_by(2) {
+                x[k] = b[k] + a_e[k] * x[k + 1] + a_w[k] * x[k - 1];
             }
+            self.lines.solve_columns(x, 0);
+            for k in (1..n - 1).step_by(2) {
+                x[k] = b[k] + a_e[k] * x[k + 1] + a_w[k] * x[k - 1];
+            }
+            x[n - 1] = b[n - 1] + a_w[n - 1] * x[n - 2];
+            self.lines.solve_columns(x, 1);
             return;
         }
         for parity in 0..2 {
