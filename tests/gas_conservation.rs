@@ -13,7 +13,7 @@
 mod gas_support;
 
 use gas_support::{band_voidage, moving_bed_source, DIAMETER};
-use plugflow::gas::assembly::{assemble_v, divergence, face_voidage, Constants, Fields};
+use plugflow::gas::assembly::{divergence, face_voidage, Constants, MomentumAssembly, StepFields};
 use plugflow::gas::linear::FivePointSystem;
 use plugflow::gas::{Drive, GasProperties, GasSolver, ParticleSource, SolverSettings};
 use plugflow::grid::Grid;
@@ -122,19 +122,6 @@ fn v_equations_telescope_and_stay_dominant_for_a_dilating_iterate_at_a_long_step
         .collect();
     let mut div = vec![0.0; grid.cell_count()];
     divergence(&grid, &u, &v, &mut div);
-    let fields = Fields {
-        grid: &grid,
-        voidage: &voidage,
-        x_voidage: &x_voidage,
-        x_voidage_old: &x_voidage,
-        y_voidage: &y_voidage,
-        y_voidage_old: &y_voidage,
-        u: &u,
-        v: &v,
-        u_old: &u,
-        v_old: &v,
-        divergence: &div,
-    };
     let gas = GasProperties::paper_air();
     let constants = Constants {
         density: gas.density,
@@ -146,9 +133,27 @@ fn v_equations_telescope_and_stay_dominant_for_a_dilating_iterate_at_a_long_step
     let coefficient: Vec<f64> = (0..grid.y_face_count())
         .map(|f| 1e-4 * (1.0 + (f as f64).sin()))
         .collect();
-    let zeros = vec![0.0; grid.y_face_count()];
+    let (zeros_x, zeros_y) = (
+        vec![0.0; grid.x_face_count()],
+        vec![0.0; grid.y_face_count()],
+    );
+    let mut assembly = MomentumAssembly::new(&grid);
+    let step = StepFields {
+        grid: &grid,
+        voidage: &voidage,
+        x_voidage: &x_voidage,
+        x_voidage_old: &x_voidage,
+        y_voidage: &y_voidage,
+        y_voidage_old: &y_voidage,
+        u_old: &u,
+        v_old: &v,
+        x_momentum: &zeros_x,
+        y_momentum: &zeros_y,
+    };
+    assembly.begin_step(&step, &constants);
+    assembly.update_fluxes(&u, &v, &div);
     let mut system = FivePointSystem::new(grid.nx, grid.ny, false);
-    let deferred_faces = assemble_v(&fields, &constants, 0.0, &coefficient, &zeros, &mut system);
+    let deferred_faces = assembly.assemble_v(&u, 0.0, &coefficient, &mut system);
     assert!(deferred_faces > 0, "the iterate must trigger the safeguard");
     let volume = grid.cell_volume();
     let wall = |k: usize| {

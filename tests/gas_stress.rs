@@ -4,7 +4,7 @@
 //! must reproduce. Central differences turn k^2 into (2 sin(k dy/2)/dy)^2 exactly, so
 //! the assembled source must match that discrete form to round-off.
 
-use plugflow::gas::assembly::{assemble_v, divergence, Constants, Fields};
+use plugflow::gas::assembly::{divergence, Constants, MomentumAssembly, StepFields};
 use plugflow::gas::linear::FivePointSystem;
 use plugflow::grid::Grid;
 
@@ -23,19 +23,6 @@ fn transposed_and_bulk_stress_give_the_axial_viscous_force_of_a_dilating_flow() 
     let v_old = vec![0.0; grid.y_face_count()];
     let mut div = vec![0.0; grid.cell_count()];
     divergence(&grid, &u, &v, &mut div);
-    let fields = Fields {
-        grid: &grid,
-        voidage: &ones_cells,
-        x_voidage: &ones_x,
-        x_voidage_old: &ones_x,
-        y_voidage: &ones_y,
-        y_voidage_old: &ones_y,
-        u: &u,
-        v: &v,
-        u_old: &u,
-        v_old: &v_old,
-        divergence: &div,
-    };
     let constants = Constants {
         density: 1.205,
         viscosity,
@@ -43,9 +30,27 @@ fn transposed_and_bulk_stress_give_the_axial_viscous_force_of_a_dilating_flow() 
         gravity: 0.0,
         dt: 1.0,
     };
-    let zeros = vec![0.0; grid.y_face_count()];
+    let (zeros_x, zeros_y) = (
+        vec![0.0; grid.x_face_count()],
+        vec![0.0; grid.y_face_count()],
+    );
+    let mut assembly = MomentumAssembly::new(&grid);
+    let step = StepFields {
+        grid: &grid,
+        voidage: &ones_cells,
+        x_voidage: &ones_x,
+        x_voidage_old: &ones_x,
+        y_voidage: &ones_y,
+        y_voidage_old: &ones_y,
+        u_old: &u,
+        v_old: &v_old,
+        x_momentum: &zeros_x,
+        y_momentum: &zeros_y,
+    };
+    assembly.begin_step(&step, &constants);
+    assembly.update_fluxes(&u, &v, &div);
     let mut system = FivePointSystem::new(grid.nx, grid.ny, false);
-    assemble_v(&fields, &constants, 0.0, &zeros, &zeros, &mut system);
+    assembly.assemble_v(&u, 0.0, &zeros_y, &mut system);
     // With v_old = 0, G = 0 and g = 0, b holds only the lagged stress source.
     let amplitude = (bulk_viscosity + viscosity / 3.0) * k * k * grid.cell_volume();
     let discrete = (2.0 * (0.5 * k * grid.dy).sin() / (k * grid.dy)).powi(2);

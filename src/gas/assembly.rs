@@ -95,24 +95,6 @@ fn transient_outflow(transient: f64, net_outflow: f64) -> (f64, f64) {
     }
 }
 
-/// Fields an assembly reads.
-pub struct Fields<'a> {
-    pub grid: &'a Grid,
-    /// Cell voidage, new level.
-    pub voidage: &'a [f64],
-    pub x_voidage: &'a [f64],
-    pub x_voidage_old: &'a [f64],
-    pub y_voidage: &'a [f64],
-    pub y_voidage_old: &'a [f64],
-    /// Current iterate.
-    pub u: &'a [f64],
-    pub v: &'a [f64],
-    pub u_old: &'a [f64],
-    pub v_old: &'a [f64],
-    /// Cell divergence of the current iterate, div u [1/s].
-    pub divergence: &'a [f64],
-}
-
 /// Gas constants an assembly needs.
 #[derive(Debug, Clone, Copy)]
 pub struct Constants {
@@ -594,57 +576,6 @@ impl MomentumAssembly {
     }
 }
 
-/// One-off assembly of the v equations from `f` into `system` (allocates its workspace;
-/// the solver keeps a [`MomentumAssembly`] instead); see [`MomentumAssembly::assemble_v`].
-pub fn assemble_v(
-    f: &Fields,
-    c: &Constants,
-    driving_gradient: f64,
-    coefficient: &[f64],
-    momentum: &[f64],
-    system: &mut FivePointSystem,
-) -> usize {
-    let zeros = vec![0.0; f.grid.x_face_count()];
-    let assembly = one_off_assembly(f, c, &zeros, momentum);
-    assembly.assemble_v(f.u, driving_gradient, coefficient, system)
-}
-
-/// One-off assembly of the u equations (see [`assemble_v`], [`MomentumAssembly::assemble_u`]).
-pub fn assemble_u(
-    f: &Fields,
-    c: &Constants,
-    coefficient: &[f64],
-    momentum: &[f64],
-    system: &mut FivePointSystem,
-) -> usize {
-    let zeros = vec![0.0; f.grid.y_face_count()];
-    let assembly = one_off_assembly(f, c, momentum, &zeros);
-    assembly.assemble_u(f.v, coefficient, system)
-}
-
-fn one_off_assembly(
-    f: &Fields,
-    c: &Constants,
-    x_momentum: &[f64],
-    y_momentum: &[f64],
-) -> MomentumAssembly {
-    let mut assembly = MomentumAssembly::new(f.grid);
-    let step = StepFields {
-        grid: f.grid,
-        voidage: f.voidage,
-        x_voidage: f.x_voidage,
-        x_voidage_old: f.x_voidage_old,
-        y_voidage: f.y_voidage,
-        y_voidage_old: f.y_voidage_old,
-        u_old: f.u_old,
-        v_old: f.v_old,
-        x_momentum,
-        y_momentum,
-    };
-    assembly.begin_step(&step, c);
-    assembly.update_fluxes(f.u, f.v, f.divergence);
-    assembly
-}
 /// Face voidages: x-faces from the two cells beside them (walls: the adjacent cell),
 /// y-faces from the cells below and above (periodic).
 pub fn face_voidage(grid: &Grid, voidage: &[f64], x_faces: &mut [f64], y_faces: &mut [f64]) {
