@@ -42,7 +42,7 @@ fn bench_paper_case(c: &mut Criterion<ThreadCpuTime>) {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(20))
         .throughput(Throughput::Elements((BATCH * 2700) as u64));
-    for substeps in [1, 10] {
+    for substeps in [1, 10, 20] {
         let mut sim = developed(substeps);
         group.bench_function(format!("substeps_{substeps}"), |b| {
             b.iter(|| {

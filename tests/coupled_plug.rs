@@ -188,8 +188,8 @@ fn mean_driving_gradient_balances_the_weight_and_the_mismatch_is_the_voidage_map
     assert!((g - naive).abs() / naive < 0.10, "G {g} vs weight {naive}");
 }
 
-/// A gas step of 10 particle steps (`time.particle_substeps = 10`, gas and coupling at
-/// 1e-4 s) changes the plug velocity of the paper's case by less than 2 % (issue
+/// A gas step of 10 or 20 particle steps (`time.particle_substeps = k`, gas and coupling
+/// at k x 1e-5 s) changes the plug velocity of the paper's case by less than 2 % (issue
 /// "two-way coupling": the condition for offering a larger gas step). Same case and
 /// seed, 2.5 s each, U_p from the distance the plug travels over the analysis window.
 #[test]
@@ -197,22 +197,29 @@ fn mean_driving_gradient_balances_the_weight_and_the_mismatch_is_the_voidage_map
 fn particle_substeps_change_the_plug_velocity_by_less_than_two_percent() {
     let base = ["time.duration=2.5", "output.vtk_every=0"];
     let paper = run_summary(&base, "substeps-1");
-    let sub = run_summary(
-        &[&base[..], &["time.particle_substeps=10"]].concat(),
-        "substeps-10",
-    );
-    let (u1, u10) = (paper.plug_velocity.unwrap(), sub.plug_velocity.unwrap());
+    let u1 = paper.plug_velocity.unwrap();
     println!(
-        "U_p {u1:.4} (k = 1) vs {u10:.4} m/s (k = 10); plug length {:.4} vs {:.4} m; \
-         wall time {:.0} vs {:.0} s",
+        "k = 1: U_p {u1:.4} m/s, plug length {:.4} m, wall time {:.0} s",
         paper.plug_length.unwrap(),
-        sub.plug_length.unwrap(),
-        paper.wall_time,
-        sub.wall_time
+        paper.wall_time
     );
-    assert!(
-        (u10 - u1).abs() / u1 < 0.02,
-        "U_p moved by {:.2} %",
-        100.0 * (u10 - u1) / u1
-    );
+    for k in [10, 20] {
+        let setting = format!("time.particle_substeps={k}");
+        let sub = run_summary(
+            &[&base[..], &[setting.as_str()]].concat(),
+            &format!("substeps-{k}"),
+        );
+        let uk = sub.plug_velocity.unwrap();
+        println!(
+            "k = {k}: U_p {uk:.4} m/s ({:+.2} %), plug length {:.4} m, wall time {:.0} s",
+            100.0 * (uk - u1) / u1,
+            sub.plug_length.unwrap(),
+            sub.wall_time
+        );
+        assert!(
+            (uk - u1).abs() / u1 < 0.02,
+            "k = {k}: U_p moved by {:.2} %",
+            100.0 * (uk - u1) / u1
+        );
+    }
 }
