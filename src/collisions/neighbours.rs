@@ -13,9 +13,21 @@
 //!
 //! Order: pairs are stored as `(a, b)`, `a < b`, sorted by `a` then `b`, so the order of
 //! the pairs found (which sets the order of overlap separation) depends only on the
-//! particle state, not on when the list was built; a resumed run stays bit-identical.
+//! particle state, not on when the list was built or with which skin; a resumed run
+//! stays bit-identical.
+//!
+//! Skin: chosen at each build from how fast pairs closed in under the last list, so that
+//! a list lasts about [`TARGET_LIFE`] sub-steps: `skin = (L c + reach) / 0.9`, with `c`
+//! the closing per sub-step measured at the last rebuild, clamped to the range the
+//! caller allows. A free-falling gas keeps the narrowest skin (fewest pairs per step);
+//! in a moving plug, where particles raining off its back meet the next front at
+//! ~5 m/s, a wider skin makes each list last two to three times longer.
 
 use crate::particles::{CellList, Container, Particles};
+
+/// Sub-steps a list should last: a build costs about as much as 20-30 sub-steps of the
+/// pair loop over a list (dense plug, N = 2700).
+pub(crate) const TARGET_LIFE: f64 = 25.0;
 
 /// Pairs within `d_p + skin` at the last build, and the positions of that build.
 #[derive(Debug, Clone, Default)]
@@ -28,6 +40,12 @@ pub(crate) struct NeighbourList {
     /// Partners of one particle during the build.
     partners: Vec<u32>,
     built: bool,
+    /// Skin of the current list \[m\].
+    skin: f64,
+    /// Sub-steps the current list has been checked for (`is_stale` calls since the build).
+    uses: u32,
+    /// Closing-in bound found by the last `is_stale` \[m\].
+    closing: f64,
 }
 
 impl NeighbourList {
@@ -39,6 +57,9 @@ impl NeighbourList {
             y0: Vec::with_capacity(count),
             partners: Vec::with_capacity(16),
             built: false,
+            skin: 0.0,
+            uses: 0,
+            closing: 0.0,
         }
     }
 
@@ -50,13 +71,7 @@ impl NeighbourList {
 
     /// Whether the list must be built again before a sub-step in which a pair can close
     /// in by `reach` \[m\] (`2 v_max h`), for the pair search to stay exact.
-    pub(crate) fn is_stale(
-        &self,
-        p: &Particles,
-        container: &Container,
-        skin: f64,
-        reach: f64,
-    ) -> bool {
+    pub(crate) fn is_stale(&mut self, p: &Particles, container: &Container, reach: f64) -> bool {
         let n = p.len();
         if !self.built || self.x0.len() != n {
             return true;
@@ -69,19 +84,44 @@ impl NeighbourList {
             (low_y, high_y) = (low_y.min(dy), high_y.max(dy));
         }
         let closing = (high_x - low_x).hypot(high_y - low_y);
-        let fresh = closing + reach < 0.9 * skin; // false for NaN
+        self.closing = closing;
+        self.uses += 1;
+        let fresh = closing + reach < 0.9 * self.skin; // false for NaN
         !fresh
     }
 
+    /// Skin for the next build within `[narrowest, widest]` \[m\]: about
+    /// [`TARGET_LIFE`] sub-steps at the closing rate of the last list (the narrowest for
+    /// the first list).
+    pub(crate) fn next_skin(&self, reach: f64, narrowest: f64, widest: f64) -> f64 {
+        if !self.built || self.uses <= 1 {
+            return narrowest;
+        }
+        // The last check saw `closing` after `uses - 1` sub-steps of motion.
+        let rate = self.closing / f64::from(self.uses - 1);
+        let skin = (TARGET_LIFE * rate + reach) / 0.9;
+        if skin.is_finite() {
+            skin.clamp(narrowest, widest)
+        } else {
+            narrowest
+        }
+    }
+
     /// Builds the list from `cells` (built from `p`): each particle's partners of higher
-    /// slot within `range` \[m\] in its 3 x 3 block of cells (minimum image along y).
+    /// slot within `d + skin` \[m\] in its 3 x 3 block of cells (minimum image along y).
+    /// `d + skin` must not exceed `cells.range()`.
     pub(crate) fn build(
         &mut self,
         p: &Particles,
         cells: &CellList,
         container: &Container,
-        range: f64,
+        d: f64,
+        skin: f64,
     ) {
+        debug_assert!(d + skin <= cells.range());
+        let range = d + skin;
+        self.skin = skin;
+        self.uses = 0;
         let n = p.len();
         self.x0.clear();
         self.x0.extend_from_slice(&p.x[..n]);
@@ -122,5 +162,98 @@ impl NeighbourList {
     pub(crate) fn bytes(&self) -> usize {
         8 * (self.pairs.capacity() + self.x0.capacity() + self.y0.capacity())
             + 4 * self.partners.capacity()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Axial, Random};
+
+    fn random_gas(count: usize, container: &Container, seed: u64) -> Particles {
+        let mut random = Random::new(seed);
+        let mut p = Particles::default();
+        for _ in 0..count {
+            let x = random.uniform(0.0015, container.width - 0.0015);
+            let y = random.uniform(0.0, container.height);
+            p.push(x, y, 0.0, 0.0);
+        }
+        p
+    }
+
+    #[test]
+    fn a_list_of_any_skin_holds_exactly_the_pairs_within_d_plus_skin() {
+        // Cells 1.5 d wide (the widest skin): for skins 0.25 d and 0.5 d the list must be
+        // the brute-force pairs within d + skin (minimum image), in (a, b) order.
+        let d = 0.003;
+        for axial in [Axial::Periodic, Axial::Closed] {
+            let container = Container {
+                width: 0.06,
+                height: 0.045,
+                axial,
+            };
+            let p = random_gas(400, &container, 11);
+            let mut cells = CellList::new(&container, 1.5 * d, p.len());
+            cells.build(&p);
+            for skin in [0.25 * d, 0.5 * d] {
+                let mut list = NeighbourList::with_capacity(p.len());
+                list.build(&p, &cells, &container, d, skin);
+                let mut expected = Vec::new();
+                for a in 0..p.len() {
+                    for b in a + 1..p.len() {
+                        let dy = container.nearest_image(p.y[a] - p.y[b]);
+                        if (p.x[a] - p.x[b]).powi(2) + dy * dy < (d + skin).powi(2) {
+                            expected.push((a as u32, b as u32));
+                        }
+                    }
+                }
+                assert!(expected.len() > 100, "{axial:?}: {}", expected.len());
+                assert_eq!(list.pairs(), &expected[..], "{axial:?}, skin {skin}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_skin_follows_the_closing_rate_within_its_bounds() {
+        // Every particle moved by +-delta along x after 4 sub-steps: the closing bound is
+        // 2 delta, so 2 delta / 4 per sub-step, and the next skin is
+        // (TARGET_LIFE * delta / 2 + reach) / 0.9, clamped to [narrowest, widest]: the
+        // narrowest, one between, the widest.
+        let d = 0.003;
+        let container = Container {
+            width: 0.06,
+            height: 0.045,
+            axial: Axial::Periodic,
+        };
+        let mut p = random_gas(200, &container, 5);
+        let mut cells = CellList::new(&container, 1.5 * d, p.len());
+        cells.build(&p);
+        let mut list = NeighbourList::with_capacity(p.len());
+        let (narrowest, widest, reach) = (0.25 * d, 0.5 * d, 1e-6);
+        assert_eq!(list.next_skin(reach, narrowest, widest), narrowest);
+        list.build(&p, &cells, &container, d, narrowest);
+        for delta in [1e-6, 1e-4, 2e-4] {
+            list.build(&p, &cells, &container, d, narrowest);
+            let mut moved = p.clone();
+            for k in 0..moved.len() {
+                moved.x[k] += if k % 2 == 0 { delta } else { -delta };
+            }
+            for _ in 0..4 {
+                list.is_stale(&p, &container, reach);
+            }
+            list.is_stale(&moved, &container, reach);
+            let expected = (TARGET_LIFE * 2.0 * delta / 4.0 + reach) / 0.9;
+            let skin = list.next_skin(reach, narrowest, widest);
+            let expected = expected.clamp(narrowest, widest);
+            assert!(
+                (skin - expected).abs() < 1e-9 * expected,
+                "delta {delta}: {skin} vs {expected}"
+            );
+        }
+        p.x[0] += 1e-3;
+        assert!(
+            list.is_stale(&p, &container, reach),
+            "moved beyond the skin"
+        );
     }
 }

@@ -291,14 +291,18 @@ impl ParticleStepper {
     /// pass over the particles.
     fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
         let d = self.properties.diameter;
-        let skin = self.cells.range() - d;
         if self
             .neighbours
-            .is_stale(p, &self.container, skin, self.closing_reach)
+            .is_stale(p, &self.container, self.closing_reach)
         {
-            self.cells.build(p);
+            let narrowest = self.cells.range() - d;
+            let widest = self.list_cells.range() - d;
+            let skin = self
+                .neighbours
+                .next_skin(self.closing_reach, narrowest, widest);
+            self.list_cells.build(p);
             self.neighbours
-                .build(p, &self.cells, &self.container, d + skin);
+                .build(p, &self.list_cells, &self.container, d, skin);
         }
         let mut found = Found {
             candidates: std::mem::take(&mut self.candidates),

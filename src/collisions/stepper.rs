@@ -111,6 +111,9 @@ pub struct ParticleStepper {
     pub(super) container: Container,
     pub(super) settings: CollisionSettings,
     pub(super) cells: CellList,
+    /// Simplified scheme: the cells the neighbour list is built from, wide enough for
+    /// its widest skin.
+    pub(super) list_cells: CellList,
     pub(super) flags: Vec<u8>,
     pub(super) candidates: Vec<Candidate>,
     /// Simplified scheme: workspaces of the candidate sort.
@@ -131,8 +134,11 @@ pub struct ParticleStepper {
     pub(super) counts: Vec<u32>,
 }
 
-/// Cell-list cells are this much wider than d_p, the room particles may move in a step.
+/// Cell-list cells are this much wider than d_p, the room particles may move in a step
+/// (and the narrowest skin of the neighbour list).
 const CELL_MARGIN: f64 = 0.25;
+/// The neighbour list's cells are this much wider than d_p: its widest skin.
+const LIST_CELL_MARGIN: f64 = 0.5;
 
 impl ParticleStepper {
     /// Stepper for `count` particles; all workspaces are sized here.
@@ -142,13 +148,19 @@ impl ParticleStepper {
         settings: CollisionSettings,
         count: usize,
     ) -> Self {
-        let cells = CellList::new(&container, properties.diameter * (1.0 + CELL_MARGIN), count);
         let event_driven = settings.scheme == CollisionScheme::EventDriven;
+        // The simplified scheme uses these cells' geometry only (sub-steps, push order).
+        let cell_range = properties.diameter * (1.0 + CELL_MARGIN);
+        let cells = CellList::new(&container, cell_range, if event_driven { count } else { 0 });
+        let list_range = properties.diameter * (1.0 + LIST_CELL_MARGIN);
+        let list_cells =
+            CellList::new(&container, list_range, if event_driven { 0 } else { count });
         ParticleStepper {
             properties,
             container,
             settings,
             cells,
+            list_cells,
             flags: vec![0; count],
             candidates: Vec::with_capacity(if event_driven { 0 } else { count }),
             candidate_order: CandidateOrder::default(),
@@ -180,6 +192,7 @@ impl ParticleStepper {
     pub fn bytes_per_particle(&self, count: usize) -> f64 {
         let n = count.max(1) as f64;
         self.cells.bytes_per_particle(count)
+            + self.list_cells.bytes_per_particle(count)
             + (self.flags.capacity()
                 + self.candidates.capacity() * std::mem::size_of::<Candidate>()
                 + self.candidate_order.bytes()
