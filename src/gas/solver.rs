@@ -70,6 +70,8 @@ pub struct GasSolver {
     correction: Vec<f64>,
     gradient_response: Vec<f64>,
     velocity_response: Vec<f64>,
+    /// The v momentum source kept aside while the unit-G response is solved in `v_system`.
+    v_source: Vec<f64>,
 }
 
 struct IterationOutcome {
@@ -118,6 +120,7 @@ impl GasSolver {
             correction: vec![0.0; cells],
             gradient_response: vec![0.0; cells],
             velocity_response: vec![0.0; y_faces],
+            v_source: vec![0.0; y_faces],
             grid,
             properties,
             drive,
@@ -390,8 +393,9 @@ impl GasSolver {
     }
 
     /// One SIMPLER iteration (NOTES §3b steps 2-6): coefficients, pressure from the
-    /// pseudo-velocities, momentum, pressure correction (velocities only) with the drive's
-    /// G correction (G as an extra unknown, solved by superposition: `p' = p_1 + dG p_2`).
+    /// pseudo-velocities, a G prediction from it ([`Self::predict_gradient`]), momentum,
+    /// pressure correction (velocities only) with the drive's G correction (G as an extra
+    /// unknown, solved by superposition: `p' = p_1 + dG p_2`).
     fn iterate(
         &mut self,
         state: &mut GasState,
@@ -431,6 +435,15 @@ impl GasSolver {
                 .solve(&mut state.pressure, pressure_tolerance, max_linear, true);
         // (Its mean is removed with the correction's below; only differences act here.)
         let mut linear = check(outcome, "pressure")?;
+        let target = self.flux_target(source);
+        if let Some(target) = target {
+            // The unit-G response only sets the direction of the G correction: the
+            // constraint holds exactly with any response, so it is computed once per step.
+            if first {
+                linear += self.solve_drive_responses(state, pressure_tolerance)?;
+            }
+            self.predict_gradient(state, target);
+        }
 
         // Momentum with that pressure (step 4).
         linear += self.solve_momentum(state, scale)?;
@@ -449,22 +462,8 @@ impl GasSolver {
             );
             linear += check(outcome, "pressure correction")?;
         }
-        let gradient_change = match self.flux_target(source) {
-            Some(target) => {
-                // The unit-G response only sets the direction of the G correction: the
-                // constraint holds exactly with any response, so it is computed once per step.
-                if first {
-                    linear += self.solve_velocity_response()?;
-                    linear += self.solve_gradient_response(pressure_tolerance)?;
-                    state
-                        .drive_velocity_response
-                        .copy_from_slice(&self.velocity_response);
-                    state
-                        .drive_pressure_response
-                        .copy_from_slice(&self.gradient_response);
-                }
-                self.gradient_change(state, target)
-            }
+        let gradient_change = match target {
+            Some(target) => self.gradient_change(state, VelocityField::Current, target),
             None => 0.0,
         };
         state.driving_gradient += gradient_change;
@@ -611,6 +610,44 @@ impl GasSolver {
         Ok(linear)
     }
 
+    /// Solves this step's unit-G responses v_G and p_2 and keeps them in `state` as the
+    /// next step's first guesses. Runs between the pseudo-velocities and the momentum
+    /// solve, so the v momentum source is set aside while `v_system` solves for v_G.
+    fn solve_drive_responses(
+        &mut self,
+        state: &mut GasState,
+        tolerance: f64,
+    ) -> Result<usize, GasError> {
+        std::mem::swap(&mut self.v_system.b, &mut self.v_source);
+        let velocity = self.solve_velocity_response();
+        std::mem::swap(&mut self.v_system.b, &mut self.v_source);
+        let linear = velocity? + self.solve_gradient_response(tolerance)?;
+        state
+            .drive_velocity_response
+            .copy_from_slice(&self.velocity_response);
+        state
+            .drive_pressure_response
+            .copy_from_slice(&self.gradient_response);
+        Ok(linear)
+    }
+
+    /// Predicts the G change before the momentum solve, from the flux constraint on the
+    /// velocity the SIMPLER pressure implies, `v_f = v_hat + d_f (p_S - p_N)`, and its
+    /// response `v_G + d_f (p2_S - p2_N)` to dG ([`Self::gradient_change`]):
+    /// `dG = (n U - sum eps_f v_f) / sum eps_f (v_G + d_f (p2_S - p2_N))`, then `G += dG`,
+    /// `p += dG p_2`, `b_v += eps_f V dG`. The momentum solve so sees a G that already
+    /// tracks a moving target; the correction after it still enforces the constraint.
+    fn predict_gradient(&mut self, state: &mut GasState, target: f64) {
+        let change = self.gradient_change(state, VelocityField::Pseudo, target);
+        state.driving_gradient += change;
+        for (p, p2) in state.pressure.iter_mut().zip(&self.gradient_response) {
+            *p += change * p2;
+        }
+        for (b, volume) in self.v_system.b.iter_mut().zip(self.momentum.v_volume()) {
+            *b += change * volume;
+        }
+    }
+
     /// Solves the v equations for the response to a unit G, `A v_G = eps_f V` (same
     /// factored matrix as v): dG then changes v by exactly `v_G dG` in the momentum system,
     /// so the flux constraint is met in one step even when `a_P >> a_P - sum a_nb`
@@ -673,12 +710,18 @@ impl GasSolver {
         check(outcome, "drive response")
     }
 
-    /// dG from the flux constraint `<eps_f v_f> = target` after the correction
-    /// `v_f += d_f (p'_S - p'_N) + v_G dG`, `p' = p_1 + dG p_2` (exact, linear in dG).
-    fn gradient_change(&mut self, state: &GasState, target: f64) -> f64 {
+    /// dG from the flux constraint `<eps_f v_f> = target` on `v_f = v + d_f (p_S - p_N)
+    /// + v_G dG`, `p = p_1 + dG p_2` (exact, linear in dG), with `(v, p_1)` = the momentum
+    /// solution and the pressure correction ([`VelocityField::Current`]) or the
+    /// pseudo-velocities and the SIMPLER pressure ([`VelocityField::Pseudo`]).
+    fn gradient_change(&mut self, state: &GasState, field: VelocityField, target: f64) -> f64 {
+        let (v, p1) = match field {
+            VelocityField::Pseudo => (&self.v_hat, &state.pressure),
+            VelocityField::Current => (&state.v, &self.correction),
+        };
         let g = &self.grid;
         let south = g.ny - 1;
-        assembly::shift_rows(&self.correction, g.nx, south, &mut self.shifted);
+        assembly::shift_rows(p1, g.nx, south, &mut self.shifted);
         assembly::shift_rows(
             &self.gradient_response,
             g.nx,
@@ -687,8 +730,8 @@ impl GasSolver {
         );
         let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
         let n = g.y_face_count();
-        let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &state.v[..n]);
-        let (p1, p1_south) = (&self.correction[..n], &self.shifted[..n]);
+        let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &v[..n]);
+        let (p1, p1_south) = (&p1[..n], &self.shifted[..n]);
         let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
         let response = &self.velocity_response[..n];
         for k in 0..n {
