@@ -4,8 +4,8 @@
 //! simulated time) of `Simulation::step`, in the thread's CPU time.
 //!
 //! - `paper_case/substeps_1`: the paper's scheme, gas and particles at dt = 1e-5 s;
-//! - `paper_case/substeps_10`: `time.particle_substeps = 10`, the gas and coupling at
-//!   1e-4 s.
+//! - `paper_case/substeps_10`, `paper_case/substeps_20`: `time.particle_substeps = 10`
+//!   or 20, the gas and coupling at 1e-4 s or 2e-4 s (`cases/paper-fast.toml`).
 //!
 //! Seconds of CPU per simulated second = the time per batch x 1000. Run:
 //! `cargo bench --bench paper_case`.
