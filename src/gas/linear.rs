@@ -23,6 +23,28 @@
 /// Jacobi (each sweep cuts the error by about that ratio) instead of line sweeps.
 const POINT_ITERATION_RATIO: f64 = 0.1;
 
+/// `max f(k)` over `k` in `0..n` (0 if `n = 0`; NaN skipped, as by `f64::max`), in four
+/// running maxima: a single chain of `max` waits on each comparison (~4 cycles a value;
+/// LLVM does not vectorize it), four chains overlap. The maximum is exact, so the grouping
+/// does not change it. `f` is called once per `k`, in increasing order.
+#[inline(always)]
+pub(crate) fn largest_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64 {
+    let mut lanes = [0.0_f64; 4];
+    let body = n - n % 4;
+    let mut k = 0;
+    while k < body {
+        lanes[0] = lanes[0].max(f(k));
+        lanes[1] = lanes[1].max(f(k + 1));
+        lanes[2] = lanes[2].max(f(k + 2));
+        lanes[3] = lanes[3].max(f(k + 3));
+        k += 4;
+    }
+    for k in body..n {
+        lanes[0] = lanes[0].max(f(k));
+    }
+    lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
+}
+
 /// `out = b + a_N x_N + a_S x_S` over the whole system (rows of `columns` unknowns,
 /// periodic: row 0's south neighbour is the last row).
 pub fn vertical_sum(
@@ -326,12 +348,15 @@ impl FivePointSystem {
     /// Largest `sum a_nb / a_P` (below 1 for a diagonally dominant system; needs
     /// `inverse_a_p`).
     fn dominance_ratio(&self) -> f64 {
-        let mut largest: f64 = 0.0;
-        for k in 0..self.a_p.len() {
-            let off = self.a_e[k] + self.a_w[k] + self.a_n[k] + self.a_s[k];
-            largest = largest.max(off * self.inverse_a_p[k]);
-        }
-        largest
+        let n = self.a_p.len();
+        let (a_e, a_w, a_n, a_s) = (
+            &self.a_e[..n],
+            &self.a_w[..n],
+            &self.a_n[..n],
+            &self.a_s[..n],
+        );
+        let inverse = &self.inverse_a_p[..n];
+        largest_by_lanes(n, |k| (a_e[k] + a_w[k] + a_n[k] + a_s[k]) * inverse[k])
     }
 
     /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
@@ -342,15 +367,13 @@ impl FivePointSystem {
         let sum = &mut self.residual;
         vertical_sum(sum, &self.b, &self.a_n, &self.a_s, x, nc);
         add_horizontal(sum, &self.a_e, &self.a_w, x);
-        let mut largest: f64 = 0.0;
-        for ((sum, inverse), (a_p, x)) in sum
-            .iter_mut()
-            .zip(&self.inverse_a_p)
-            .zip(self.a_p.iter().zip(x.iter()))
-        {
-            largest = largest.max((*sum - a_p * x).abs());
-            *sum *= inverse;
-        }
+        let n = sum.len();
+        let (inverse, a_p, x_old) = (&self.inverse_a_p[..n], &self.a_p[..n], &x[..n]);
+        let largest = largest_by_lanes(n, |k| {
+            let residual = (sum[k] - a_p[k] * x_old[k]).abs();
+            sum[k] *= inverse[k];
+            residual
+        });
         x.copy_from_slice(&self.residual);
         largest
     }
@@ -363,7 +386,7 @@ impl FivePointSystem {
             *r -= a_p * x;
         }
         add_horizontal(r, &self.a_e, &self.a_w, x);
-        r.iter().fold(0.0_f64, |m, r| m.max(r.abs()))
+        largest_by_lanes(r.len(), |k| r[k].abs())
     }
 
     fn factor_lines(&mut self) {

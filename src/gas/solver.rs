@@ -769,29 +769,34 @@ impl GasSolver {
         for p in &mut state.pressure {
             *p -= mean;
         }
-        let (mut largest_v, mut largest_u): (f64, f64) = (0.0, 0.0);
         assembly::shift_rows(&self.correction, nx, g.ny - 1, &mut self.shifted);
-        for (v, ((d, response), (south, here))) in state.v.iter_mut().zip(
-            self.v_d
-                .iter()
-                .zip(&self.velocity_response)
-                .zip(self.shifted.iter().zip(&self.correction)),
-        ) {
-            let delta = d * (south - here) + response * gradient_change;
-            *v += delta;
-            largest_v = largest_v.max(delta.abs());
-        }
+        let n = g.y_face_count();
+        let (v, d, response) = (
+            &mut state.v[..n],
+            &self.v_d[..n],
+            &self.velocity_response[..n],
+        );
+        let (south, here) = (&self.shifted[..n], &self.correction[..n]);
+        let largest_v = linear::largest_by_lanes(n, |k| {
+            let delta = d[k] * (south[k] - here[k]) + response[k] * gradient_change;
+            v[k] += delta;
+            delta.abs()
+        });
+        // The u changes go through x_scratch (zero at the walls) for a lane-wise maximum.
         for j in 0..g.ny {
             let p = row(&self.correction, nx, j);
             let d = row(&self.u_d, xw, j);
             let u = row_mut(&mut state.u, xw, j);
+            let changes = row_mut(&mut self.x_scratch, xw, j);
+            changes[0] = 0.0;
+            changes[nx] = 0.0;
             for i in 1..nx {
                 let delta = d[i] * (p[i - 1] - p[i]);
                 u[i] += delta;
-                largest_u = largest_u.max(delta.abs());
+                changes[i] = delta;
             }
         }
-        largest_v.max(largest_u)
+        largest_v.max(largest_magnitude(&self.x_scratch))
     }
 
     /// Largest mean-free cell continuity imbalance of `state` against the step's voidage,
@@ -808,10 +813,8 @@ impl GasSolver {
             (&mut self.scratch, &mut self.x_scratch),
         );
         let mean = sum / self.imbalance.len() as f64;
-        let largest = self
-            .imbalance
-            .iter()
-            .fold(0.0_f64, |m, r| m.max((r - mean).abs()));
+        let imbalance = &self.imbalance;
+        let largest = linear::largest_by_lanes(imbalance.len(), |k| (imbalance[k] - mean).abs());
         largest / (velocity_scale(state, None) * self.grid.dx * self.grid.depth)
     }
 
@@ -996,19 +999,7 @@ fn velocity_scale(state: &GasState, target: Option<f64>) -> f64 {
     largest.max(target.map_or(0.0, f64::abs)).max(1e-12)
 }
 
-/// `max |x|` over `values` (0 if empty), in four running maxima so that the comparisons
-/// pipeline; the maximum is exact, so the grouping does not change it.
+/// `max |x|` over `values` (0 if empty).
 fn largest_magnitude(values: &[f64]) -> f64 {
-    let mut largest = [0.0_f64; 4];
-    let mut chunks = values.chunks_exact(4);
-    for chunk in &mut chunks {
-        for (m, x) in largest.iter_mut().zip(chunk) {
-            *m = m.max(x.abs());
-        }
-    }
-    let rest = chunks
-        .remainder()
-        .iter()
-        .fold(0.0_f64, |m, x| m.max(x.abs()));
-    largest.iter().fold(rest, |m, x| m.max(*x))
+    linear::largest_by_lanes(values.len(), |k| values[k].abs())
 }
