@@ -80,6 +80,9 @@ enum Command {
         /// Replace finished runs in the folder.
         #[arg(long)]
         overwrite: bool,
+        /// No progress bars.
+        #[arg(long, short)]
+        quiet: bool,
     },
 }
 
@@ -159,16 +162,23 @@ fn main() -> ExitCode {
             overrides,
             out,
             overwrite,
-        } => paper(case, overrides, out, overwrite),
+            quiet,
+        } => paper(case, overrides, out, overwrite, !quiet),
     }
 }
 
-fn paper(case: Option<PathBuf>, overrides: Vec<String>, out: PathBuf, overwrite: bool) -> ExitCode {
+fn paper(
+    case: Option<PathBuf>,
+    overrides: Vec<String>,
+    out: PathBuf,
+    overwrite: bool,
+    progress: bool,
+) -> ExitCode {
     let case = match Case::load(case.as_deref(), &overrides) {
         Ok(case) => case,
         Err(e) => return fail(&RunError::Case(e)),
     };
-    match plugflow::paper::run_paper(&case, &out, overwrite) {
+    match plugflow::paper::run_paper(&case, &out, overwrite, progress) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => fail(&e),
     }

@@ -3,7 +3,7 @@
 
 use crate::case::Case;
 use crate::output::write_atomic;
-use crate::run::{run, RunError, RunOptions, Summary};
+use crate::run::{run, run_with_bar, RunError, RunOptions, Summary};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -54,16 +54,19 @@ pub const PAPER_CASES: [PaperCase; 5] = [
 ];
 
 /// Runs the five cases of `base` (overrides already applied) into `dir/<label>`, on
-/// every core, and writes `table2.md` and `table2.csv` in `dir`.
+/// every core, and writes `table2.md` and `table2.csv` in `dir`. With `progress`, each
+/// case shows its own progress bar on the terminal.
 pub fn run_paper(
     base: &Case,
     dir: &Path,
     overwrite: bool,
+    progress: bool,
 ) -> Result<Vec<(PaperCase, Summary)>, RunError> {
     std::fs::create_dir_all(dir).map_err(|source| RunError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
+    let bars = progress.then(indicatif::MultiProgress::new);
     let results: Vec<Result<(PaperCase, Summary), RunError>> = PAPER_CASES
         .par_iter()
         .map(|pc| {
@@ -76,7 +79,14 @@ pub fn run_paper(
                 overwrite,
                 progress: false,
             };
-            run(&case, &options).map(|s| (*pc, s))
+            match &bars {
+                Some(bars) => {
+                    let bar = bars.add(indicatif::ProgressBar::new(0));
+                    run_with_bar(&case, &options, bar, pc.label)
+                }
+                None => run(&case, &options),
+            }
+            .map(|s| (*pc, s))
         })
         .collect();
     let results = results.into_iter().collect::<Result<Vec<_>, _>>()?;

@@ -170,6 +170,23 @@ pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
     session.finish()
 }
 
+/// [`run`] with its progress on `bar` (one line of an `indicatif::MultiProgress`, so
+/// that runs in parallel each show their own), labelled `label`; `options.progress` is
+/// not consulted.
+pub fn run_with_bar(
+    case: &Case,
+    options: &RunOptions,
+    bar: indicatif::ProgressBar,
+    label: &str,
+) -> Result<Summary, RunError> {
+    let mut session = start(case, options)?;
+    let total = session.schedule.total_steps;
+    let progress = Progress::on(bar, total, label);
+    session.advance(total, &progress)?;
+    progress.finish();
+    session.finish()
+}
+
 /// Runs a checked case up to step `stop` only and leaves a checkpoint there, as a
 /// run stopped at that moment would (continue it with [`resume`]).
 pub fn run_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), RunError> {
@@ -410,15 +427,24 @@ struct Progress {
 
 impl Progress {
     fn new(enabled: bool, total_steps: u64) -> Self {
-        let bar = enabled.then(|| {
-            let bar = indicatif::ProgressBar::new(total_steps);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% eta {eta} | {msg}")
-                    .expect("valid template"),
-            );
-            bar
-        });
-        Progress { bar }
+        if enabled {
+            Progress::on(indicatif::ProgressBar::new(total_steps), total_steps, "")
+        } else {
+            Progress { bar: None }
+        }
+    }
+
+    /// Shows the run on `bar`, its lines headed by `label` (if not empty).
+    fn on(bar: indicatif::ProgressBar, total_steps: u64, label: &str) -> Self {
+        let template = if label.is_empty() {
+            "{bar:30} {percent:>3}% eta {eta} | {msg}"
+        } else {
+            "{prefix:<12} {bar:30} {percent:>3}% eta {eta} | {msg}"
+        };
+        bar.set_style(indicatif::ProgressStyle::with_template(template).expect("valid template"));
+        bar.set_length(total_steps);
+        bar.set_prefix(label.to_string());
+        Progress { bar: Some(bar) }
     }
 
     /// A resumed run's bar starts where the run stopped.
