@@ -455,10 +455,15 @@ impl Progress {
         }
     }
 
-    fn update(&self, steps: u64, row: &Row) {
+    /// Shows the step, the time and the live figures (`plug_velocity`: the tracked
+    /// plugs' recent velocity, if any).
+    fn update(&self, steps: u64, row: &Row, plug_velocity: Option<f64>) {
         if let Some(bar) = &self.bar {
             bar.set_position(steps);
             let mut msg = format!("t = {:.3} s", row.time);
+            if let Some(u) = plug_velocity {
+                msg.push_str(&format!(", U_p = {u:.2} m/s"));
+            }
             if row.pressure_gradient.is_finite() {
                 msg.push_str(&format!(", G = {:.0} Pa/m", row.pressure_gradient));
             }

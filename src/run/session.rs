@@ -15,6 +15,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// Window of the live plug velocity on the progress bar \[s\].
+const LIVE_WINDOW: f64 = 0.1;
+
 /// Everything a checkpoint holds besides the case: enough to continue the run and
 /// write the same outputs as a run that was never stopped.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -193,13 +196,27 @@ impl<'a> Session<'a> {
             if self.schedule.output_due(steps) {
                 self.output()?;
                 self.tally.add(&self.last);
-                progress.update(steps, &self.last);
+                progress.update(steps, &self.last, self.live_plug_velocity());
             }
             if self.schedule.checkpoint_due(steps) {
                 self.save_checkpoint()?;
             }
         }
         Ok(())
+    }
+
+    /// Plug velocity over the last [`LIVE_WINDOW`] s: the mean least-squares slope of
+    /// the active plug tracks with at least five points there (for the progress bar).
+    fn live_plug_velocity(&self) -> Option<f64> {
+        let tracker = self.analysis.as_ref()?.tracker();
+        let now = self.last.time;
+        let (sum, count) = tracker
+            .tracks()
+            .iter()
+            .filter(|track| track.active)
+            .filter_map(|track| track.velocity_in(now - LIVE_WINDOW, now, 5))
+            .fold((0.0, 0), |(sum, count), v| (sum + v, count + 1));
+        (count > 0).then(|| sum / count as f64)
     }
 
     /// One output: analysis, recorder and a time-series row.
