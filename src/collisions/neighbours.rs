@@ -21,12 +21,14 @@
 //! the closing per sub-step measured at the last rebuild, clamped to the range the
 //! caller allows. A free-falling gas keeps the narrowest skin (fewest pairs per step);
 //! in a moving plug, where particles raining off its back meet the next front at
-//! ~5 m/s, a wider skin makes each list last two to three times longer.
+//! ~5 m/s, the widest skin makes each list last about twice as long.
 
 use crate::particles::{CellList, Container, Particles};
 
-/// Sub-steps a list should last: a build costs about as much as 20-30 sub-steps of the
-/// pair loop over a list (dense plug, N = 2700).
+/// Sub-steps a list should last. Where particles rain onto a plug at ~5 m/s
+/// (closing 0.05 mm per 1e-5 s sub-step), a 0.25 d_p list lasts 0.9 x 0.75 / 0.05 = 13
+/// sub-steps and 25 takes the widest skin, 0.5 d_p; the free fall (~0.015 mm per
+/// sub-step) stays at the narrowest. (1 s paper run at k = 20: 22.9 -> 20.2 s CPU.)
 pub(crate) const TARGET_LIFE: f64 = 25.0;
 
 /// Pairs within `d_p + skin` at the last build, and the positions of that build.
