@@ -162,12 +162,9 @@ fn prepare_folder(options: &RunOptions) -> Result<(), RunError> {
 
 /// Runs a checked case to the end and writes its run folder.
 pub fn run(case: &Case, options: &RunOptions) -> Result<Summary, RunError> {
-    let mut session = start(case, options)?;
-    let total = session.schedule.total_steps;
-    let progress = Progress::new(options.progress, total);
-    session.advance(total, &progress)?;
-    progress.finish();
-    session.finish()
+    run_to_end(case, options, |total| {
+        Progress::new(options.progress, total)
+    })
 }
 
 /// [`run`] with its progress on `bar` (one line of an `indicatif::MultiProgress`, so
@@ -179,9 +176,19 @@ pub fn run_with_bar(
     bar: indicatif::ProgressBar,
     label: &str,
 ) -> Result<Summary, RunError> {
+    run_to_end(case, options, |total| Progress::on(bar, total, label))
+}
+
+/// Starts the run, steps it to the end under the progress bar `progress(total_steps)`
+/// makes, and writes its summary.
+fn run_to_end(
+    case: &Case,
+    options: &RunOptions,
+    progress: impl FnOnce(u64) -> Progress,
+) -> Result<Summary, RunError> {
     let mut session = start(case, options)?;
     let total = session.schedule.total_steps;
-    let progress = Progress::on(bar, total, label);
+    let progress = progress(total);
     session.advance(total, &progress)?;
     progress.finish();
     session.finish()
@@ -445,6 +452,11 @@ impl Progress {
         bar.set_length(total_steps);
         bar.set_prefix(label.to_string());
         Progress { bar: Some(bar) }
+    }
+
+    /// Whether a bar is shown (the live figures are worked out only then).
+    pub(crate) fn is_shown(&self) -> bool {
+        self.bar.is_some()
     }
 
     /// A resumed run's bar starts where the run stopped.

@@ -196,7 +196,9 @@ impl<'a> Session<'a> {
             if self.schedule.output_due(steps) {
                 self.output()?;
                 self.tally.add(&self.last);
-                progress.update(steps, &self.last, self.live_plug_velocity());
+                if progress.is_shown() {
+                    progress.update(steps, &self.last, self.live_plug_velocity());
+                }
             }
             if self.schedule.checkpoint_due(steps) {
                 self.save_checkpoint()?;
