@@ -29,18 +29,26 @@ const POINT_ITERATION_RATIO: f64 = 0.1;
 /// does not change it. `f` is called once per `k`, in increasing order.
 #[inline(always)]
 pub(crate) fn largest_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64 {
+    // `if value > lane` is `f64::max` here (the lanes start at 0 and never hold NaN, and
+    // NaN compares false) in one instruction instead of a NaN-checking sequence.
+    #[inline(always)]
+    fn raise(lane: &mut f64, value: f64) {
+        if value > *lane {
+            *lane = value;
+        }
+    }
     let mut lanes = [0.0_f64; 4];
     let body = n - n % 4;
     let mut k = 0;
     while k < body {
-        lanes[0] = lanes[0].max(f(k));
-        lanes[1] = lanes[1].max(f(k + 1));
-        lanes[2] = lanes[2].max(f(k + 2));
-        lanes[3] = lanes[3].max(f(k + 3));
+        raise(&mut lanes[0], f(k));
+        raise(&mut lanes[1], f(k + 1));
+        raise(&mut lanes[2], f(k + 2));
+        raise(&mut lanes[3], f(k + 3));
         k += 4;
     }
     for k in body..n {
-        lanes[0] = lanes[0].max(f(k));
+        raise(&mut lanes[0], f(k));
     }
     lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
 }
@@ -321,6 +329,48 @@ impl FivePointSystem {
         }
     }
 
+    /// [`Self::solve`] without refactoring, given the neighbour sums `sum a_nb x_nb` of the
+    /// starting `x` (the caller has them from forming the pseudo-velocities): a point-Jacobi
+    /// system takes its first sweep `x = (sum a_nb x_nb + b) / a_P` from them, one pass
+    /// instead of a pass over every neighbour. Line-solved systems ignore them.
+    pub fn solve_with_neighbour_sum(
+        &mut self,
+        x: &mut [f64],
+        neighbour_sum: &[f64],
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> LinearSolveOutcome {
+        if !self.point_iteration || max_iterations == 0 {
+            return self.solve(x, tolerance, max_iterations, false);
+        }
+        let n = x.len();
+        let (b, a_p, inverse, sum) = (
+            &self.b[..n],
+            &self.a_p[..n],
+            &self.inverse_a_p[..n],
+            &neighbour_sum[..n],
+        );
+        // The residual before the sweep, as `jacobi_sweep` returns it.
+        let residual = largest_by_lanes(n, |k| {
+            let total = sum[k] + b[k];
+            let residual = (total - a_p[k] * x[k]).abs();
+            x[k] = total * inverse[k];
+            residual
+        });
+        if residual <= tolerance {
+            return LinearSolveOutcome {
+                iterations: 1,
+                residual,
+                converged: true,
+            };
+        }
+        let rest = self.solve(x, tolerance, max_iterations - 1, false);
+        LinearSolveOutcome {
+            iterations: rest.iterations + 1,
+            ..rest
+        }
+    }
+
     /// Prepares the solver for the current coefficients (the right-hand side may change
     /// afterwards): sets `a_W = 0` in the first column and `a_E = 0` in the last (the walls,
     /// which the solver never couples across; its flat loops rely on the zeros), forms
@@ -379,14 +429,58 @@ impl FivePointSystem {
     }
 
     /// Max-norm residual of `x`, also kept in the residual workspace.
+    ///
+    /// One pass: `r = b + a_N x_N + a_S x_S - a_P x + a_E x_E + a_W x_W` in that order at
+    /// every unknown (the walls' `a_E`, `a_W` are zero, see [`Self::factor`]).
     pub fn update_residual(&mut self, x: &[f64]) -> f64 {
-        let r = &mut self.residual;
-        vertical_sum(r, &self.b, &self.a_n, &self.a_s, x, self.columns);
-        for ((r, a_p), x) in r.iter_mut().zip(&self.a_p).zip(x) {
-            *r -= a_p * x;
+        let (nc, n) = (self.columns, x.len());
+        let (b, a_p, a_e, a_w, a_n, a_s) = (
+            &self.b[..n],
+            &self.a_p[..n],
+            &self.a_e[..n],
+            &self.a_w[..n],
+            &self.a_n[..n],
+            &self.a_s[..n],
+        );
+        let r = &mut self.residual[..n];
+        // First and last rows: periodic north/south neighbours, and the ends of the array.
+        let last = n - nc;
+        for k in (0..nc).chain(last..n) {
+            let north = if k >= last { k - last } else { k + nc };
+            let south = if k < nc { k + last } else { k - nc };
+            let mut value = b[k] + a_n[k] * x[north] + a_s[k] * x[south];
+            value -= a_p[k] * x[k];
+            if k + 1 < n {
+                value += a_e[k] * x[k + 1];
+            }
+            if k > 0 {
+                value += a_w[k] * x[k - 1];
+            }
+            r[k] = value;
         }
-        add_horizontal(r, &self.a_e, &self.a_w, x);
-        largest_by_lanes(r.len(), |k| r[k].abs())
+        // The middle rows as one flat pass over shifted views.
+        let middle = nc..last;
+        let coefficients = b[middle.clone()]
+            .iter()
+            .zip(&a_n[middle.clone()])
+            .zip(&a_s[middle.clone()])
+            .zip(&a_p[middle.clone()])
+            .zip(a_e[middle.clone()].iter().zip(&a_w[middle.clone()]));
+        let neighbours = x[2 * nc..]
+            .iter()
+            .zip(&x[..last - nc])
+            .zip(&x[middle.clone()])
+            .zip(x[nc + 1..].iter().zip(&x[nc - 1..]));
+        for (r, (((((b, a_n), a_s), a_p), (a_e, a_w)), (((x_n, x_s), x_p), (x_e, x_w)))) in
+            r[middle].iter_mut().zip(coefficients.zip(neighbours))
+        {
+            let mut value = b + a_n * x_n + a_s * x_s;
+            value -= a_p * x_p;
+            value += a_e * x_e;
+            value += a_w * x_w;
+            *r = value;
+        }
+        largest_by_lanes(n, |k| r[k].abs())
     }
 
     fn factor_lines(&mut self) {
@@ -579,26 +673,25 @@ impl LineFactors {
         self.column_z = z;
     }
 
-    /// The x-lines' Thomas factors column by column across all rows at once, so that the
-    /// rows' recurrences overlap (the first column has no lower term). Needs `row_lower`.
+    /// The x-lines' Thomas factors, row after row (the rows are independent, so the
+    /// out-of-order core overlaps their recurrences; the first column has no lower term).
+    /// Needs `row_lower`.
     fn factor_row_lines(&mut self, a_p: &[f64], a_e: &[f64]) {
         let nc = self.columns;
-        for i in 0..nc {
-            let rows = self
-                .row_ratio
-                .chunks_exact_mut(nc)
-                .zip(self.row_inverse.chunks_exact_mut(nc))
-                .zip(self.row_lower.chunks_exact(nc))
-                .zip(a_p.chunks_exact(nc).zip(a_e.chunks_exact(nc)));
-            for (((ratio, inverse), lower), (a_p, a_e)) in rows {
-                let (l, previous_ratio) = if i == 0 {
-                    (0.0, 0.0)
-                } else {
-                    (lower[i], ratio[i - 1])
-                };
+        let rows = self
+            .row_ratio
+            .chunks_exact_mut(nc)
+            .zip(self.row_inverse.chunks_exact_mut(nc))
+            .zip(self.row_lower.chunks_exact(nc))
+            .zip(a_p.chunks_exact(nc).zip(a_e.chunks_exact(nc)));
+        for (((ratio, inverse), lower), (a_p, a_e)) in rows {
+            let mut previous_ratio = 0.0;
+            for i in 0..nc {
+                let l = if i == 0 { 0.0 } else { lower[i] };
                 let pivot = 1.0 / (a_p[i] - l * previous_ratio);
                 inverse[i] = pivot;
-                ratio[i] = -a_e[i] * pivot;
+                previous_ratio = -a_e[i] * pivot;
+                ratio[i] = previous_ratio;
             }
         }
     }
@@ -609,38 +702,34 @@ impl LineFactors {
     /// diagonals, and `z` starts as `(gamma, 0, .., 0, alpha)`. Needs `column_lower`.
     fn factor_column_rows(&mut self, a_p: &[f64], a_n: &[f64], a_s: &[f64]) {
         let (nc, nr) = (self.columns, self.rows);
-        let last = (nr - 1) * nc;
-        for j in 0..nr {
-            let row = j * nc..(j + 1) * nc;
-            let (done, rest) = self.column_ratio.split_at_mut(row.start);
-            let previous = &done[row.start.saturating_sub(nc)..];
-            let ratio = &mut rest[..nc];
-            let inverse = &mut self.column_inverse[row.clone()];
-            let z = &mut self.column_z[row.clone()];
-            let (lower, a_p_row, a_n_row) = (
-                &self.column_lower[row.clone()],
-                &a_p[row.clone()],
-                &a_n[row],
-            );
-            for i in 0..nc {
-                let (alpha, beta, gamma) = (-a_n[last + i], -a_s[i], -a_p[i]);
-                let (diagonal, l, previous_ratio, z_start) = if j == 0 {
-                    (a_p_row[i] - gamma, 0.0, 0.0, gamma)
-                } else if j == nr - 1 {
-                    (
-                        a_p_row[i] - alpha * beta / gamma,
-                        lower[i],
-                        previous[i],
-                        alpha,
-                    )
-                } else {
-                    (a_p_row[i], lower[i], previous[i], 0.0)
-                };
-                let pivot = 1.0 / (diagonal - l * previous_ratio);
-                inverse[i] = pivot;
-                ratio[i] = -a_n_row[i] * pivot;
-                z[i] = z_start;
-            }
+        let (n, last) = (nc * nr, (nr - 1) * nc);
+        let (ratio, inverse, z) = (
+            &mut self.column_ratio[..n],
+            &mut self.column_inverse[..n],
+            &mut self.column_z[..n],
+        );
+        let lower = &self.column_lower[..n];
+        for i in 0..nc {
+            let gamma = -a_p[i];
+            let pivot = 1.0 / (a_p[i] - gamma);
+            inverse[i] = pivot;
+            ratio[i] = -a_n[i] * pivot;
+            z[i] = gamma;
+        }
+        for k in nc..last {
+            let pivot = 1.0 / (a_p[k] - lower[k] * ratio[k - nc]);
+            inverse[k] = pivot;
+            ratio[k] = -a_n[k] * pivot;
+            z[k] = 0.0;
+        }
+        for i in 0..nc {
+            let k = last + i;
+            let (alpha, beta, gamma) = (-a_n[k], -a_s[i], -a_p[i]);
+            let diagonal = a_p[k] - alpha * beta / gamma;
+            let pivot = 1.0 / (diagonal - lower[k] * ratio[k - nc]);
+            inverse[k] = pivot;
+            ratio[k] = -a_n[k] * pivot;
+            z[k] = alpha;
         }
     }
 

@@ -48,6 +48,9 @@ pub struct GasSolver {
     x_voidage_old: Vec<f64>,
     y_voidage: Vec<f64>,
     y_voidage_old: Vec<f64>,
+    /// The cell voidage `x_voidage` and `y_voidage` were formed from (NaN before the first
+    /// step, so that it matches no voidage).
+    face_voidage_source: Vec<f64>,
     divergence: Vec<f64>,
     /// `(eps - eps_old) V / dt` of each cell [m^3/s], fixed over a step.
     storage: Vec<f64>,
@@ -55,6 +58,7 @@ pub struct GasSolver {
     x_area: Vec<f64>,
     y_area: Vec<f64>,
     u_unknowns: Vec<f64>,
+    /// `sum a_nb u_nb` of the iterate the pseudo-velocities were formed from.
     u_neighbour_sum: Vec<f64>,
     /// Scratch space of the cells' and x-faces' sizes, and row-shifted copies
     /// ([`assembly::shift_rows`]).
@@ -62,8 +66,12 @@ pub struct GasSolver {
     x_scratch: Vec<f64>,
     shifted: Vec<f64>,
     shifted_second: Vec<f64>,
+    /// [`Self::unit_gradient_flux`] of the current iteration.
+    response_flux: f64,
     u_hat: Vec<f64>,
     v_hat: Vec<f64>,
+    /// `sum a_nb v_nb` of the iterate the pseudo-velocities were formed from.
+    v_neighbour_sum: Vec<f64>,
     u_d: Vec<f64>,
     v_d: Vec<f64>,
     imbalance: Vec<f64>,
@@ -102,6 +110,7 @@ impl GasSolver {
             x_voidage_old: vec![1.0; x_faces],
             y_voidage: vec![1.0; y_faces],
             y_voidage_old: vec![1.0; y_faces],
+            face_voidage_source: vec![f64::NAN; cells],
             divergence: vec![0.0; cells],
             storage: vec![0.0; cells],
             x_area: vec![0.0; x_faces],
@@ -112,8 +121,10 @@ impl GasSolver {
             x_scratch: vec![0.0; x_faces],
             shifted: vec![0.0; cells],
             shifted_second: vec![0.0; cells],
+            response_flux: 0.0,
             u_hat: vec![0.0; x_faces],
             v_hat: vec![0.0; y_faces],
+            v_neighbour_sum: vec![0.0; y_faces],
             u_d: vec![0.0; x_faces],
             v_d: vec![0.0; y_faces],
             imbalance: vec![0.0; cells],
@@ -326,18 +337,26 @@ impl GasSolver {
         source: &ParticleSource,
         dt: f64,
     ) {
+        // The old level's face voidage is last step's new one if the state's voidage is
+        // the one last step was given (it is, unless the state was replaced or edited).
+        if state.voidage == self.face_voidage_source {
+            std::mem::swap(&mut self.x_voidage_old, &mut self.x_voidage);
+            std::mem::swap(&mut self.y_voidage_old, &mut self.y_voidage);
+        } else {
+            assembly::face_voidage(
+                &self.grid,
+                &state.voidage,
+                &mut self.x_voidage_old,
+                &mut self.y_voidage_old,
+            );
+        }
         assembly::face_voidage(
             &self.grid,
             new_voidage,
             &mut self.x_voidage,
             &mut self.y_voidage,
         );
-        assembly::face_voidage(
-            &self.grid,
-            &state.voidage,
-            &mut self.x_voidage_old,
-            &mut self.y_voidage_old,
-        );
+        self.face_voidage_source.copy_from_slice(new_voidage);
         let step = StepFields {
             grid: &self.grid,
             voidage: new_voidage,
@@ -495,16 +514,20 @@ impl GasSolver {
         for ((b, deferred), v) in s.b.iter_mut().zip(&s.deferred).zip(&state.v) {
             *b += deferred * v;
         }
-        // sum a_nb v_nb + b (a_E, a_W are zero at the walls).
-        linear::vertical_sum(&mut self.v_hat, &s.b, &s.a_n, &s.a_s, &state.v, nx);
-        linear::add_horizontal(&mut self.v_hat, &s.a_e, &s.a_w, &state.v);
-        for ((v_hat, v_d), (inverse, area)) in self
-            .v_hat
-            .iter_mut()
-            .zip(self.v_d.iter_mut())
-            .zip(s.inverse_a_p.iter().zip(&self.y_area))
+        // sum a_nb v_nb (a_E, a_W are zero at the walls), kept for the momentum solve's
+        // first sweep.
+        let sum = &mut self.v_neighbour_sum;
+        sum.fill(0.0);
+        linear::add_vertical(sum, &s.a_n, &s.a_s, &state.v, nx);
+        linear::add_horizontal(sum, &s.a_e, &s.a_w, &state.v);
+        for ((v_hat, v_d), ((sum, b), (inverse, area))) in
+            self.v_hat.iter_mut().zip(self.v_d.iter_mut()).zip(
+                sum.iter()
+                    .zip(&s.b)
+                    .zip(s.inverse_a_p.iter().zip(&self.y_area)),
+            )
         {
-            *v_hat *= inverse;
+            *v_hat = (sum + b) * inverse;
             *v_d = area * inverse;
         }
         // u unknowns: the interior x-faces (unknown `i` of a row is x-face `i + 1`); they
@@ -518,15 +541,17 @@ impl GasSolver {
         for ((b, deferred), x) in s.b.iter_mut().zip(&s.deferred).zip(x) {
             *b += deferred * x;
         }
-        sum.copy_from_slice(&s.b);
+        sum.fill(0.0);
         linear::add_horizontal(sum, &s.a_e, &s.a_w, x);
         linear::add_vertical(sum, &s.a_n, &s.a_s, x, columns);
         for j in 0..g.ny {
             let (sum, inverse) = (row(sum, columns, j), row(&s.inverse_a_p, columns, j));
+            let b = row(&s.b, columns, j);
             let area = &row(&self.x_area, xw, j)[1..nx];
             let u_hat = &mut row_mut(&mut self.u_hat, xw, j)[1..nx];
-            for (u_hat, (sum, inverse)) in u_hat.iter_mut().zip(sum.iter().zip(inverse)) {
-                *u_hat = sum * inverse;
+            for (u_hat, ((sum, b), inverse)) in u_hat.iter_mut().zip(sum.iter().zip(b).zip(inverse))
+            {
+                *u_hat = (sum + b) * inverse;
             }
             let u_d = &mut row_mut(&mut self.u_d, xw, j)[1..nx];
             for (u_d, (area, inverse)) in u_d.iter_mut().zip(area.iter().zip(inverse)) {
@@ -592,16 +617,24 @@ impl GasSolver {
         let tolerance = 0.1 * self.settings.tolerance * scale;
         let max_linear = self.settings.max_linear_iterations;
         let v_tolerance = tolerance * mean(&self.v_system.a_p);
+        // (Both start from the iterate of the pseudo-velocities: u_unknowns holds u.)
         let mut linear = check(
-            self.v_system
-                .solve(&mut state.v, v_tolerance, max_linear, false),
+            self.v_system.solve_with_neighbour_sum(
+                &mut state.v,
+                &self.v_neighbour_sum,
+                v_tolerance,
+                max_linear,
+            ),
             "v momentum",
         )?;
-        // (u_unknowns holds u, copied in by pseudo_velocities.)
         let u_tolerance = tolerance * mean(&self.u_system.a_p);
         linear += check(
-            self.u_system
-                .solve(&mut self.u_unknowns, u_tolerance, max_linear, false),
+            self.u_system.solve_with_neighbour_sum(
+                &mut self.u_unknowns,
+                &self.u_neighbour_sum,
+                u_tolerance,
+                max_linear,
+            ),
             "u momentum",
         )?;
         for j in 0..g.ny {
@@ -722,25 +755,41 @@ impl GasSolver {
         let g = &self.grid;
         let south = g.ny - 1;
         assembly::shift_rows(p1, g.nx, south, &mut self.shifted);
-        assembly::shift_rows(
-            &self.gradient_response,
-            g.nx,
-            south,
-            &mut self.shifted_second,
-        );
-        let (mut flux, mut first, mut second) = (0.0, 0.0, 0.0);
+        let (mut flux, mut first) = (0.0, 0.0);
         let n = g.y_face_count();
         let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &v[..n]);
         let (p1, p1_south) = (&p1[..n], &self.shifted[..n]);
-        let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
-        let response = &self.velocity_response[..n];
         for k in 0..n {
             flux += e[k] * v[k];
             first += e[k] * d[k] * (p1_south[k] - p1[k]);
-            second += e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]);
         }
-        let n = g.y_face_count() as f64;
-        (target * n - flux - first) / second
+        // The response part depends only on d_f, v_G and p_2: the same for both calls of
+        // an iteration (the prediction forms it).
+        if field == VelocityField::Pseudo {
+            self.response_flux = self.unit_gradient_flux();
+        }
+        let n = self.grid.y_face_count() as f64;
+        (target * n - flux - first) / self.response_flux
+    }
+
+    /// `sum eps_f (v_G + d_f (p2_S - p2_N))`: the change of `sum eps_f v_f` per unit dG.
+    fn unit_gradient_flux(&mut self) -> f64 {
+        let g = &self.grid;
+        assembly::shift_rows(
+            &self.gradient_response,
+            g.nx,
+            g.ny - 1,
+            &mut self.shifted_second,
+        );
+        let n = g.y_face_count();
+        let (e, d) = (&self.y_voidage[..n], &self.v_d[..n]);
+        let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
+        let response = &self.velocity_response[..n];
+        let mut sum = 0.0;
+        for k in 0..n {
+            sum += e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]);
+        }
+        sum
     }
 
     /// Applies `p' = p_1 + dG p_2` and dG to the velocities and stores `p + p'` at zero
@@ -919,7 +968,7 @@ impl GasSolver {
     }
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum VelocityField {
     Pseudo,
     Current,
