@@ -109,12 +109,13 @@ pub struct Constants {
 /// Cell divergence `div u = (u_e - u_w)/dx + (v_n - v_s)/dy`.
 pub fn divergence(grid: &Grid, u: &[f64], v: &[f64], out: &mut [f64]) {
     let (nx, ny) = (grid.nx, grid.ny);
+    let (x_factor, y_factor) = (1.0 / grid.dx, 1.0 / grid.dy);
     for j in 0..ny {
         let u_row = &u[j * (nx + 1)..(j + 1) * (nx + 1)];
         let (v_row, v_north) = (row(v, nx, j), row(v, nx, grid.north(j)));
         let out = &mut out[j * nx..(j + 1) * nx];
         for i in 0..nx {
-            out[i] = (u_row[i + 1] - u_row[i]) / grid.dx + (v_north[i] - v_row[i]) / grid.dy;
+            out[i] = (u_row[i + 1] - u_row[i]) * x_factor + (v_north[i] - v_row[i]) * y_factor;
         }
     }
 }

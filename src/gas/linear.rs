@@ -23,6 +23,14 @@
 /// Jacobi (each sweep cuts the error by about that ratio) instead of line sweeps.
 const POINT_ITERATION_RATIO: f64 = 0.1;
 
+/// An iteration of x-lines and block correction that leaves more than this fraction of
+/// the residual brings in the y-line sweep for the rest of the solve.
+const SLOW_ITERATION: f64 = 0.1;
+
+/// Rows up to this length are solved in a stack buffer (the paper's grid has 6 cells
+/// across; 64 covers grids ten times finer).
+const MAX_INLINE_ROW: usize = 64;
+
 /// `max f(k)` over `k` in `0..n` (0 if `n = 0`; NaN skipped, as by `f64::max`), in four
 /// running maxima: a single chain of `max` waits on each comparison (~4 cycles a value;
 /// LLVM does not vectorize it), four chains overlap. The maximum is exact, so the grouping
@@ -257,6 +265,8 @@ pub struct FivePointSystem {
     block_line: Tridiagonal,
     block_cyclic: CyclicTridiagonal,
     point_iteration: bool,
+    /// Whether the y-lines are factored for the current coefficients.
+    columns_factored: bool,
     line_lower: Vec<f64>,
     line_diagonal: Vec<f64>,
     line_upper: Vec<f64>,
@@ -285,6 +295,7 @@ impl FivePointSystem {
             block_line: Tridiagonal::new(rows),
             block_cyclic: CyclicTridiagonal::new(rows),
             point_iteration: false,
+            columns_factored: false,
             line_lower: vec![0.0; longest],
             line_diagonal: vec![0.0; longest],
             line_upper: vec![0.0; longest],
@@ -314,12 +325,20 @@ impl FivePointSystem {
             }
         } else {
             residual = self.update_residual(x);
+            let mut with_columns = false;
             while residual > tolerance && iterations < max_iterations {
                 self.block_correct(x);
                 self.sweep_rows(x);
-                self.sweep_columns(x);
+                if with_columns {
+                    self.sweep_columns_factored(x);
+                }
                 iterations += 1;
-                residual = self.update_residual(x);
+                let next = self.update_residual(x);
+                // x-lines and the block correction alone when they converge fast (the
+                // paper's cells are wider than tall, so x couples strongest); the y-lines
+                // join for the rest of the solve after an iteration that does not.
+                with_columns |= next > SLOW_ITERATION * residual;
+                residual = next;
             }
         }
         LinearSolveOutcome {
@@ -484,8 +503,17 @@ impl FivePointSystem {
     }
 
     fn factor_lines(&mut self) {
-        self.lines
-            .factor(&self.a_p, &self.a_e, &self.a_w, &self.a_n, &self.a_s);
+        self.lines.factor_rows(&self.a_p, &self.a_e, &self.a_w);
+        self.columns_factored = false;
+    }
+
+    /// Factors the y-lines on their first use for the current coefficients.
+    fn sweep_columns_factored(&mut self, x: &mut [f64]) {
+        if !self.columns_factored {
+            self.lines.factor_columns(&self.a_p, &self.a_n, &self.a_s);
+            self.columns_factored = true;
+        }
+        self.sweep_columns(x);
     }
 
     /// Factors the row-sum system of the block correction:
@@ -544,22 +572,19 @@ impl FivePointSystem {
     }
 
     /// x-line sweep in zebra order (even rows, odd rows, then the last row alone if `rows`
-    /// is odd, as it neighbours row 0): the lines of one colour are independent, so their
-    /// TDMAs run interleaved.
+    /// is odd, as it neighbours row 0): the lines of one colour are independent, so the
+    /// out-of-order core overlaps them. Each line's right-hand side is formed inside its
+    /// forward elimination.
     fn sweep_rows(&mut self, x: &mut [f64]) {
-        let (nc, nr) = (self.columns, self.rows);
+        let nr = self.rows;
         let paired = nr - nr % 2;
         for (first, end) in [(0, paired), (1, paired), (paired, nr)] {
             for j in (first..end).step_by(2) {
-                let north = if j + 1 == nr { 0 } else { j + 1 } * nc;
-                let south = if j == 0 { nr - 1 } else { j - 1 } * nc;
-                let row = j * nc;
-                for i in 0..nc {
-                    let k = row + i;
-                    x[k] = self.b[k] + self.a_n[k] * x[north + i] + self.a_s[k] * x[south + i];
-                }
+                let north = if j + 1 == nr { 0 } else { j + 1 };
+                let south = if j == 0 { nr - 1 } else { j - 1 };
+                self.lines
+                    .solve_row(x, j, north, south, (&self.b, &self.a_n, &self.a_s));
             }
-            self.lines.solve_rows(x, first, end);
         }
     }
 
@@ -646,18 +671,23 @@ impl LineFactors {
         }
     }
 
-    /// Factors the x-lines `-a_W, a_P, -a_E` and the cyclic y-lines `-a_S, a_P, -a_N`
-    /// (the same arithmetic as [`Tridiagonal::factor`] and [`CyclicTridiagonal::factor`]).
-    fn factor(&mut self, a_p: &[f64], a_e: &[f64], a_w: &[f64], a_n: &[f64], a_s: &[f64]) {
-        let (nc, nr) = (self.columns, self.rows);
-        let n = nc * nr;
+    /// Factors the x-lines `-a_W, a_P, -a_E` (the arithmetic of [`Tridiagonal::factor`]).
+    fn factor_rows(&mut self, a_p: &[f64], a_e: &[f64], a_w: &[f64]) {
+        let n = self.columns * self.rows;
         for (lower, a_w) in self.row_lower.iter_mut().zip(&a_w[..n]) {
             *lower = -a_w;
         }
+        self.factor_row_lines(a_p, a_e);
+    }
+
+    /// Factors the cyclic y-lines `-a_S, a_P, -a_N` (the arithmetic of
+    /// [`CyclicTridiagonal::factor`]).
+    fn factor_columns(&mut self, a_p: &[f64], a_n: &[f64], a_s: &[f64]) {
+        let (nc, nr) = (self.columns, self.rows);
+        let n = nc * nr;
         for (lower, a_s) in self.column_lower.iter_mut().zip(&a_s[..n]) {
             *lower = -a_s;
         }
-        self.factor_row_lines(a_p, a_e);
         for i in 0..nc {
             let (beta, gamma) = (-a_s[i], -a_p[i]);
             self.beta_over_gamma[i] = beta / gamma;
@@ -733,24 +763,71 @@ impl LineFactors {
         }
     }
 
-    /// Solves the x-lines of rows `first, first + 2, ..` below `end` in place.
-    fn solve_rows(&self, x: &mut [f64], first: usize, end: usize) {
+    /// Solves the x-line of row `j` in place, its right-hand side `b + a_N x_N + a_S x_S`
+    /// taken from the rows `north` and `south` of `x` (the same arithmetic as
+    /// [`Tridiagonal::solve_in_place`] on that right-hand side).
+    fn solve_row(
+        &self,
+        x: &mut [f64],
+        j: usize,
+        north: usize,
+        south: usize,
+        (b, a_n, a_s): (&[f64], &[f64], &[f64]),
+    ) {
         let nc = self.columns;
-        let step = 2 * nc;
-        let first = first * nc;
-        let end = end * nc;
-        for k in (first..end).step_by(step) {
-            x[k] *= self.row_inverse[k];
+        let line = j * nc..(j + 1) * nc;
+        let (b, a_n, a_s) = (&b[line.clone()], &a_n[line.clone()], &a_s[line.clone()]);
+        if nc > MAX_INLINE_ROW {
+            return self.solve_long_row(x, j, north, south, (b, a_n, a_s));
         }
-        for i in 1..nc {
-            for k in (first + i..end).step_by(step) {
-                x[k] = (x[k] - self.row_lower[k] * x[k - 1]) * self.row_inverse[k];
+        let (lower, inverse, ratio) = (
+            &self.row_lower[line.clone()],
+            &self.row_inverse[line.clone()],
+            &self.row_ratio[line.clone()],
+        );
+        let mut buffer = [0.0; MAX_INLINE_ROW];
+        let values = &mut buffer[..nc];
+        {
+            let (x_n, x_s) = (&x[north * nc..][..nc], &x[south * nc..][..nc]);
+            let mut previous = 0.0;
+            for i in 0..nc {
+                let rhs = b[i] + a_n[i] * x_n[i] + a_s[i] * x_s[i];
+                previous = if i == 0 {
+                    rhs * inverse[0]
+                } else {
+                    (rhs - lower[i] * previous) * inverse[i]
+                };
+                values[i] = previous;
             }
         }
         for i in (0..nc - 1).rev() {
-            for k in (first + i..end).step_by(step) {
-                x[k] -= self.row_ratio[k] * x[k + 1];
-            }
+            values[i] -= ratio[i] * values[i + 1];
+        }
+        x[line].copy_from_slice(values);
+    }
+
+    /// [`Self::solve_row`] for rows longer than [`MAX_INLINE_ROW`], in `x` itself (`b`,
+    /// `a_n`, `a_s` are the row's own).
+    fn solve_long_row(
+        &self,
+        x: &mut [f64],
+        j: usize,
+        north: usize,
+        south: usize,
+        (b, a_n, a_s): (&[f64], &[f64], &[f64]),
+    ) {
+        let nc = self.columns;
+        let row = j * nc;
+        for i in 0..nc {
+            x[row + i] = b[i] + a_n[i] * x[north * nc + i] + a_s[i] * x[south * nc + i];
+        }
+        let k = row;
+        x[k] *= self.row_inverse[k];
+        for k in row + 1..row + nc {
+            x[k] = (x[k] - self.row_lower[k] * x[k - 1]) * self.row_inverse[k];
+        }
+        for k in (row..row + nc - 1).rev() {
+            x[k] -= self.row_ratio[k] * x[k + 1];
         }
     }
 
