@@ -61,6 +61,41 @@ pub(crate) fn largest_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64
     lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
 }
 
+/// [`largest_by_lanes`] of the two values `f(k)` returns, in one pass.
+#[inline(always)]
+pub(crate) fn largest_pair_by_lanes(
+    n: usize,
+    mut f: impl FnMut(usize) -> (f64, f64),
+) -> (f64, f64) {
+    #[inline(always)]
+    fn raise(lanes: &mut (f64, f64), (first, second): (f64, f64)) {
+        if first > lanes.0 {
+            lanes.0 = first;
+        }
+        if second > lanes.1 {
+            lanes.1 = second;
+        }
+    }
+    let mut lanes = [(0.0_f64, 0.0_f64); 4];
+    let body = n - n % 4;
+    let mut k = 0;
+    while k < body {
+        raise(&mut lanes[0], f(k));
+        raise(&mut lanes[1], f(k + 1));
+        raise(&mut lanes[2], f(k + 2));
+        raise(&mut lanes[3], f(k + 3));
+        k += 4;
+    }
+    for k in body..n {
+        raise(&mut lanes[0], f(k));
+    }
+    let [a, b, c, d] = lanes;
+    (
+        a.0.max(b.0).max(c.0.max(d.0)),
+        a.1.max(b.1).max(c.1.max(d.1)),
+    )
+}
+
 /// `out = b + a_N x_N + a_S x_S` over the whole system (rows of `columns` unknowns,
 /// periodic: row 0's south neighbour is the last row).
 pub fn vertical_sum(
@@ -227,12 +262,20 @@ impl CyclicTridiagonal {
     }
 }
 
+/// What a Jacobi sweep saw: the residual before it and the largest change it made.
+#[derive(Debug, Clone, Copy)]
+struct SweepChange {
+    before: f64,
+    largest_change: f64,
+}
+
 /// How a [`FivePointSystem::solve`] ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinearSolveOutcome {
     /// Iterations (block correction + two line sweeps) taken.
     pub iterations: usize,
-    /// Final max-norm residual `max |b + sum a_nb x_nb - a_P x|`.
+    /// Final max-norm residual `max |b + sum a_nb x_nb - a_P x|` (point Jacobi: a bound
+    /// on it, see [`FivePointSystem::solve`]).
     pub residual: f64,
     /// Whether `residual <= tolerance` was reached.
     pub converged: bool,
@@ -265,6 +308,8 @@ pub struct FivePointSystem {
     block_line: Tridiagonal,
     block_cyclic: CyclicTridiagonal,
     point_iteration: bool,
+    /// `max sum a_nb` of a point-iteration system (set by [`Self::factor`]).
+    largest_neighbour_sum: f64,
     /// Whether the y-lines are factored for the current coefficients.
     columns_factored: bool,
     line_lower: Vec<f64>,
@@ -295,6 +340,7 @@ impl FivePointSystem {
             block_line: Tridiagonal::new(rows),
             block_cyclic: CyclicTridiagonal::new(rows),
             point_iteration: false,
+            largest_neighbour_sum: 0.0,
             columns_factored: false,
             line_lower: vec![0.0; longest],
             line_diagonal: vec![0.0; longest],
@@ -305,6 +351,9 @@ impl FivePointSystem {
 
     /// Solves to `max |residual| <= tolerance` or `max_iterations`, starting from `x`.
     /// `refactor = false` reuses the line factors of the previous solve (same matrix).
+    /// Point Jacobi stops on a bound of the residual of its last iterate (the exact
+    /// residual would cost one more neighbour pass): the smaller of the residual before
+    /// the last sweep and `max(sum a_nb) max |dx|` of that sweep.
     pub fn solve(
         &mut self,
         x: &mut [f64],
@@ -320,8 +369,9 @@ impl FivePointSystem {
         if self.point_iteration {
             residual = f64::INFINITY;
             while residual > tolerance && iterations < max_iterations {
-                residual = self.jacobi_sweep(x);
+                let change = self.jacobi_sweep(x);
                 iterations += 1;
+                residual = self.swept_residual(change);
             }
         } else {
             residual = self.update_residual(x);
@@ -348,6 +398,11 @@ impl FivePointSystem {
         }
     }
 
+    /// Whether [`Self::factor`] chose point Jacobi for the current coefficients.
+    pub fn is_point_iteration(&self) -> bool {
+        self.point_iteration
+    }
+
     /// [`Self::solve`] without refactoring, given the neighbour sums `sum a_nb x_nb` of the
     /// starting `x` (the caller has them from forming the pseudo-velocities): a point-Jacobi
     /// system takes its first sweep `x = (sum a_nb x_nb + b) / a_P` from them, one pass
@@ -369,12 +424,18 @@ impl FivePointSystem {
             &self.inverse_a_p[..n],
             &neighbour_sum[..n],
         );
-        // The residual before the sweep, as `jacobi_sweep` returns it.
-        let residual = largest_by_lanes(n, |k| {
+        // As `jacobi_sweep`.
+        let (before, largest_change) = largest_pair_by_lanes(n, |k| {
             let total = sum[k] + b[k];
             let residual = (total - a_p[k] * x[k]).abs();
-            x[k] = total * inverse[k];
-            residual
+            let swept = total * inverse[k];
+            let change = (swept - x[k]).abs();
+            x[k] = swept;
+            (residual, change)
+        });
+        let residual = self.swept_residual(SweepChange {
+            before,
+            largest_change,
         });
         if residual <= tolerance {
             return LinearSolveOutcome {
@@ -408,6 +469,16 @@ impl FivePointSystem {
             }
         }
         self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
+        if self.point_iteration {
+            let n = self.a_p.len();
+            let (a_e, a_w, a_n, a_s) = (
+                &self.a_e[..n],
+                &self.a_w[..n],
+                &self.a_n[..n],
+                &self.a_s[..n],
+            );
+            self.largest_neighbour_sum = largest_by_lanes(n, |k| a_e[k] + a_w[k] + a_n[k] + a_s[k]);
+        }
         if !self.point_iteration {
             self.factor_lines();
             self.factor_block();
@@ -430,21 +501,34 @@ impl FivePointSystem {
 
     /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
     /// so it pipelines; at `sum a_nb / a_P < 0.1` it converges about as fast as
-    /// Gauss-Seidel); returns the largest `|a_P dx|`, the residual before the sweep.
-    fn jacobi_sweep(&mut self, x: &mut [f64]) -> f64 {
+    /// Gauss-Seidel); returns the largest `|a_P dx|` (the residual before the sweep) and
+    /// the largest `|dx|`.
+    fn jacobi_sweep(&mut self, x: &mut [f64]) -> SweepChange {
         let nc = self.columns;
         let sum = &mut self.residual;
         vertical_sum(sum, &self.b, &self.a_n, &self.a_s, x, nc);
         add_horizontal(sum, &self.a_e, &self.a_w, x);
         let n = sum.len();
         let (inverse, a_p, x_old) = (&self.inverse_a_p[..n], &self.a_p[..n], &x[..n]);
-        let largest = largest_by_lanes(n, |k| {
+        let (before, largest_change) = largest_pair_by_lanes(n, |k| {
             let residual = (sum[k] - a_p[k] * x_old[k]).abs();
             sum[k] *= inverse[k];
-            residual
+            (residual, (sum[k] - x_old[k]).abs())
         });
         x.copy_from_slice(&self.residual);
-        largest
+        SweepChange {
+            before,
+            largest_change,
+        }
+    }
+
+    /// A bound on the residual after a Jacobi sweep: the smaller of the residual before
+    /// it and `max(sum a_nb) max |dx|`, which bounds the residual after it exactly
+    /// (`x' = D^-1 (b + N x)` leaves `b + N x' - D x' = N (x' - x)`).
+    fn swept_residual(&self, change: SweepChange) -> f64 {
+        change
+            .before
+            .min(self.largest_neighbour_sum * change.largest_change)
     }
 
     /// Max-norm residual of `x`, also kept in the residual workspace.

@@ -10,6 +10,17 @@ use crate::grid::{row, row_mut, Grid};
 /// Relative residual to which the unit-G velocity response v_G is solved.
 const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
 
+/// The momentum equations' residual tolerance as a fraction of the outer tolerance (times
+/// the velocity scale and mean a_P).
+const MOMENTUM_TOLERANCE: f64 = 0.1;
+
+/// The further factor for momentum systems solved by point Jacobi (small dt): the sum of
+/// the momentum residuals is what the gas momentum budget misses (the fluxes telescope),
+/// and Jacobi stops on a bound of its last iterate's residual, so these cheap, fast
+/// converging systems are solved to 1e-2 of the outer tolerance: the budget then closes
+/// to ~1e-12 of the driving force at the default 1e-8 (`tests/gas_conservation.rs`).
+const POINT_ITERATION_TOLERANCE: f64 = 0.1;
+
 /// Axial forces on the gas \[N\] over the whole pipe at one state (PHYSICS-NOTES §1f).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxialForces {
@@ -614,9 +625,16 @@ impl GasSolver {
                 b[i] += area[i + 1] * (p_row[i] - p_row[i + 1]);
             }
         }
-        let tolerance = 0.1 * self.settings.tolerance * scale;
+        let tolerance = MOMENTUM_TOLERANCE * self.settings.tolerance * scale;
         let max_linear = self.settings.max_linear_iterations;
-        let v_tolerance = tolerance * mean(&self.v_system.a_p);
+        let tighter = |system: &FivePointSystem| {
+            if system.is_point_iteration() {
+                POINT_ITERATION_TOLERANCE
+            } else {
+                1.0
+            }
+        };
+        let v_tolerance = tolerance * mean(&self.v_system.a_p) * tighter(&self.v_system);
         // (Both start from the iterate of the pseudo-velocities: u_unknowns holds u.)
         let mut linear = check(
             self.v_system.solve_with_neighbour_sum(
@@ -627,7 +645,7 @@ impl GasSolver {
             ),
             "v momentum",
         )?;
-        let u_tolerance = tolerance * mean(&self.u_system.a_p);
+        let u_tolerance = tolerance * mean(&self.u_system.a_p) * tighter(&self.u_system);
         linear += check(
             self.u_system.solve_with_neighbour_sum(
                 &mut self.u_unknowns,
