@@ -643,7 +643,7 @@ pub fn continuity_imbalance(
     {
         *r += ay * (north - south);
     }
-    out.iter().sum()
+    super::linear::sum_by_lanes(out.len(), |k| out[k])
 }
 
 /// Pressure(-correction) coefficients from the velocity-pressure coefficients `d_f`

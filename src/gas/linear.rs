@@ -61,6 +61,41 @@ pub(crate) fn largest_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64
     lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
 }
 
+/// `sum f(k)` over `k` in `0..n` in four running sums, added pairwise at the end: one
+/// chain of additions waits ~4 cycles on each (LLVM keeps the order of float sums, so it
+/// does not vectorize them), four chains overlap. The grouping changes the sum only by
+/// round-off, the same on every run. `f` is called once per `k`, in increasing order.
+#[inline(always)]
+pub(crate) fn sum_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64 {
+    let (first, _) = sum_pair_by_lanes(n, |k| (f(k), 0.0));
+    first
+}
+
+/// [`sum_by_lanes`] of the two values `f(k)` returns, in one pass.
+#[inline(always)]
+pub(crate) fn sum_pair_by_lanes(n: usize, mut f: impl FnMut(usize) -> (f64, f64)) -> (f64, f64) {
+    #[inline(always)]
+    fn add(lanes: &mut (f64, f64), (first, second): (f64, f64)) {
+        lanes.0 += first;
+        lanes.1 += second;
+    }
+    let mut lanes = [(0.0_f64, 0.0_f64); 4];
+    let body = n - n % 4;
+    let mut k = 0;
+    while k < body {
+        add(&mut lanes[0], f(k));
+        add(&mut lanes[1], f(k + 1));
+        add(&mut lanes[2], f(k + 2));
+        add(&mut lanes[3], f(k + 3));
+        k += 4;
+    }
+    for k in body..n {
+        add(&mut lanes[0], f(k));
+    }
+    let [a, b, c, d] = lanes;
+    ((a.0 + b.0) + (c.0 + d.0), (a.1 + b.1) + (c.1 + d.1))
+}
+
 /// [`largest_by_lanes`] of the two values `f(k)` returns, in one pass.
 #[inline(always)]
 pub(crate) fn largest_pair_by_lanes(
@@ -884,10 +919,14 @@ impl LineFactors {
                 values[i] = previous;
             }
         }
+        // Back substitution, written to x as it goes (a copy per row would be a memcpy
+        // call per row).
+        let out = &mut x[line];
+        out[nc - 1] = values[nc - 1];
         for i in (0..nc - 1).rev() {
             values[i] -= ratio[i] * values[i + 1];
+            out[i] = values[i];
         }
-        x[line].copy_from_slice(values);
     }
 
     /// [`Self::solve_row`] for rows longer than [`MAX_INLINE_ROW`], in `x` itself (`b`,

@@ -239,12 +239,9 @@ impl GasSolver {
         state.voidage.copy_from_slice(new_voidage);
         state.time += dt;
         // <eps_f v_f> with the step's face voidage (state.voidage is now new_voidage).
-        let superficial_velocity = self
-            .y_voidage
-            .iter()
-            .zip(&state.v)
-            .fold(0.0, |sum, (e, v)| sum + e * v)
-            / self.grid.y_face_count() as f64;
+        let (e, v) = (&self.y_voidage, &state.v[..self.y_voidage.len()]);
+        let superficial_velocity =
+            linear::sum_by_lanes(e.len(), |k| e[k] * v[k]) / self.grid.y_face_count() as f64;
         Ok(GasStepReport {
             outer_iterations: outer,
             linear_iterations,
@@ -542,16 +539,22 @@ impl GasSolver {
             *v_d = area * inverse;
         }
         // u unknowns: the interior x-faces (unknown `i` of a row is x-face `i + 1`); they
-        // stay in `u_unknowns` for the momentum solve.
-        for j in 0..g.ny {
-            row_mut(&mut self.u_unknowns, columns, j).copy_from_slice(&row(&state.u, xw, j)[1..nx]);
-        }
+        // stay in `u_unknowns` for the momentum solve. Copied with the deferred term's
+        // pass (a copy per row would be a memcpy call per row).
         let s = &mut self.u_system;
         s.factor();
-        let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
-        for ((b, deferred), x) in s.b.iter_mut().zip(&s.deferred).zip(x) {
-            *b += deferred * x;
+        for j in 0..g.ny {
+            let (x, u) = (
+                row_mut(&mut self.u_unknowns, columns, j),
+                &row(&state.u, xw, j)[1..nx],
+            );
+            let (b, deferred) = (row_mut(&mut s.b, columns, j), row(&s.deferred, columns, j));
+            for (((x, u), b), deferred) in x.iter_mut().zip(u).zip(b).zip(deferred) {
+                *x = *u;
+                *b += deferred * u;
+            }
         }
+        let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
         sum.fill(0.0);
         linear::add_horizontal(sum, &s.a_e, &s.a_w, x);
         linear::add_vertical(sum, &s.a_n, &s.a_s, x, columns);
@@ -741,15 +744,16 @@ impl GasSolver {
             *flux = e * response;
         }
         assembly::shift_rows(&self.scratch, nx, 1, &mut self.shifted);
-        let mut sum = 0.0;
-        for (outflow, (south, north)) in self
-            .imbalance
-            .iter_mut()
-            .zip(self.scratch.iter().zip(&self.shifted))
-        {
-            *outflow = ay * (north - south);
-            sum += *outflow;
-        }
+        let n = self.imbalance.len();
+        let (outflow, south, north) = (
+            &mut self.imbalance[..n],
+            &self.scratch[..n],
+            &self.shifted[..n],
+        );
+        let sum = linear::sum_by_lanes(n, |k| {
+            outflow[k] = ay * (north[k] - south[k]);
+            outflow[k]
+        });
         self.set_mean_free_source(sum);
         // Starts from last step's p_2 (begin_step).
         let outcome = self.pressure_system.solve(
@@ -773,14 +777,11 @@ impl GasSolver {
         let g = &self.grid;
         let south = g.ny - 1;
         assembly::shift_rows(p1, g.nx, south, &mut self.shifted);
-        let (mut flux, mut first) = (0.0, 0.0);
         let n = g.y_face_count();
         let (e, d, v) = (&self.y_voidage[..n], &self.v_d[..n], &v[..n]);
         let (p1, p1_south) = (&p1[..n], &self.shifted[..n]);
-        for k in 0..n {
-            flux += e[k] * v[k];
-            first += e[k] * d[k] * (p1_south[k] - p1[k]);
-        }
+        let (flux, first) =
+            linear::sum_pair_by_lanes(n, |k| (e[k] * v[k], e[k] * d[k] * (p1_south[k] - p1[k])));
         // The response part depends only on d_f, v_G and p_2: the same for both calls of
         // an iteration (the prediction forms it).
         if field == VelocityField::Pseudo {
@@ -803,11 +804,7 @@ impl GasSolver {
         let (e, d) = (&self.y_voidage[..n], &self.v_d[..n]);
         let (p2, p2_south) = (&self.gradient_response[..n], &self.shifted_second[..n]);
         let response = &self.velocity_response[..n];
-        let mut sum = 0.0;
-        for k in 0..n {
-            sum += e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]);
-        }
-        sum
+        linear::sum_by_lanes(n, |k| e[k] * (d[k] * (p2_south[k] - p2[k]) + response[k]))
     }
 
     /// Applies `p' = p_1 + dG p_2` and dG to the velocities and stores `p + p'` at zero
@@ -821,18 +818,18 @@ impl GasSolver {
     fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
         let g = &self.grid;
         let (nx, xw) = (g.nx, g.nx + 1);
-        let mut sum = 0.0;
-        for ((p1, p2), p) in self
-            .correction
-            .iter_mut()
-            .zip(&self.gradient_response)
-            .zip(state.pressure.iter_mut())
-        {
-            *p1 += gradient_change * p2;
-            *p += *p1;
-            sum += *p;
-        }
-        let mean = sum / state.pressure.len() as f64;
+        let n = state.pressure.len();
+        let (p1, p2, p) = (
+            &mut self.correction[..n],
+            &self.gradient_response[..n],
+            &mut state.pressure[..n],
+        );
+        let sum = linear::sum_by_lanes(n, |k| {
+            p1[k] += gradient_change * p2[k];
+            p[k] += p1[k];
+            p[k]
+        });
+        let mean = sum / n as f64;
         for p in &mut state.pressure {
             *p -= mean;
         }
@@ -1057,7 +1054,7 @@ fn all_non_negative(values: &[f64]) -> bool {
 }
 
 fn mean(values: &[f64]) -> f64 {
-    values.iter().sum::<f64>() / values.len() as f64
+    linear::sum_by_lanes(values.len(), |k| values[k]) / values.len() as f64
 }
 
 /// Velocity scale of the tolerances: the largest face speed (or the flux target) [m/s].
