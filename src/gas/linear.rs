@@ -131,68 +131,68 @@ pub(crate) fn largest_pair_by_lanes(
     )
 }
 
-/// `out = b + a_N x_N + a_S x_S` over the whole system (rows of `columns` unknowns,
-/// periodic: row 0's south neighbour is the last row).
-pub fn vertical_sum(
+/// `out = base + a_N x_N + a_S x_S + a_E x_E + a_W x_W`, added in that order, over the
+/// whole system (rows of `columns` unknowns, periodic; `a_E`, `a_W` zero at the walls),
+/// in one pass; `base` is `b`, or `None` for the neighbour sum alone.
+pub fn five_point_sum(
     out: &mut [f64],
-    b: &[f64],
-    a_n: &[f64],
-    a_s: &[f64],
+    base: Option<&[f64]>,
+    (a_n, a_s, a_e, a_w): (&[f64], &[f64], &[f64], &[f64]),
     x: &[f64],
     columns: usize,
 ) {
-    out.copy_from_slice(b);
-    add_vertical(out, a_n, a_s, x, columns);
-}
-
-/// `out += a_N x_N`, then `out += a_S x_S` (periodic rows of `columns` unknowns); flat
-/// loops over the middle rows.
-pub fn add_vertical(out: &mut [f64], a_n: &[f64], a_s: &[f64], x: &[f64], columns: usize) {
-    let n = out.len();
-    let last = n - columns;
-    for j in [0, last / columns] {
-        let (north, south) = neighbour_rows(j, n / columns);
-        let row = j * columns..(j + 1) * columns;
-        let (x_n, x_s) = (
-            &x[north * columns..][..columns],
-            &x[south * columns..][..columns],
-        );
-        for (i, k) in row.enumerate() {
-            out[k] = out[k] + a_n[k] * x_n[i] + a_s[k] * x_s[i];
+    let (nc, n) = (columns, out.len());
+    let start = |k: usize| base.map_or(0.0, |b| b[k]);
+    // First and last rows: periodic north/south neighbours, and the ends of the array.
+    let last = n - nc;
+    for k in (0..nc).chain(last..n) {
+        let north = if k >= last { k - last } else { k + nc };
+        let south = if k < nc { k + last } else { k - nc };
+        let mut value = start(k) + a_n[k] * x[north] + a_s[k] * x[south];
+        if k + 1 < n {
+            value += a_e[k] * x[k + 1];
+        }
+        if k > 0 {
+            value += a_w[k] * x[k - 1];
+        }
+        out[k] = value;
+    }
+    let middle = nc..last;
+    let coefficients = a_n[middle.clone()]
+        .iter()
+        .zip(&a_s[middle.clone()])
+        .zip(a_e[middle.clone()].iter().zip(&a_w[middle.clone()]));
+    let neighbours = x[2 * nc..]
+        .iter()
+        .zip(&x[..last - nc])
+        .zip(x[nc + 1..].iter().zip(&x[nc - 1..]));
+    let terms = coefficients.zip(neighbours);
+    let sum = |start: f64, (((a_n, a_s), (a_e, a_w)), ((x_n, x_s), (x_e, x_w))): Terms| {
+        let mut value = start + a_n * x_n + a_s * x_s;
+        value += a_e * x_e;
+        value += a_w * x_w;
+        value
+    };
+    // (Two loops, so that neither tests `base` per unknown.)
+    match base {
+        Some(b) => {
+            for ((out, b), terms) in out[middle.clone()].iter_mut().zip(&b[middle]).zip(terms) {
+                *out = sum(*b, terms);
+            }
+        }
+        None => {
+            for (out, terms) in out[middle].iter_mut().zip(terms) {
+                *out = sum(0.0, terms);
+            }
         }
     }
-    let middle = columns..last;
-    let (x_n, x_s) = (&x[2 * columns..], &x[..last - columns]);
-    for (((out, (a_n, a_s)), x_n), x_s) in out[middle.clone()]
-        .iter_mut()
-        .zip(a_n[middle.clone()].iter().zip(&a_s[middle]))
-        .zip(x_n)
-        .zip(x_s)
-    {
-        *out = *out + a_n * x_n + a_s * x_s;
-    }
 }
 
-/// `out += a_E x_E`, then `out += a_W x_W`, as flat loops over the whole system: `a_E` is
-/// zero in the last column and `a_W` in the first ([`FivePointSystem::factor`] makes
-/// sure), so the products that reach across a row end add exactly zero.
-pub fn add_horizontal(out: &mut [f64], a_e: &[f64], a_w: &[f64], x: &[f64]) {
-    let n = out.len();
-    for ((out, a_e), x_e) in out[..n - 1].iter_mut().zip(&a_e[..n - 1]).zip(&x[1..]) {
-        *out += a_e * x_e;
-    }
-    for ((out, a_w), x_w) in out[1..].iter_mut().zip(&a_w[1..]).zip(&x[..n - 1]) {
-        *out += a_w * x_w;
-    }
-}
-
-/// Rows above and below row `j` of `rows` (periodic).
-#[inline]
-fn neighbour_rows(j: usize, rows: usize) -> (usize, usize) {
-    let north = if j + 1 == rows { 0 } else { j + 1 };
-    let south = if j == 0 { rows - 1 } else { j - 1 };
-    (north, south)
-}
+/// The coefficients and neighbour values of one unknown in [`five_point_sum`].
+type Terms<'a> = (
+    ((&'a f64, &'a f64), (&'a f64, &'a f64)),
+    ((&'a f64, &'a f64), (&'a f64, &'a f64)),
+);
 
 /// Thomas (LU) factors of a tridiagonal matrix
 /// `lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1]` (`lower[0]`, `upper[n-1]` unused).
@@ -505,14 +505,7 @@ impl FivePointSystem {
         }
         self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
         if self.point_iteration {
-            let n = self.a_p.len();
-            let (a_e, a_w, a_n, a_s) = (
-                &self.a_e[..n],
-                &self.a_w[..n],
-                &self.a_n[..n],
-                &self.a_s[..n],
-            );
-            self.largest_neighbour_sum = largest_by_lanes(n, |k| a_e[k] + a_w[k] + a_n[k] + a_s[k]);
+            self.largest_neighbour_sum = self.largest_neighbour_sum();
         }
         if !self.point_iteration {
             self.factor_lines();
@@ -534,6 +527,18 @@ impl FivePointSystem {
         largest_by_lanes(n, |k| (a_e[k] + a_w[k] + a_n[k] + a_s[k]) * inverse[k])
     }
 
+    /// Largest `sum a_nb`.
+    fn largest_neighbour_sum(&self) -> f64 {
+        let n = self.a_p.len();
+        let (a_e, a_w, a_n, a_s) = (
+            &self.a_e[..n],
+            &self.a_w[..n],
+            &self.a_n[..n],
+            &self.a_s[..n],
+        );
+        largest_by_lanes(n, |k| a_e[k] + a_w[k] + a_n[k] + a_s[k])
+    }
+
     /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
     /// so it pipelines; at `sum a_nb / a_P < 0.1` it converges about as fast as
     /// Gauss-Seidel); returns the largest `|a_P dx|` (the residual before the sweep) and
@@ -541,8 +546,8 @@ impl FivePointSystem {
     fn jacobi_sweep(&mut self, x: &mut [f64]) -> SweepChange {
         let nc = self.columns;
         let sum = &mut self.residual;
-        vertical_sum(sum, &self.b, &self.a_n, &self.a_s, x, nc);
-        add_horizontal(sum, &self.a_e, &self.a_w, x);
+        let coefficients = (&self.a_n[..], &self.a_s[..], &self.a_e[..], &self.a_w[..]);
+        five_point_sum(sum, Some(&self.b), coefficients, x, nc);
         let n = sum.len();
         let (inverse, a_p, x_old) = (&self.inverse_a_p[..n], &self.a_p[..n], &x[..n]);
         let (before, largest_change) = largest_pair_by_lanes(n, |k| {
@@ -568,57 +573,23 @@ impl FivePointSystem {
 
     /// Max-norm residual of `x`, also kept in the residual workspace.
     ///
-    /// One pass: `r = b + a_N x_N + a_S x_S - a_P x + a_E x_E + a_W x_W` in that order at
-    /// every unknown (the walls' `a_E`, `a_W` are zero, see [`Self::factor`]).
+    /// `r = (b + sum a_nb x_nb) - a_P x` ([`five_point_sum`]; the walls' `a_E`, `a_W` are
+    /// zero, see [`Self::factor`]), the subtraction in the pass that finds the largest.
     pub fn update_residual(&mut self, x: &[f64]) -> f64 {
-        let (nc, n) = (self.columns, x.len());
-        let (b, a_p, a_e, a_w, a_n, a_s) = (
-            &self.b[..n],
-            &self.a_p[..n],
-            &self.a_e[..n],
-            &self.a_w[..n],
-            &self.a_n[..n],
-            &self.a_s[..n],
+        let n = x.len();
+        let coefficients = (&self.a_n[..], &self.a_s[..], &self.a_e[..], &self.a_w[..]);
+        five_point_sum(
+            &mut self.residual,
+            Some(&self.b),
+            coefficients,
+            x,
+            self.columns,
         );
-        let r = &mut self.residual[..n];
-        // First and last rows: periodic north/south neighbours, and the ends of the array.
-        let last = n - nc;
-        for k in (0..nc).chain(last..n) {
-            let north = if k >= last { k - last } else { k + nc };
-            let south = if k < nc { k + last } else { k - nc };
-            let mut value = b[k] + a_n[k] * x[north] + a_s[k] * x[south];
-            value -= a_p[k] * x[k];
-            if k + 1 < n {
-                value += a_e[k] * x[k + 1];
-            }
-            if k > 0 {
-                value += a_w[k] * x[k - 1];
-            }
-            r[k] = value;
-        }
-        // The middle rows as one flat pass over shifted views.
-        let middle = nc..last;
-        let coefficients = b[middle.clone()]
-            .iter()
-            .zip(&a_n[middle.clone()])
-            .zip(&a_s[middle.clone()])
-            .zip(&a_p[middle.clone()])
-            .zip(a_e[middle.clone()].iter().zip(&a_w[middle.clone()]));
-        let neighbours = x[2 * nc..]
-            .iter()
-            .zip(&x[..last - nc])
-            .zip(&x[middle.clone()])
-            .zip(x[nc + 1..].iter().zip(&x[nc - 1..]));
-        for (r, (((((b, a_n), a_s), a_p), (a_e, a_w)), (((x_n, x_s), x_p), (x_e, x_w)))) in
-            r[middle].iter_mut().zip(coefficients.zip(neighbours))
-        {
-            let mut value = b + a_n * x_n + a_s * x_s;
-            value -= a_p * x_p;
-            value += a_e * x_e;
-            value += a_w * x_w;
-            *r = value;
-        }
-        largest_by_lanes(n, |k| r[k].abs())
+        let (r, a_p) = (&mut self.residual[..n], &self.a_p[..n]);
+        largest_by_lanes(n, |k| {
+            r[k] -= a_p[k] * x[k];
+            r[k].abs()
+        })
     }
 
     fn factor_lines(&mut self) {

@@ -525,9 +525,8 @@ impl GasSolver {
         // sum a_nb v_nb (a_E, a_W are zero at the walls), kept for the momentum solve's
         // first sweep.
         let sum = &mut self.v_neighbour_sum;
-        sum.fill(0.0);
-        linear::add_vertical(sum, &s.a_n, &s.a_s, &state.v, nx);
-        linear::add_horizontal(sum, &s.a_e, &s.a_w, &state.v);
+        let coefficients = (&s.a_n[..], &s.a_s[..], &s.a_e[..], &s.a_w[..]);
+        linear::five_point_sum(sum, None, coefficients, &state.v, nx);
         for ((v_hat, v_d), ((sum, b), (inverse, area))) in
             self.v_hat.iter_mut().zip(self.v_d.iter_mut()).zip(
                 sum.iter()
@@ -555,9 +554,8 @@ impl GasSolver {
             }
         }
         let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
-        sum.fill(0.0);
-        linear::add_horizontal(sum, &s.a_e, &s.a_w, x);
-        linear::add_vertical(sum, &s.a_n, &s.a_s, x, columns);
+        let coefficients = (&s.a_n[..], &s.a_s[..], &s.a_e[..], &s.a_w[..]);
+        linear::five_point_sum(sum, None, coefficients, x, columns);
         for j in 0..g.ny {
             let (sum, inverse) = (row(sum, columns, j), row(&s.inverse_a_p, columns, j));
             let b = row(&s.b, columns, j);
