@@ -98,6 +98,8 @@ struct IterationOutcome {
     deferred_faces: usize,
     velocity_change: f64,
     removed_imbalance: f64,
+    /// Largest `|u|`, `|v|` of the corrected velocities.
+    largest_speed: f64,
 }
 
 impl GasSolver {
@@ -221,12 +223,16 @@ impl GasSolver {
         }
         let mut linear_iterations = 0;
         let mut outer = 0;
-        let (removed_imbalance, deferred_faces) = loop {
+        let (removed_imbalance, deferred_faces, largest_speed) = loop {
             outer += 1;
             let outcome = self.iterate(state, source, outer == 1)?;
             linear_iterations += outcome.linear_iterations;
             if outcome.velocity_change <= self.settings.tolerance {
-                break (outcome.removed_imbalance, outcome.deferred_faces);
+                break (
+                    outcome.removed_imbalance,
+                    outcome.deferred_faces,
+                    outcome.largest_speed,
+                );
             }
             if outer >= self.settings.max_outer_iterations {
                 return Err(GasError::NotConverged {
@@ -235,7 +241,7 @@ impl GasSolver {
                 });
             }
         };
-        let mass_residual = self.relative_mass_residual(state);
+        let mass_residual = self.relative_mass_residual(state, largest_speed);
         state.voidage.copy_from_slice(new_voidage);
         state.time += dt;
         // <eps_f v_f> with the step's face voidage (state.voidage is now new_voidage).
@@ -494,11 +500,12 @@ impl GasSolver {
             None => 0.0,
         };
         state.driving_gradient += gradient_change;
-        let change = self.correct_velocities(state, gradient_change);
+        let (change, largest_speed) = self.correct_velocities(state, gradient_change);
         Ok(IterationOutcome {
             linear_iterations: linear,
             deferred_faces,
             velocity_change: change / scale,
+            largest_speed,
             removed_imbalance,
         })
     }
@@ -806,14 +813,14 @@ impl GasSolver {
     }
 
     /// Applies `p' = p_1 + dG p_2` and dG to the velocities and stores `p + p'` at zero
-    /// mean; returns the largest velocity change.
+    /// mean; returns the largest velocity change and the largest corrected `|u|`, `|v|`.
     ///
     /// Keeping the pressure the velocities were corrected with, the momentum equations of
     /// the final velocities hold with the stored p and G up to the neglected neighbour
     /// corrections (SIMPLE's approximation), so the axial budget closes to round-off
     /// (7e-11 of the driving force with p alone, at dt = 1e-4 s). The next iteration's
     /// pressure solve starts from it.
-    fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> f64 {
+    fn correct_velocities(&mut self, state: &mut GasState, gradient_change: f64) -> (f64, f64) {
         let g = &self.grid;
         let (nx, xw) = (g.nx, g.nx + 1);
         let n = state.pressure.len();
@@ -839,10 +846,10 @@ impl GasSolver {
             &self.velocity_response[..n],
         );
         let (south, here) = (&self.shifted[..n], &self.correction[..n]);
-        let largest_v = linear::largest_by_lanes(n, |k| {
+        let (largest_v, fastest_v) = linear::largest_pair_by_lanes(n, |k| {
             let delta = d[k] * (south[k] - here[k]) + response[k] * gradient_change;
             v[k] += delta;
-            delta.abs()
+            (delta.abs(), v[k].abs())
         });
         // The u changes go through x_scratch (zero at the walls) for a lane-wise maximum.
         for j in 0..g.ny {
@@ -858,12 +865,16 @@ impl GasSolver {
                 changes[i] = delta;
             }
         }
-        largest_v.max(largest_magnitude(&self.x_scratch))
+        let (changes, u) = (&self.x_scratch[..], &state.u[..self.x_scratch.len()]);
+        let (largest_u, fastest_u) =
+            linear::largest_pair_by_lanes(u.len(), |k| (changes[k].abs(), u[k].abs()));
+        (largest_v.max(largest_u), fastest_v.max(fastest_u))
     }
 
     /// Largest mean-free cell continuity imbalance of `state` against the step's voidage,
-    /// relative to `dx d_p` times the velocity scale.
-    fn relative_mass_residual(&mut self, state: &GasState) -> f64 {
+    /// relative to `dx d_p` times the velocity scale (`largest_speed`, the largest `|u|`,
+    /// `|v|` of `state`).
+    fn relative_mass_residual(&mut self, state: &GasState, largest_speed: f64) -> f64 {
         let sum = assembly::continuity_imbalance(
             &self.grid,
             &self.storage,
@@ -877,7 +888,7 @@ impl GasSolver {
         let mean = sum / self.imbalance.len() as f64;
         let imbalance = &self.imbalance;
         let largest = linear::largest_by_lanes(imbalance.len(), |k| (imbalance[k] - mean).abs());
-        largest / (velocity_scale(state, None) * self.grid.dx * self.grid.depth)
+        largest / (largest_speed.max(1e-12) * self.grid.dx * self.grid.depth)
     }
 
     /// Domain superficial velocity `<eps_f v_f>` [m/s] (SPEC §3.3), voidage of `state`.
