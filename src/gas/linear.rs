@@ -347,6 +347,9 @@ pub struct FivePointSystem {
     largest_neighbour_sum: f64,
     /// Whether the y-lines are factored for the current coefficients.
     columns_factored: bool,
+    /// Whether a solve of the current coefficients has needed the y-lines (the later
+    /// solves of the same matrix then use them from the start).
+    needs_columns: bool,
     line_lower: Vec<f64>,
     line_diagonal: Vec<f64>,
     line_upper: Vec<f64>,
@@ -377,6 +380,7 @@ impl FivePointSystem {
             point_iteration: false,
             largest_neighbour_sum: 0.0,
             columns_factored: false,
+            needs_columns: false,
             line_lower: vec![0.0; longest],
             line_diagonal: vec![0.0; longest],
             line_upper: vec![0.0; longest],
@@ -410,7 +414,7 @@ impl FivePointSystem {
             }
         } else {
             residual = self.update_residual(x);
-            let mut with_columns = false;
+            let mut with_columns = self.needs_columns;
             while residual > tolerance && iterations < max_iterations {
                 self.block_correct(x);
                 self.sweep_rows(x);
@@ -421,8 +425,10 @@ impl FivePointSystem {
                 let next = self.update_residual(x);
                 // x-lines and the block correction alone when they converge fast (the
                 // paper's cells are wider than tall, so x couples strongest); the y-lines
-                // join for the rest of the solve after an iteration that does not.
+                // join after an iteration that does not, for the rest of this solve and
+                // the later solves of the same coefficients.
                 with_columns |= next > SLOW_ITERATION * residual;
+                self.needs_columns = with_columns;
                 residual = next;
             }
         }
@@ -595,6 +601,7 @@ impl FivePointSystem {
     fn factor_lines(&mut self) {
         self.lines.factor_rows(&self.a_p, &self.a_e, &self.a_w);
         self.columns_factored = false;
+        self.needs_columns = false;
     }
 
     /// Factors the y-lines on their first use for the current coefficients.
