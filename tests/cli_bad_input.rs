@@ -63,6 +63,7 @@ fn every_kind_of_bad_input_exits_2_naming_the_key() {
         (&["--set", "particles.count=1000000"], "count"),
         (&["--set", "time.step=0.01"], "step"),
         (&["--set", "collisions.scheme=soft"], "collisions.scheme"),
+        (&["--set", "coupling.drag=stokes"], "coupling.drag"),
         (&["--set", "nonsense"], "--set"),
     ];
     for (i, (args, key)) in cases.iter().enumerate() {

@@ -118,7 +118,10 @@ fn coupling_setup(case: &Case) -> CouplingSetup {
             },
             minimum_voidage: case.particles.min_voidage,
         },
-        drag: DragLaw::ErgunWenYu,
+        drag: match c.drag {
+            super::DragKind::ErgunWenYu => DragLaw::ErgunWenYu,
+            super::DragKind::HuilinGidaspow => DragLaw::HuilinGidaspow,
+        },
         two_way: case.gas.coupling == CouplingMode::TwoWay,
         gas_density: case.gas.density,
         gas_viscosity: case.gas.viscosity,

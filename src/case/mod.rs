@@ -254,6 +254,19 @@ pub struct Coupling {
     pub voidage: VoidageKind,
     /// The 2-D to 3-D voidage map.
     pub voidage_map: VoidageMapKind,
+    /// The drag law: the paper's Ergun/Wen-Yu switch, or Huilin and Gidaspow's blend.
+    pub drag: DragKind,
+}
+
+/// `[coupling] drag`: which law gives `beta` (see [`crate::coupling::drag::DragLaw`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DragKind {
+    /// Ergun / Wen-Yu switch at eps = 0.8 (the paper's; default).
+    #[default]
+    ErgunWenYu,
+    /// Huilin and Gidaspow's (2003) smooth blend of the same two laws.
+    HuilinGidaspow,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -367,6 +380,7 @@ impl Default for Coupling {
         Coupling {
             voidage: VoidageKind::AreaSplit,
             voidage_map: VoidageMapKind::Hoomans,
+            drag: DragKind::ErgunWenYu,
         }
     }
 }

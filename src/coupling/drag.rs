@@ -3,9 +3,9 @@
 //! The force of the gas on one particle is `F = V_p beta / (1 - eps) (u - v)`, and
 //! `beta (u - v)` is the force per unit mixture volume.
 //!
-//! To add a law (Di Felice, Beetstra/BVK, a smooth Ergun/Wen-Yu blend): add a variant to
-//! [`DragLaw`] with its equation, reference and validity in the doc, and its arm in
-//! [`DragLaw::beta`]; [`DragLaw::ErgunWenYu`] stays the default that reproduces the paper.
+//! To add a law (Di Felice, Beetstra/BVK): add a variant to [`DragLaw`] with its equation,
+//! reference and validity in the doc, and its arm in [`PreparedDrag::beta_over_solids`];
+//! [`DragLaw::ErgunWenYu`] stays the default that reproduces the paper.
 
 /// A drag law: the interphase exchange coefficient as a function of the local state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -22,6 +22,16 @@ pub enum DragLaw {
     /// Valid for spheres of one size, 0 < eps <= 1.
     #[default]
     ErgunWenYu,
+    /// The same two laws joined smoothly (Huilin & Gidaspow 2003, Ind. Eng. Chem. Res.
+    /// 42, 2390), instead of the jump at eps = 0.8:
+    ///
+    /// ```text
+    /// beta = (1 - w) beta_WenYu + w beta_Ergun,   w = 1/2 + arctan(262.5 (0.8 - eps)) / pi
+    /// ```
+    ///
+    /// (w is 1/2 at eps = 0.8, 0.997 at 0.4 and 0.008 at 0.95). An option, not the
+    /// paper's law.
+    HuilinGidaspow,
 }
 
 impl DragLaw {
@@ -121,19 +131,41 @@ impl PreparedDrag {
         match self.law {
             DragLaw::ErgunWenYu => {
                 if eps < 0.8 {
-                    self.ergun_viscous * (1.0 - eps) / eps + self.ergun_inertial * slip
+                    self.ergun(eps, slip)
                 } else {
-                    let reynolds = eps * slip * self.reynolds_per_speed;
-                    let crowding = eps.powf(-2.65);
-                    if reynolds >= 1000.0 {
-                        self.newton * slip * eps * crowding
-                    } else {
-                        self.stokes * (1.0 + 0.15 * reynolds.powf(0.687)) * crowding
-                    }
+                    self.wen_yu(eps, slip)
                 }
+            }
+            DragLaw::HuilinGidaspow => {
+                let w = huilin_gidaspow_weight(eps);
+                (1.0 - w) * self.wen_yu(eps, slip) + w * self.ergun(eps, slip)
             }
         }
     }
+
+    /// Ergun's `beta / (1 - eps)` (slip `slip >= 0`).
+    #[inline]
+    fn ergun(&self, eps: f64, slip: f64) -> f64 {
+        self.ergun_viscous * (1.0 - eps) / eps + self.ergun_inertial * slip
+    }
+
+    /// Wen and Yu's `beta / (1 - eps)` with the Schiller-Naumann `C_d` (slip `slip >= 0`).
+    #[inline]
+    fn wen_yu(&self, eps: f64, slip: f64) -> f64 {
+        let reynolds = eps * slip * self.reynolds_per_speed;
+        let crowding = eps.powf(-2.65);
+        if reynolds >= 1000.0 {
+            self.newton * slip * eps * crowding
+        } else {
+            self.stokes * (1.0 + 0.15 * reynolds.powf(0.687)) * crowding
+        }
+    }
+}
+
+/// Huilin and Gidaspow's weight of Ergun's law, `1/2 + arctan(262.5 (0.8 - eps)) / pi`
+/// (their `arctan(150 * 1.75 (alpha_s - 0.2))`, solids fraction `alpha_s = 1 - eps`).
+pub fn huilin_gidaspow_weight(voidage: f64) -> f64 {
+    0.5 + (262.5 * (0.8 - voidage)).atan() / std::f64::consts::PI
 }
 
 #[cfg(test)]
@@ -229,6 +261,43 @@ mod tests {
         let (eps, s): (f64, f64) = (0.9, 10.0);
         let expected = 0.75 * 0.44 * eps * (1.0 - eps) / D * RHO * s * eps.powf(-2.65);
         assert!(relative(beta(eps, s, D, RHO, MU), expected) < 1e-12);
+    }
+
+    #[test]
+    fn huilin_gidaspow_blends_the_two_laws_and_closes_the_jump_at_0_8() {
+        let blend = |eps: f64, slip: f64| DragLaw::HuilinGidaspow.beta(eps, slip, D, RHO, MU);
+        for slip in [0.0, 0.5, 2.0, 8.0] {
+            // Equal weights at eps = 0.8: the mean of the two sides of the paper's jump.
+            let mean = 0.5
+                * (textbook_ergun(0.8, slip, D, RHO, MU) + textbook_wen_yu(0.8, slip, D, RHO, MU));
+            assert!(relative(blend(0.8, slip), mean) < 1e-12, "slip {slip}");
+            // Continuous: across +-1e-6 in eps it moves by far less than the jump.
+            let (below, above) = (blend(0.8 - 1e-6, slip), blend(0.8 + 1e-6, slip));
+            let jump = relative(
+                beta(0.8 - 1e-6, slip, D, RHO, MU),
+                beta(0.8 + 1e-6, slip, D, RHO, MU),
+            );
+            assert!(jump > 0.1, "the paper's switch jumps there by {jump}");
+            let change = relative(below, above);
+            assert!(
+                change < 1e-2 * jump,
+                "slip {slip}: {change} against a jump of {jump}"
+            );
+            // Elsewhere the weighted sum of the textbook laws (the weight checked below).
+            for eps in [0.3, 0.4, 0.7, 0.79, 0.85, 0.95] {
+                let w = huilin_gidaspow_weight(eps);
+                let expected = (1.0 - w) * textbook_wen_yu(eps, slip, D, RHO, MU)
+                    + w * textbook_ergun(eps, slip, D, RHO, MU);
+                assert!(
+                    relative(blend(eps, slip), expected) < 1e-12,
+                    "eps {eps} slip {slip}"
+                );
+            }
+        }
+        assert!((huilin_gidaspow_weight(0.8) - 0.5).abs() < 1e-15);
+        // 1/2 + arctan(105)/pi and 1/2 - arctan(39.375)/pi, evaluated independently.
+        assert!((huilin_gidaspow_weight(0.4) - 0.996_968_569).abs() < 1e-9);
+        assert!((huilin_gidaspow_weight(0.95) - 0.008_082_323).abs() < 1e-9);
     }
 
     #[test]
