@@ -27,108 +27,84 @@ const POINT_ITERATION_RATIO: f64 = 0.1;
 /// the residual brings in the y-line sweep for the rest of the solve.
 const SLOW_ITERATION: f64 = 0.1;
 
-/// Rows up to this length are solved in a stack buffer (the paper's grid has 6 cells
-/// across; 64 covers grids ten times finer).
-const MAX_INLINE_ROW: usize = 64;
+/// Folds `f(k)`, `k` in `0..n`, into four lanes by `step`, `k` going to lane `k % 4` (the
+/// tail to lane 0): one chain of dependent maxima or additions waits ~4 cycles on each
+/// value, four chains overlap (LLVM keeps the order of float operations, so it does not
+/// vectorize such chains itself). `f` is called once per `k`, in increasing order.
+#[inline(always)]
+fn fold_in_lanes<T: Copy>(
+    n: usize,
+    zero: T,
+    mut f: impl FnMut(usize) -> T,
+    mut step: impl FnMut(&mut T, T),
+) -> [T; 4] {
+    let mut lanes = [zero; 4];
+    let body = n - n % 4;
+    let mut k = 0;
+    while k < body {
+        step(&mut lanes[0], f(k));
+        step(&mut lanes[1], f(k + 1));
+        step(&mut lanes[2], f(k + 2));
+        step(&mut lanes[3], f(k + 3));
+        k += 4;
+    }
+    for k in body..n {
+        step(&mut lanes[0], f(k));
+    }
+    lanes
+}
+
+/// `lane = max(lane, value)` for lanes that start at 0: `if value > lane` is `f64::max`
+/// here (a lane never holds NaN, and NaN compares false) in one instruction instead of
+/// a NaN-checking sequence.
+#[inline(always)]
+fn raise(lane: &mut f64, value: f64) {
+    if value > *lane {
+        *lane = value;
+    }
+}
 
 /// `max f(k)` over `k` in `0..n` (0 if `n = 0`; NaN skipped, as by `f64::max`), in four
-/// running maxima: a single chain of `max` waits on each comparison (~4 cycles a value;
-/// LLVM does not vectorize it), four chains overlap. The maximum is exact, so the grouping
-/// does not change it. `f` is called once per `k`, in increasing order.
+/// running maxima ([`fold_in_lanes`]). The maximum is exact, so the grouping does not
+/// change it.
 #[inline(always)]
-pub(crate) fn largest_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64 {
-    // `if value > lane` is `f64::max` here (the lanes start at 0 and never hold NaN, and
-    // NaN compares false) in one instruction instead of a NaN-checking sequence.
-    #[inline(always)]
-    fn raise(lane: &mut f64, value: f64) {
-        if value > *lane {
-            *lane = value;
-        }
-    }
-    let mut lanes = [0.0_f64; 4];
-    let body = n - n % 4;
-    let mut k = 0;
-    while k < body {
-        raise(&mut lanes[0], f(k));
-        raise(&mut lanes[1], f(k + 1));
-        raise(&mut lanes[2], f(k + 2));
-        raise(&mut lanes[3], f(k + 3));
-        k += 4;
-    }
-    for k in body..n {
-        raise(&mut lanes[0], f(k));
-    }
-    lanes[0].max(lanes[1]).max(lanes[2].max(lanes[3]))
-}
-
-/// `sum f(k)` over `k` in `0..n` in four running sums, added pairwise at the end: one
-/// chain of additions waits ~4 cycles on each (LLVM keeps the order of float sums, so it
-/// does not vectorize them), four chains overlap. The grouping changes the sum only by
-/// round-off, the same on every run. `f` is called once per `k`, in increasing order.
-#[inline(always)]
-pub(crate) fn sum_by_lanes(n: usize, mut f: impl FnMut(usize) -> f64) -> f64 {
-    let (first, _) = sum_pair_by_lanes(n, |k| (f(k), 0.0));
-    first
-}
-
-/// [`sum_by_lanes`] of the two values `f(k)` returns, in one pass.
-#[inline(always)]
-pub(crate) fn sum_pair_by_lanes(n: usize, mut f: impl FnMut(usize) -> (f64, f64)) -> (f64, f64) {
-    #[inline(always)]
-    fn add(lanes: &mut (f64, f64), (first, second): (f64, f64)) {
-        lanes.0 += first;
-        lanes.1 += second;
-    }
-    let mut lanes = [(0.0_f64, 0.0_f64); 4];
-    let body = n - n % 4;
-    let mut k = 0;
-    while k < body {
-        add(&mut lanes[0], f(k));
-        add(&mut lanes[1], f(k + 1));
-        add(&mut lanes[2], f(k + 2));
-        add(&mut lanes[3], f(k + 3));
-        k += 4;
-    }
-    for k in body..n {
-        add(&mut lanes[0], f(k));
-    }
-    let [a, b, c, d] = lanes;
-    ((a.0 + b.0) + (c.0 + d.0), (a.1 + b.1) + (c.1 + d.1))
+pub(crate) fn largest_by_lanes(n: usize, f: impl FnMut(usize) -> f64) -> f64 {
+    let [a, b, c, d] = fold_in_lanes(n, 0.0, f, raise);
+    a.max(b).max(c.max(d))
 }
 
 /// [`largest_by_lanes`] of the two values `f(k)` returns, in one pass.
 #[inline(always)]
-pub(crate) fn largest_pair_by_lanes(
-    n: usize,
-    mut f: impl FnMut(usize) -> (f64, f64),
-) -> (f64, f64) {
-    #[inline(always)]
-    fn raise(lanes: &mut (f64, f64), (first, second): (f64, f64)) {
-        if first > lanes.0 {
-            lanes.0 = first;
-        }
-        if second > lanes.1 {
-            lanes.1 = second;
-        }
-    }
-    let mut lanes = [(0.0_f64, 0.0_f64); 4];
-    let body = n - n % 4;
-    let mut k = 0;
-    while k < body {
-        raise(&mut lanes[0], f(k));
-        raise(&mut lanes[1], f(k + 1));
-        raise(&mut lanes[2], f(k + 2));
-        raise(&mut lanes[3], f(k + 3));
-        k += 4;
-    }
-    for k in body..n {
-        raise(&mut lanes[0], f(k));
-    }
-    let [a, b, c, d] = lanes;
+pub(crate) fn largest_pair_by_lanes(n: usize, f: impl FnMut(usize) -> (f64, f64)) -> (f64, f64) {
+    let step = |lane: &mut (f64, f64), (first, second): (f64, f64)| {
+        raise(&mut lane.0, first);
+        raise(&mut lane.1, second);
+    };
+    let [a, b, c, d] = fold_in_lanes(n, (0.0, 0.0), f, step);
     (
         a.0.max(b.0).max(c.0.max(d.0)),
         a.1.max(b.1).max(c.1.max(d.1)),
     )
+}
+
+/// `sum f(k)` over `k` in `0..n` in four running sums ([`fold_in_lanes`]), added
+/// pairwise at the end. The grouping changes the sum only by round-off, the same on
+/// every run.
+#[inline(always)]
+pub(crate) fn sum_by_lanes(n: usize, f: impl FnMut(usize) -> f64) -> f64 {
+    let [a, b, c, d] = fold_in_lanes(n, 0.0, f, |lane, value| *lane += value);
+    (a + b) + (c + d)
+}
+
+/// [`sum_by_lanes`] of the two values `f(k)` returns, in one pass.
+#[inline(always)]
+pub(crate) fn sum_pair_by_lanes(n: usize, f: impl FnMut(usize) -> (f64, f64)) -> (f64, f64) {
+    let step = |lane: &mut (f64, f64), (first, second): (f64, f64)| {
+        lane.0 += first;
+        lane.1 += second;
+    };
+    let [a, b, c, d] = fold_in_lanes(n, (0.0, 0.0), f, step);
+    ((a.0 + b.0) + (c.0 + d.0), (a.1 + b.1) + (c.1 + d.1))
 }
 
 /// `out = base + a_N x_N + a_S x_S + a_E x_E + a_W x_W`, added in that order, over the
@@ -509,10 +485,11 @@ impl FivePointSystem {
                 *inverse = 1.0 / a_p;
             }
         }
-        self.point_iteration = !self.singular && self.dominance_ratio() < POINT_ITERATION_RATIO;
-        if self.point_iteration {
-            self.largest_neighbour_sum = self.largest_neighbour_sum();
-        }
+        self.point_iteration = !self.singular && {
+            let (ratio, largest_sum) = self.neighbour_bounds();
+            self.largest_neighbour_sum = largest_sum;
+            ratio < POINT_ITERATION_RATIO
+        };
         if !self.point_iteration {
             self.factor_lines();
             self.factor_block();
@@ -520,8 +497,8 @@ impl FivePointSystem {
     }
 
     /// Largest `sum a_nb / a_P` (below 1 for a diagonally dominant system; needs
-    /// `inverse_a_p`).
-    fn dominance_ratio(&self) -> f64 {
+    /// `inverse_a_p`) and largest `sum a_nb`, in one pass.
+    fn neighbour_bounds(&self) -> (f64, f64) {
         let n = self.a_p.len();
         let (a_e, a_w, a_n, a_s) = (
             &self.a_e[..n],
@@ -530,19 +507,10 @@ impl FivePointSystem {
             &self.a_s[..n],
         );
         let inverse = &self.inverse_a_p[..n];
-        largest_by_lanes(n, |k| (a_e[k] + a_w[k] + a_n[k] + a_s[k]) * inverse[k])
-    }
-
-    /// Largest `sum a_nb`.
-    fn largest_neighbour_sum(&self) -> f64 {
-        let n = self.a_p.len();
-        let (a_e, a_w, a_n, a_s) = (
-            &self.a_e[..n],
-            &self.a_w[..n],
-            &self.a_n[..n],
-            &self.a_s[..n],
-        );
-        largest_by_lanes(n, |k| a_e[k] + a_w[k] + a_n[k] + a_s[k])
+        largest_pair_by_lanes(n, |k| {
+            let sum = a_e[k] + a_w[k] + a_n[k] + a_s[k];
+            (sum * inverse[k], sum)
+        })
     }
 
     /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
@@ -861,7 +829,8 @@ impl LineFactors {
     }
 
     /// Solves the x-line of row `j` in place, its right-hand side `b + a_N x_N + a_S x_S`
-    /// taken from the rows `north` and `south` of `x` (the same arithmetic as
+    /// (`b`, `a_n`, `a_s` of the whole system) taken from the rows `north` and `south` of
+    /// `x`, formed inside the forward elimination (the same arithmetic as
     /// [`Tridiagonal::solve_in_place`] on that right-hand side).
     fn solve_row(
         &self,
@@ -872,63 +841,26 @@ impl LineFactors {
         (b, a_n, a_s): (&[f64], &[f64], &[f64]),
     ) {
         let nc = self.columns;
-        let line = j * nc..(j + 1) * nc;
+        let (row, north, south) = (j * nc, north * nc, south * nc);
+        let line = row..row + nc;
         let (b, a_n, a_s) = (&b[line.clone()], &a_n[line.clone()], &a_s[line.clone()]);
-        if nc > MAX_INLINE_ROW {
-            return self.solve_long_row(x, j, north, south, (b, a_n, a_s));
-        }
         let (lower, inverse, ratio) = (
             &self.row_lower[line.clone()],
             &self.row_inverse[line.clone()],
-            &self.row_ratio[line.clone()],
+            &self.row_ratio[line],
         );
-        let mut buffer = [0.0; MAX_INLINE_ROW];
-        let values = &mut buffer[..nc];
-        {
-            let (x_n, x_s) = (&x[north * nc..][..nc], &x[south * nc..][..nc]);
-            let mut previous = 0.0;
-            for i in 0..nc {
-                let rhs = b[i] + a_n[i] * x_n[i] + a_s[i] * x_s[i];
-                previous = if i == 0 {
-                    rhs * inverse[0]
-                } else {
-                    (rhs - lower[i] * previous) * inverse[i]
-                };
-                values[i] = previous;
-            }
-        }
-        // Back substitution, written to x as it goes (a copy per row would be a memcpy
-        // call per row).
-        let out = &mut x[line];
-        out[nc - 1] = values[nc - 1];
-        for i in (0..nc - 1).rev() {
-            values[i] -= ratio[i] * values[i + 1];
-            out[i] = values[i];
-        }
-    }
-
-    /// [`Self::solve_row`] for rows longer than [`MAX_INLINE_ROW`], in `x` itself (`b`,
-    /// `a_n`, `a_s` are the row's own).
-    fn solve_long_row(
-        &self,
-        x: &mut [f64],
-        j: usize,
-        north: usize,
-        south: usize,
-        (b, a_n, a_s): (&[f64], &[f64], &[f64]),
-    ) {
-        let nc = self.columns;
-        let row = j * nc;
+        let mut previous = 0.0;
         for i in 0..nc {
-            x[row + i] = b[i] + a_n[i] * x[north * nc + i] + a_s[i] * x[south * nc + i];
+            let rhs = b[i] + a_n[i] * x[north + i] + a_s[i] * x[south + i];
+            previous = if i == 0 {
+                rhs * inverse[0]
+            } else {
+                (rhs - lower[i] * previous) * inverse[i]
+            };
+            x[row + i] = previous;
         }
-        let k = row;
-        x[k] *= self.row_inverse[k];
-        for k in row + 1..row + nc {
-            x[k] = (x[k] - self.row_lower[k] * x[k - 1]) * self.row_inverse[k];
-        }
-        for k in (row..row + nc - 1).rev() {
-            x[k] -= self.row_ratio[k] * x[k + 1];
+        for i in (0..nc - 1).rev() {
+            x[row + i] -= ratio[i] * x[row + i + 1];
         }
     }
 
