@@ -170,6 +170,19 @@ type Terms<'a> = (
     ((&'a f64, &'a f64), (&'a f64, &'a f64)),
 );
 
+/// `x = (sum a_nb x_nb + b) / a_P` in place from the neighbour sums of `x` (each unknown
+/// reads only its own entries, so no copy is needed); returns the largest `|dx|`.
+fn jacobi_update(x: &mut [f64], neighbour_sum: &[f64], b: &[f64], inverse_a_p: &[f64]) -> f64 {
+    let n = x.len();
+    let (sum, b, inverse) = (&neighbour_sum[..n], &b[..n], &inverse_a_p[..n]);
+    largest_by_lanes(n, |k| {
+        let swept = (sum[k] + b[k]) * inverse[k];
+        let change = (swept - x[k]).abs();
+        x[k] = swept;
+        change
+    })
+}
+
 /// Thomas (LU) factors of a tridiagonal matrix
 /// `lower[i] x[i-1] + diagonal[i] x[i] + upper[i] x[i+1]` (`lower[0]`, `upper[n-1]` unused).
 #[derive(Debug, Clone)]
@@ -273,13 +286,6 @@ impl CyclicTridiagonal {
     }
 }
 
-/// What a Jacobi sweep saw: the residual before it and the largest change it made.
-#[derive(Debug, Clone, Copy)]
-struct SweepChange {
-    before: f64,
-    largest_change: f64,
-}
-
 /// How a [`FivePointSystem::solve`] ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinearSolveOutcome {
@@ -367,8 +373,8 @@ impl FivePointSystem {
     /// Solves to `max |residual| <= tolerance` or `max_iterations`, starting from `x`.
     /// `refactor = false` reuses the line factors of the previous solve (same matrix).
     /// Point Jacobi stops on a bound of the residual of its last iterate (the exact
-    /// residual would cost one more neighbour pass): the smaller of the residual before
-    /// the last sweep and `max(sum a_nb) max |dx|` of that sweep.
+    /// residual would cost one more neighbour pass): after a sweep `x' = D^-1 (b + N x)`
+    /// the residual is `b + N x' - D x' = N (x' - x)`, so at most `max(sum a_nb) max |dx|`.
     pub fn solve(
         &mut self,
         x: &mut [f64],
@@ -386,7 +392,7 @@ impl FivePointSystem {
             while residual > tolerance && iterations < max_iterations {
                 let change = self.jacobi_sweep(x);
                 iterations += 1;
-                residual = self.swept_residual(change);
+                residual = self.largest_neighbour_sum * change;
             }
         } else {
             residual = self.update_residual(x);
@@ -434,26 +440,8 @@ impl FivePointSystem {
         if !self.point_iteration || max_iterations == 0 {
             return self.solve(x, tolerance, max_iterations, false);
         }
-        let n = x.len();
-        let (b, a_p, inverse, sum) = (
-            &self.b[..n],
-            &self.a_p[..n],
-            &self.inverse_a_p[..n],
-            &neighbour_sum[..n],
-        );
-        // As `jacobi_sweep`.
-        let (before, largest_change) = largest_pair_by_lanes(n, |k| {
-            let total = sum[k] + b[k];
-            let residual = (total - a_p[k] * x[k]).abs();
-            let swept = total * inverse[k];
-            let change = (swept - x[k]).abs();
-            x[k] = swept;
-            (residual, change)
-        });
-        let residual = self.swept_residual(SweepChange {
-            before,
-            largest_change,
-        });
+        let change = jacobi_update(x, neighbour_sum, &self.b, &self.inverse_a_p);
+        let residual = self.largest_neighbour_sum * change;
         if residual <= tolerance {
             return LinearSolveOutcome {
                 iterations: 1,
@@ -515,34 +503,12 @@ impl FivePointSystem {
 
     /// One Jacobi sweep `x_P = (b + sum a_nb x_nb) / a_P` (no chain from point to point,
     /// so it pipelines; at `sum a_nb / a_P < 0.1` it converges about as fast as
-    /// Gauss-Seidel); returns the largest `|a_P dx|` (the residual before the sweep) and
-    /// the largest `|dx|`.
-    fn jacobi_sweep(&mut self, x: &mut [f64]) -> SweepChange {
-        let nc = self.columns;
-        let sum = &mut self.residual;
+    /// Gauss-Seidel), the neighbour sums formed in the residual workspace; returns the
+    /// largest `|dx|`.
+    fn jacobi_sweep(&mut self, x: &mut [f64]) -> f64 {
         let coefficients = (&self.a_n[..], &self.a_s[..], &self.a_e[..], &self.a_w[..]);
-        five_point_sum(sum, Some(&self.b), coefficients, x, nc);
-        let n = sum.len();
-        let (inverse, a_p, x_old) = (&self.inverse_a_p[..n], &self.a_p[..n], &x[..n]);
-        let (before, largest_change) = largest_pair_by_lanes(n, |k| {
-            let residual = (sum[k] - a_p[k] * x_old[k]).abs();
-            sum[k] *= inverse[k];
-            (residual, (sum[k] - x_old[k]).abs())
-        });
-        x.copy_from_slice(&self.residual);
-        SweepChange {
-            before,
-            largest_change,
-        }
-    }
-
-    /// A bound on the residual after a Jacobi sweep: the smaller of the residual before
-    /// it and `max(sum a_nb) max |dx|`, which bounds the residual after it exactly
-    /// (`x' = D^-1 (b + N x)` leaves `b + N x' - D x' = N (x' - x)`).
-    fn swept_residual(&self, change: SweepChange) -> f64 {
-        change
-            .before
-            .min(self.largest_neighbour_sum * change.largest_change)
+        five_point_sum(&mut self.residual, None, coefficients, x, self.columns);
+        jacobi_update(x, &self.residual, &self.b, &self.inverse_a_p)
     }
 
     /// Max-norm residual of `x`, also kept in the residual workspace.
