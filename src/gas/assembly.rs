@@ -514,6 +514,8 @@ impl MomentumAssembly {
     ) -> usize {
         let g = &self.grid;
         let (nx, xw, columns) = (g.nx, g.nx + 1, g.nx - 1);
+        // (Lets the optimiser drop the bounds checks of the row loops below.)
+        assert!(nx >= 2);
         let ax = g.dy * g.depth;
         let s = system;
         let mut deferred_faces = 0;

@@ -59,9 +59,11 @@ pub struct GasSolver {
     x_voidage_old: Vec<f64>,
     y_voidage: Vec<f64>,
     y_voidage_old: Vec<f64>,
-    /// The cell voidage `x_voidage` and `y_voidage` were formed from (NaN before the first
-    /// step, so that it matches no voidage).
+    /// The cell voidage `x_voidage` and `y_voidage` were formed from, checked by
+    /// [`Self::validate`] (meaningless before the first step).
     face_voidage_source: Vec<f64>,
+    /// Whether a step has set `face_voidage_source`.
+    has_face_voidage: bool,
     divergence: Vec<f64>,
     /// `(eps - eps_old) V / dt` of each cell [m^3/s], fixed over a step.
     storage: Vec<f64>,
@@ -124,6 +126,7 @@ impl GasSolver {
             y_voidage: vec![1.0; y_faces],
             y_voidage_old: vec![1.0; y_faces],
             face_voidage_source: vec![f64::NAN; cells],
+            has_face_voidage: false,
             divergence: vec![0.0; cells],
             storage: vec![0.0; cells],
             x_area: vec![0.0; x_faces],
@@ -215,8 +218,12 @@ impl GasSolver {
         source: &ParticleSource,
         dt: f64,
     ) -> Result<GasStepReport, GasError> {
-        self.validate(state, new_voidage, source, dt)?;
-        self.begin_step(state, new_voidage, source, dt);
+        // The state's voidage is normally the one the last step was given, already
+        // checked then, with its face voidage at hand.
+        let continues =
+            self.has_face_voidage && same_bits(&state.voidage, &self.face_voidage_source);
+        self.validate(state, new_voidage, source, dt, continues)?;
+        self.begin_step(state, new_voidage, source, dt, continues);
         extrapolate_guess(state, dt);
         if let Drive::PressureGradient(gradient) = self.drive {
             state.driving_gradient = gradient;
@@ -265,6 +272,7 @@ impl GasSolver {
         new_voidage: &[f64],
         source: &ParticleSource,
         dt: f64,
+        continues: bool,
     ) -> Result<(), GasError> {
         let g = &self.grid;
         let lengths = [
@@ -333,7 +341,9 @@ impl GasSolver {
             )));
         }
         check_voidage("new_voidage", new_voidage, g.cell_count())?;
-        check_voidage("state.voidage", &state.voidage, g.cell_count())?;
+        if !continues {
+            check_voidage("state.voidage", &state.voidage, g.cell_count())?;
+        }
         if !(all_non_negative(&source.x_face_coefficient)
             && all_non_negative(&source.y_face_coefficient))
         {
@@ -350,10 +360,11 @@ impl GasSolver {
         new_voidage: &[f64],
         source: &ParticleSource,
         dt: f64,
+        continues: bool,
     ) {
         // The old level's face voidage is last step's new one if the state's voidage is
         // the one last step was given (it is, unless the state was replaced or edited).
-        if state.voidage == self.face_voidage_source {
+        if continues {
             std::mem::swap(&mut self.x_voidage_old, &mut self.x_voidage);
             std::mem::swap(&mut self.y_voidage_old, &mut self.y_voidage);
         } else {
@@ -371,6 +382,7 @@ impl GasSolver {
             &mut self.y_voidage,
         );
         self.face_voidage_source.copy_from_slice(new_voidage);
+        self.has_face_voidage = true;
         let step = StepFields {
             grid: &self.grid,
             voidage: new_voidage,
@@ -1055,6 +1067,15 @@ fn check_voidage(field: &'static str, voidage: &[f64], cells: usize) -> Result<(
         "{field} must lie in (0, 1], got {}",
         bad.unwrap_or(f64::NAN)
     )))
+}
+
+/// Whether `a` and `b` hold the same numbers bit for bit, as one branch-free scan (a
+/// float comparison would test each pair for NaN).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(true, |same, (x, y)| same & (x.to_bits() == y.to_bits()))
 }
 
 /// Whether every value is `>= 0` (NaN is not), as one branch-free scan.
