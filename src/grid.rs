@@ -144,6 +144,29 @@ pub fn row_mut(field: &mut [f64], width: usize, j: usize) -> &mut [f64] {
     &mut field[j * width..(j + 1) * width]
 }
 
+/// `f(i, &mut out[i])` for every `i`. Passed as its own argument, `out` is known not to
+/// overlap what `f` reads, so a short loop (a grid row) runs without the overlap checks
+/// that a slice taken from a struct field would need.
+#[inline(always)]
+pub fn update_each(out: &mut [f64], mut f: impl FnMut(usize, &mut f64)) {
+    for (i, value) in out.iter_mut().enumerate() {
+        f(i, value);
+    }
+}
+
+/// [`update_each`] for two outputs of the same length, `f(i, &mut first[i], &mut
+/// second[i])`.
+#[inline(always)]
+pub fn update_each_pair(
+    first: &mut [f64],
+    second: &mut [f64],
+    mut f: impl FnMut(usize, &mut f64, &mut f64),
+) {
+    for (i, (a, b)) in first.iter_mut().zip(second.iter_mut()).enumerate() {
+        f(i, a, b);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -287,18 +287,15 @@ impl MomentumAssembly {
         for j in 0..g.ny {
             let (eps, eps_south) = (row(f.voidage, nx, j), row(f.voidage, nx, g.south(j)));
             let corners = j * xw..(j + 1) * xw;
-            let x_conductance = &mut self.corner_x_conductance[corners.clone()];
-            let x_shear_row = &mut self.corner_x_shear[corners];
             // (The u volumes' corner values are kept in the y-faces' layout.)
-            let y_conductance = row_mut(&mut self.corner_y_conductance, nx, j);
-            let y_shear_row = row_mut(&mut self.corner_y_shear, nx, j);
-            for i in 1..nx {
-                let corner = 0.25 * (eps_south[i - 1] + eps_south[i] + eps[i - 1] + eps[i]);
-                x_conductance[i] = corner * x_factor;
-                y_conductance[i] = corner * y_factor;
-                x_shear_row[i] = corner * x_shear;
-                y_shear_row[i] = corner * y_shear;
-            }
+            corner_row(
+                &mut self.corner_x_conductance[corners.clone()],
+                &mut self.corner_y_conductance[j * nx..(j + 1) * nx],
+                &mut self.corner_x_shear[corners],
+                &mut self.corner_y_shear[j * nx..(j + 1) * nx],
+                (eps, eps_south),
+                [x_factor, y_factor, x_shear, y_shear],
+            );
         }
     }
 
@@ -363,15 +360,14 @@ impl MomentumAssembly {
             let cells = j * nx..(j + 1) * nx;
             let (eps, div) = (&self.voidage[cells.clone()], &divergence[cells.clone()]);
             let x_conductance = &self.x_conductance[cells.clone()];
-            let cell_x_flux = &mut self.cell_x_flux[cells.clone()];
-            let cell_x_diffusion = &mut self.cell_x_diffusion[cells.clone()];
-            let x_stress = &mut self.x_stress[cells];
-            for i in 0..nx {
-                let flux_x = x_half * (epsu[i] + epsu[i + 1]);
-                cell_x_flux[i] = flux_x;
-                cell_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
-                x_stress[i] = eps[i] * (x_gradient * (u_row[i + 1] - u_row[i]) + lam * div[i]);
-            }
+            x_row_fluxes(
+                &mut self.cell_x_flux[cells.clone()],
+                &mut self.cell_x_diffusion[cells.clone()],
+                &mut self.x_stress[cells],
+                (epsu, u_row),
+                (eps, div, x_conductance),
+                (x_half, x_gradient, lam),
+            );
         }
         // Along y through the corners (u volumes), in the y-faces' layout: corner (i, j)
         // at index j nx + i, between y-faces i - 1 and i of row j (at i = 0 a value that
@@ -421,28 +417,18 @@ impl MomentumAssembly {
             let (a_e, a_w) = (row_mut(&mut s.a_e, nx, j), row_mut(&mut s.a_w, nx, j));
             let (a_p, extra) = (row_mut(&mut s.a_p, nx, j), row_mut(&mut s.b, nx, j));
             let net_outflow = row_mut(&mut s.deferred, nx, j);
-            // East faces at corner i + 1, west faces at corner i; the walls instead in the
-            // last and first columns.
-            let (u_row, u_south) = (row(u, xw, j), row(u, xw, js));
-            let corner_flux = row(&self.corner_x_flux, xw, j);
-            let corner_diffusion = row(&self.corner_x_diffusion, xw, j);
-            let corner_shear = row(&self.corner_x_shear, xw, j);
-            let wall = row(&self.v_wall, nx, j);
-            for i in 0..nx - 1 {
-                let east = i + 1;
-                a_e[i] = corner_diffusion[east] + (-corner_flux[east]).max(0.0);
-                net_outflow[i] += corner_flux[east];
-                extra[i] += corner_shear[east] * (u_row[east] - u_south[east]);
-            }
-            a_e[nx - 1] = 0.0;
-            a_p[nx - 1] += wall[nx - 1];
-            for i in 1..nx {
-                a_w[i] = corner_diffusion[i] + corner_flux[i].max(0.0);
-                net_outflow[i] -= corner_flux[i];
-                extra[i] -= corner_shear[i] * (u_row[i] - u_south[i]);
-            }
-            a_w[0] = 0.0;
-            a_p[0] += wall[0];
+            v_horizontal_row(
+                a_e,
+                a_w,
+                a_p,
+                extra,
+                net_outflow,
+                (row(u, xw, j), row(u, xw, js)),
+                row(&self.corner_x_flux, xw, j),
+                row(&self.corner_x_diffusion, xw, j),
+                row(&self.corner_x_shear, xw, j),
+                row(&self.v_wall, nx, j),
+            );
         }
         let body_force = driving_gradient - c.density * c.gravity;
         let mut deferred_faces = 0;
@@ -554,29 +540,163 @@ impl MomentumAssembly {
                 row_mut(&mut s.b, columns, j),
             );
             let deferred_row = row_mut(&mut s.deferred, columns, j);
-            // Unknown `i` is x-face `f = i + 1`, between cells `i` and `i + 1`.
-            for i in 0..columns {
-                let f = i + 1;
-                let (flux_e, flux_w) = (cell_flux[f], cell_flux[i]);
-                a_e[i] = cell_diffusion[f] + (-flux_e).max(0.0);
-                a_w[i] = cell_diffusion[i] + flux_w.max(0.0);
-                a_n[i] = diffusion_n[f] + (-flux_n[f]).max(0.0);
-                a_s[i] = diffusion_s[f] + flux_s[f].max(0.0);
-                let extra = (stress[f] - stress[i]) * ax
-                    + (shear_n[f] * (v_north[f] - v_north[i]) - shear_s[f] * (v_row[f] - v_row[i]));
-                let (implicit, deferred) =
-                    transient_outflow(transient[f], flux_e - flux_w + flux_n[f] - flux_s[f]);
-                a_p[i] = a_e[i] + a_w[i] + a_n[i] + a_s[i] + implicit + coefficient[f];
-                deferred_row[i] = deferred;
-                deferred_faces += usize::from(deferred > 0.0);
-                b[i] = fixed[f] + extra;
-            }
+            deferred_faces += u_row(
+                a_e,
+                a_w,
+                a_n,
+                a_s,
+                a_p,
+                b,
+                deferred_row,
+                cell_flux,
+                cell_diffusion,
+                flux_n,
+                flux_s,
+                diffusion_n,
+                diffusion_s,
+                stress,
+                shear_n,
+                shear_s,
+                v_north,
+                v_row,
+                transient,
+                fixed,
+                coefficient,
+                ax,
+            );
             // Wall neighbours (u = 0) stay in a_P but leave the system.
             a_e[columns - 1] = 0.0;
             a_w[0] = 0.0;
         }
         deferred_faces
     }
+}
+
+/// The corner factors of one grid row (see [`MomentumAssembly::begin_step`]): corner
+/// `i = 1..nx` between rows `j - 1` and `j` from the mean voidage of its four cells;
+/// separate output slices, so no run-time overlap checks.
+#[inline(always)]
+fn corner_row(
+    x_conductance: &mut [f64],
+    y_conductance: &mut [f64],
+    x_shear: &mut [f64],
+    y_shear: &mut [f64],
+    (eps, eps_south): (&[f64], &[f64]),
+    [x_factor, y_factor, x_shear_factor, y_shear_factor]: [f64; 4],
+) {
+    for i in 1..eps.len() {
+        let corner = 0.25 * (eps_south[i - 1] + eps_south[i] + eps[i - 1] + eps[i]);
+        x_conductance[i] = corner * x_factor;
+        y_conductance[i] = corner * y_factor;
+        x_shear[i] = corner * x_shear_factor;
+        y_shear[i] = corner * y_shear_factor;
+    }
+}
+
+/// The x-direction fluxes, diffusion parts and stresses of one row of cells (see
+/// [`MomentumAssembly::update_fluxes`]); separate output slices, so no run-time overlap
+/// checks.
+#[inline(always)]
+fn x_row_fluxes(
+    cell_x_flux: &mut [f64],
+    cell_x_diffusion: &mut [f64],
+    x_stress: &mut [f64],
+    (epsu, u_row): (&[f64], &[f64]),
+    (eps, div, x_conductance): (&[f64], &[f64], &[f64]),
+    (x_half, x_gradient, lam): (f64, f64, f64),
+) {
+    for i in 0..cell_x_flux.len() {
+        let flux_x = x_half * (epsu[i] + epsu[i + 1]);
+        cell_x_flux[i] = flux_x;
+        cell_x_diffusion[i] = diffusion_part(x_conductance[i], flux_x);
+        x_stress[i] = eps[i] * (x_gradient * (u_row[i + 1] - u_row[i]) + lam * div[i]);
+    }
+}
+
+/// The east/west parts of the v equations of one grid row (see
+/// [`MomentumAssembly::assemble_v`]): east faces at corner `i + 1`, west faces at corner
+/// `i`, the walls instead in the last and first columns. The rows as separate slice
+/// arguments tell the optimiser that they do not overlap (no run-time overlap checks).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn v_horizontal_row(
+    a_e: &mut [f64],
+    a_w: &mut [f64],
+    a_p: &mut [f64],
+    extra: &mut [f64],
+    net_outflow: &mut [f64],
+    (u_row, u_south): (&[f64], &[f64]),
+    corner_flux: &[f64],
+    corner_diffusion: &[f64],
+    corner_shear: &[f64],
+    wall: &[f64],
+) {
+    let nx = a_e.len();
+    for i in 0..nx - 1 {
+        let east = i + 1;
+        a_e[i] = corner_diffusion[east] + (-corner_flux[east]).max(0.0);
+        net_outflow[i] += corner_flux[east];
+        extra[i] += corner_shear[east] * (u_row[east] - u_south[east]);
+    }
+    a_e[nx - 1] = 0.0;
+    a_p[nx - 1] += wall[nx - 1];
+    for i in 1..nx {
+        a_w[i] = corner_diffusion[i] + corner_flux[i].max(0.0);
+        net_outflow[i] -= corner_flux[i];
+        extra[i] -= corner_shear[i] * (u_row[i] - u_south[i]);
+    }
+    a_w[0] = 0.0;
+    a_p[0] += wall[0];
+}
+
+/// One grid row of [`MomentumAssembly::assemble_u`]; the rows as separate slice
+/// arguments tell the optimiser that they do not overlap.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn u_row(
+    a_e: &mut [f64],
+    a_w: &mut [f64],
+    a_n: &mut [f64],
+    a_s: &mut [f64],
+    a_p: &mut [f64],
+    b: &mut [f64],
+    deferred_row: &mut [f64],
+    cell_flux: &[f64],
+    cell_diffusion: &[f64],
+    flux_n: &[f64],
+    flux_s: &[f64],
+    diffusion_n: &[f64],
+    diffusion_s: &[f64],
+    stress: &[f64],
+    shear_n: &[f64],
+    shear_s: &[f64],
+    v_north: &[f64],
+    v_row: &[f64],
+    transient: &[f64],
+    fixed: &[f64],
+    coefficient: &[f64],
+    ax: f64,
+) -> usize {
+    let columns = a_e.len();
+    let mut deferred_faces = 0;
+    // Unknown `i` is x-face `f = i + 1`, between cells `i` and `i + 1`.
+    for i in 0..columns {
+        let f = i + 1;
+        let (flux_e, flux_w) = (cell_flux[f], cell_flux[i]);
+        a_e[i] = cell_diffusion[f] + (-flux_e).max(0.0);
+        a_w[i] = cell_diffusion[i] + flux_w.max(0.0);
+        a_n[i] = diffusion_n[f] + (-flux_n[f]).max(0.0);
+        a_s[i] = diffusion_s[f] + flux_s[f].max(0.0);
+        let extra = (stress[f] - stress[i]) * ax
+            + (shear_n[f] * (v_north[f] - v_north[i]) - shear_s[f] * (v_row[f] - v_row[i]));
+        let (implicit, deferred) =
+            transient_outflow(transient[f], flux_e - flux_w + flux_n[f] - flux_s[f]);
+        a_p[i] = a_e[i] + a_w[i] + a_n[i] + a_s[i] + implicit + coefficient[f];
+        deferred_row[i] = deferred;
+        deferred_faces += usize::from(deferred > 0.0);
+        b[i] = fixed[f] + extra;
+    }
+    deferred_faces
 }
 
 /// Face voidages: x-faces from the two cells beside them (walls: the adjacent cell),

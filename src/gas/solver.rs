@@ -5,7 +5,7 @@ use super::linear::{self, FivePointSystem, LinearSolveOutcome};
 use super::state::{
     Drive, GasError, GasProperties, GasState, GasStepReport, ParticleSource, SolverSettings,
 };
-use crate::grid::{row, row_mut, Grid};
+use crate::grid::{row, row_mut, update_each, update_each_pair, Grid};
 
 /// Relative residual to which the unit-G velocity response v_G is solved.
 const VELOCITY_RESPONSE_ACCURACY: f64 = 1e-3;
@@ -562,15 +562,15 @@ impl GasSolver {
         let s = &mut self.u_system;
         s.factor();
         for j in 0..g.ny {
-            let (x, u) = (
+            let (u, deferred) = (&row(&state.u, xw, j)[1..nx], row(&s.deferred, columns, j));
+            update_each_pair(
                 row_mut(&mut self.u_unknowns, columns, j),
-                &row(&state.u, xw, j)[1..nx],
+                row_mut(&mut s.b, columns, j),
+                |i, x, b| {
+                    *x = u[i];
+                    *b += deferred[i] * u[i];
+                },
             );
-            let (b, deferred) = (row_mut(&mut s.b, columns, j), row(&s.deferred, columns, j));
-            for (((x, u), b), deferred) in x.iter_mut().zip(u).zip(b).zip(deferred) {
-                *x = *u;
-                *b += deferred * u;
-            }
         }
         let (x, sum) = (&self.u_unknowns, &mut self.u_neighbour_sum);
         let coefficients = (&s.a_n[..], &s.a_s[..], &s.a_e[..], &s.a_w[..]);
@@ -579,15 +579,14 @@ impl GasSolver {
             let (sum, inverse) = (row(sum, columns, j), row(&s.inverse_a_p, columns, j));
             let b = row(&s.b, columns, j);
             let area = &row(&self.x_area, xw, j)[1..nx];
-            let u_hat = &mut row_mut(&mut self.u_hat, xw, j)[1..nx];
-            for (u_hat, ((sum, b), inverse)) in u_hat.iter_mut().zip(sum.iter().zip(b).zip(inverse))
-            {
-                *u_hat = (sum + b) * inverse;
-            }
-            let u_d = &mut row_mut(&mut self.u_d, xw, j)[1..nx];
-            for (u_d, (area, inverse)) in u_d.iter_mut().zip(area.iter().zip(inverse)) {
-                *u_d = area * inverse;
-            }
+            update_each_pair(
+                &mut row_mut(&mut self.u_hat, xw, j)[1..nx],
+                &mut row_mut(&mut self.u_d, xw, j)[1..nx],
+                |i, u_hat, u_d| {
+                    *u_hat = (sum[i] + b[i]) * inverse[i];
+                    *u_d = area[i] * inverse[i];
+                },
+            );
         }
     }
 
@@ -640,10 +639,9 @@ impl GasSolver {
         for j in 0..g.ny {
             let p_row = row(p, nx, j);
             let area = row(&self.x_area, xw, j);
-            let b = row_mut(&mut self.u_system.b, columns, j);
-            for i in 0..columns {
-                b[i] += area[i + 1] * (p_row[i] - p_row[i + 1]);
-            }
+            update_each(row_mut(&mut self.u_system.b, columns, j), |i, b| {
+                *b += area[i + 1] * (p_row[i] - p_row[i + 1]);
+            });
         }
         let tolerance = MOMENTUM_TOLERANCE * self.settings.tolerance * scale;
         let max_linear = self.settings.max_linear_iterations;
@@ -675,8 +673,10 @@ impl GasSolver {
             ),
             "u momentum",
         )?;
+        // (Element by element: a copy per row would be a memcpy call per row.)
         for j in 0..g.ny {
-            row_mut(&mut state.u, xw, j)[1..nx].copy_from_slice(row(&self.u_unknowns, columns, j));
+            let x = row(&self.u_unknowns, columns, j);
+            update_each(&mut row_mut(&mut state.u, xw, j)[1..nx], |i, u| *u = x[i]);
         }
         Ok(linear)
     }
@@ -867,15 +867,19 @@ impl GasSolver {
         for j in 0..g.ny {
             let p = row(&self.correction, nx, j);
             let d = row(&self.u_d, xw, j);
-            let u = row_mut(&mut state.u, xw, j);
             let changes = row_mut(&mut self.x_scratch, xw, j);
             changes[0] = 0.0;
             changes[nx] = 0.0;
-            for i in 1..nx {
-                let delta = d[i] * (p[i - 1] - p[i]);
-                u[i] += delta;
-                changes[i] = delta;
-            }
+            update_each_pair(
+                &mut row_mut(&mut state.u, xw, j)[1..nx],
+                &mut changes[1..nx],
+                |k, u, change| {
+                    let i = k + 1;
+                    let delta = d[i] * (p[i - 1] - p[i]);
+                    *u += delta;
+                    *change = delta;
+                },
+            );
         }
         let (changes, u) = (&self.x_scratch[..], &state.u[..self.x_scratch.len()]);
         let (largest_u, fastest_u) =
