@@ -19,6 +19,8 @@
 //! one iteration costs about 20 flops per unknown. Strongly diagonally dominant systems
 //! (the momentum equations at small dt) are solved by point Jacobi instead.
 
+use crate::grid::{row, row_mut, update_each};
+
 /// Systems with `sum a_nb / a_P` below this everywhere are solved by point
 /// Jacobi (each sweep cuts the error by about that ratio) instead of line sweeps.
 const POINT_ITERATION_RATIO: f64 = 0.1;
@@ -42,9 +44,10 @@ fn fold_in_lanes<T: Copy>(
     let body = n - n % 4;
     let mut k = 0;
     while k < body {
-        // Told that k + 3 < n, the optimiser drops the bounds checks of f's indexing
-        // (callers cut their slices to n): 5 % fewer instructions in a gas step.
-        assert!(k + 3 < n);
+        // SAFETY: k is a multiple of 4 below body = n - n % 4, so k + 3 < n. Told so,
+        // the optimiser drops the bounds checks of f's indexing (callers cut their
+        // slices to n): 5 % fewer instructions in a gas step than with none.
+        unsafe { std::hint::assert_unchecked(k + 3 < n) };
         step(&mut lanes[0], f(k));
         step(&mut lanes[1], f(k + 1));
         step(&mut lanes[2], f(k + 2));
@@ -607,17 +610,30 @@ impl FivePointSystem {
 
     /// x-line sweep in zebra order (even rows, odd rows, then the last row alone if `rows`
     /// is odd, as it neighbours row 0): the lines of one colour are independent, so the
-    /// out-of-order core overlaps them. Each line's right-hand side is formed inside its
-    /// forward elimination.
+    /// out-of-order core overlaps them. The right-hand sides `b + a_N x_N + a_S x_S` of a
+    /// colour's lines (which read only the other colour's rows) are formed first, in the
+    /// residual workspace (free between the block correction and the next residual), in
+    /// loops with nothing but arithmetic.
     fn sweep_rows(&mut self, x: &mut [f64]) {
-        let nr = self.rows;
+        let (nc, nr) = (self.columns, self.rows);
         let paired = nr - nr % 2;
         for (first, end) in [(0, paired), (1, paired), (paired, nr)] {
             for j in (first..end).step_by(2) {
                 let north = if j + 1 == nr { 0 } else { j + 1 };
                 let south = if j == 0 { nr - 1 } else { j - 1 };
+                let (x_n, x_s) = (row(x, nc, north), row(x, nc, south));
+                let (b, a_n, a_s) = (
+                    row(&self.b, nc, j),
+                    row(&self.a_n, nc, j),
+                    row(&self.a_s, nc, j),
+                );
+                update_each(row_mut(&mut self.residual, nc, j), |i, rhs| {
+                    *rhs = b[i] + a_n[i] * x_n[i] + a_s[i] * x_s[i];
+                });
+            }
+            for j in (first..end).step_by(2) {
                 self.lines
-                    .solve_row(x, j, north, south, (&self.b, &self.a_n, &self.a_s));
+                    .solve_row(row_mut(x, nc, j), j, row(&self.residual, nc, j));
             }
         }
     }
@@ -797,39 +813,25 @@ impl LineFactors {
         }
     }
 
-    /// Solves the x-line of row `j` in place, its right-hand side `b + a_N x_N + a_S x_S`
-    /// (`b`, `a_n`, `a_s` of the whole system) taken from the rows `north` and `south` of
-    /// `x`, formed inside the forward elimination (the same arithmetic as
-    /// [`Tridiagonal::solve_in_place`] on that right-hand side).
-    fn solve_row(
-        &self,
-        x: &mut [f64],
-        j: usize,
-        north: usize,
-        south: usize,
-        (b, a_n, a_s): (&[f64], &[f64], &[f64]),
-    ) {
+    /// Solves the x-line of row `j` into `x` (that row) for the right-hand side `rhs` (the
+    /// arithmetic of [`Tridiagonal::solve_in_place`]).
+    fn solve_row(&self, x: &mut [f64], j: usize, rhs: &[f64]) {
         let nc = self.columns;
-        let (row, north, south) = (j * nc, north * nc, south * nc);
-        let line = row..row + nc;
-        let (b, a_n, a_s) = (&b[line.clone()], &a_n[line.clone()], &a_s[line.clone()]);
+        let line = j * nc..(j + 1) * nc;
         let (lower, inverse, ratio) = (
             &self.row_lower[line.clone()],
             &self.row_inverse[line.clone()],
             &self.row_ratio[line],
         );
-        let mut previous = 0.0;
-        for i in 0..nc {
-            let rhs = b[i] + a_n[i] * x[north + i] + a_s[i] * x[south + i];
-            previous = if i == 0 {
-                rhs * inverse[0]
-            } else {
-                (rhs - lower[i] * previous) * inverse[i]
-            };
-            x[row + i] = previous;
+        let (x, rhs) = (&mut x[..nc], &rhs[..nc]);
+        let mut previous = rhs[0] * inverse[0];
+        x[0] = previous;
+        for i in 1..nc {
+            previous = (rhs[i] - lower[i] * previous) * inverse[i];
+            x[i] = previous;
         }
         for i in (0..nc - 1).rev() {
-            x[row + i] -= ratio[i] * x[row + i + 1];
+            x[i] -= ratio[i] * x[i + 1];
         }
     }
 
