@@ -64,6 +64,32 @@ fn every_kind_of_bad_input_exits_2_naming_the_key() {
         (&["--set", "time.step=0.01"], "step"),
         (&["--set", "collisions.scheme=soft"], "collisions.scheme"),
         (&["--set", "coupling.drag=stokes"], "coupling.drag"),
+        (
+            &["--set", "collisions.resting_contacts=glue"],
+            "collisions.resting_contacts",
+        ),
+        (
+            &["--set", "collisions.contact_sweeps=-1"],
+            "collisions.contact_sweeps",
+        ),
+        (
+            &[
+                "--set",
+                "collisions.resting_contacts=contact-solve",
+                "--set",
+                "collisions.contact_sweeps=0",
+            ],
+            "contact_sweeps",
+        ),
+        (
+            &[
+                "--set",
+                "collisions.resting_contacts=contact-solve",
+                "--set",
+                "collisions.scheme=event-driven",
+            ],
+            "resting_contacts",
+        ),
         (&["--set", "nonsense"], "--set"),
     ];
     for (i, (args, key)) in cases.iter().enumerate() {

@@ -1,7 +1,9 @@
 //! Conservation laws of the collision process: free fall in the periodic pipe (test 3)
 //! and elastic gas without gravity (test 2).
 
-use plugflow::collisions::{CollisionScheme, CollisionSettings, Flight, Forcing, ParticleStepper};
+use plugflow::collisions::{
+    CollisionScheme, CollisionSettings, Flight, Forcing, ParticleStepper, RestingContacts,
+};
 use plugflow::particles::{
     initial_particles, kinetic_energy, lattice_particles, mean_velocity, momentum, Axial,
     Container, InitialLayout, ParticleProperties,
@@ -139,4 +141,64 @@ fn per_particle_forcing_equal_to_uniform_gives_identical_steps() {
         }
         assert_eq!(a, b, "{flight:?}");
     }
+}
+
+#[test]
+fn the_contact_solve_keeps_the_conservation_laws() {
+    // `resting_contacts = "contact-solve"` (simplified scheme, kick-drift). Free fall,
+    // e = 0.9, periodic pipe: the solve's pair impulses are equal and opposite and the
+    // side walls act along x only, so <v_y> = <v_y>(0) - g t to 1e-9 of g t. Elastic gas
+    // without gravity: the resting speed is zero, so the solve has no contact to act
+    // on and kinetic energy and axial momentum stay constant to 1e-9 over 1e4 steps.
+    let settings = CollisionSettings {
+        resting_contacts: RestingContacts::ContactSolve,
+        ..CollisionSettings::default()
+    };
+    let properties = ParticleProperties::paper();
+    let mut p = lattice_particles(2700, &properties, &paper_pipe(), 18, 0.5, 11).unwrap();
+    let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
+    let (_, vy0) = mean_velocity(&p);
+    let (dt, steps) = (1e-5, 3000);
+    let (mut collisions, mut contacts) = (0, 0);
+    for s in 0..steps {
+        let stats = stepper.step(
+            &mut p,
+            Forcing::Uniform { ax: 0.0, ay: -9.81 },
+            dt,
+            s as f64 * dt,
+        );
+        collisions += stats.collisions();
+        contacts += stats.resting_contacts;
+    }
+    let t = steps as f64 * dt;
+    let error = (mean_velocity(&p).1 - (vy0 - 9.81 * t)).abs();
+    eprintln!("contact solve, free fall: {collisions} collisions, {contacts} resting contacts, |<v_y> - (v0 - g t)| = {error:.2e}");
+    assert!(collisions > 10_000, "the load must collide: {collisions}");
+    assert!(error < 1e-9 * 9.81 * t, "error {error}");
+
+    let elastic = ParticleProperties {
+        restitution: 1.0,
+        wall_restitution: 1.0,
+        ..properties
+    };
+    let mut p =
+        initial_particles(2000, &elastic, &paper_pipe(), InitialLayout::Random, 1.0, 5).unwrap();
+    p.vy.iter_mut().for_each(|v| *v += 0.3);
+    let mut stepper = ParticleStepper::new(elastic, paper_pipe(), settings, p.len());
+    let (e0, (_, py0)) = (kinetic_energy(&p, &elastic), momentum(&p, &elastic));
+    let mut collisions = 0;
+    for s in 0..10_000 {
+        let stats = stepper.step(
+            &mut p,
+            Forcing::Uniform { ax: 0.0, ay: 0.0 },
+            dt,
+            s as f64 * dt,
+        );
+        collisions += stats.pair_collisions;
+    }
+    let energy_error = (kinetic_energy(&p, &elastic) / e0 - 1.0).abs();
+    let momentum_error = (momentum(&p, &elastic).1 - py0).abs() / py0.abs();
+    eprintln!("contact solve, elastic gas: {collisions} pair collisions, dE/E = {energy_error:.2e}, dP/P = {momentum_error:.2e}");
+    assert!(collisions > 30_000, "{collisions}");
+    assert!(energy_error < 1e-9 && momentum_error < 1e-9);
 }

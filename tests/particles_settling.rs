@@ -1,7 +1,9 @@
 //! A closed box under gravity: particles settle into a bed (test 5) and both schemes
 //! agree on its height (test 6).
 
-use plugflow::collisions::{CollisionScheme, CollisionSettings, Flight, Forcing, ParticleStepper};
+use plugflow::collisions::{
+    CollisionScheme, CollisionSettings, Flight, Forcing, ParticleStepper, RestingContacts,
+};
 use plugflow::particles::{
     initial_particles, kinetic_energy, Axial, Container, InitialLayout, ParticleProperties,
     Particles,
@@ -21,16 +23,46 @@ struct Settled {
     /// Mean and largest collisions (pairs + walls) per step over the last 10 %.
     late_collisions_per_step: f64,
     most_late_collisions: u64,
+    /// Contact solve: largest overlap / d_p after any flight, before the position
+    /// correction, over the whole run.
+    max_flight_overlap: f64,
+    /// Contact solve, last 10 %: mean and largest velocity sweeps per step, largest
+    /// position sweeps, mean and largest contacts in the solve, cold restarts.
+    late_sweeps_per_step: f64,
+    most_late_sweeps: u32,
+    most_late_position_sweeps: u32,
+    late_contacts_per_step: f64,
+    most_late_contacts: u64,
+    restarts: u64,
 }
 
-fn settle(
+/// How the bed is stepped: the scheme, its collision passes and how resting contacts
+/// are carried.
+#[derive(Debug, Clone, Copy)]
+struct Scheme {
     scheme: CollisionScheme,
     passes: u32,
-    count: usize,
-    height: f64,
-    dt: f64,
-    duration: f64,
-) -> Settled {
+    resting: RestingContacts,
+}
+
+const SIMPLIFIED_X4: Scheme = Scheme {
+    scheme: CollisionScheme::Simplified,
+    passes: 4,
+    resting: RestingContacts::Impulses,
+};
+const EVENT_DRIVEN: Scheme = Scheme {
+    scheme: CollisionScheme::EventDriven,
+    passes: 1,
+    resting: RestingContacts::Impulses,
+};
+/// The paper's scheme (one pass) with the resting-contact stage.
+const CONTACT_SOLVE: Scheme = Scheme {
+    scheme: CollisionScheme::Simplified,
+    passes: 1,
+    resting: RestingContacts::ContactSolve,
+};
+
+fn settle(scheme: Scheme, count: usize, height: f64, dt: f64, duration: f64) -> Settled {
     let properties = ParticleProperties::paper();
     let container = Container {
         width: 0.06,
@@ -47,9 +79,10 @@ fn settle(
     )
     .unwrap();
     let settings = CollisionSettings {
-        scheme,
+        scheme: scheme.scheme,
         flight: Flight::KickDrift,
-        collision_passes: passes,
+        collision_passes: scheme.passes,
+        resting_contacts: scheme.resting,
         ..CollisionSettings::default()
     };
     let mut stepper = ParticleStepper::new(properties, container, settings, count);
@@ -57,6 +90,9 @@ fn settle(
     let steps = (duration / dt).round() as usize;
     let late_start = steps - steps / 10;
     let (mut max_overlap, mut late_overlap, mut late, mut most) = (0.0f64, 0.0f64, 0u64, 0u64);
+    let (mut max_flight_overlap, mut restarts) = (0.0f64, 0u64);
+    let (mut late_sweeps, mut most_sweeps, mut most_position_sweeps) = (0u64, 0u32, 0u32);
+    let (mut late_contacts, mut most_contacts) = (0u64, 0u64);
     for s in 0..steps {
         let stats = stepper.step(
             &mut p,
@@ -65,19 +101,34 @@ fn settle(
             s as f64 * dt,
         );
         max_overlap = max_overlap.max(stats.max_overlap);
+        max_flight_overlap = max_flight_overlap.max(stats.flight_overlap);
+        restarts += u64::from(stats.contact_restarts);
         if s >= late_start {
             late_overlap = late_overlap.max(stats.max_overlap);
             late += stats.collisions();
             most = most.max(stats.collisions());
+            late_sweeps += u64::from(stats.contact_sweeps);
+            most_sweeps = most_sweeps.max(stats.contact_sweeps);
+            most_position_sweeps = most_position_sweeps.max(stats.position_sweeps);
+            late_contacts += stats.resting_contacts;
+            most_contacts = most_contacts.max(stats.resting_contacts);
         }
     }
+    let late_steps = (steps - late_start) as f64;
     Settled {
         energy_ratio: kinetic_energy(&p, &properties) / start_energy,
         particles: p,
         max_overlap,
         late_overlap,
-        late_collisions_per_step: late as f64 / (steps - late_start) as f64,
+        late_collisions_per_step: late as f64 / late_steps,
         most_late_collisions: most,
+        max_flight_overlap,
+        late_sweeps_per_step: late_sweeps as f64 / late_steps,
+        most_late_sweeps: most_sweeps,
+        most_late_position_sweeps: most_position_sweeps,
+        late_contacts_per_step: late_contacts as f64 / late_steps,
+        most_late_contacts: most_contacts,
+        restarts,
     }
 }
 
@@ -107,6 +158,19 @@ fn report(name: &str, s: &Settled) {
         bulk_packing_fraction(&s.particles),
         mean_height(&s.particles)
     );
+    if s.late_contacts_per_step > 0.0 {
+        eprintln!(
+            "{name}: largest overlap after a flight {:.2e} d, late per step: {:.1} sweeps (max {}), \
+             {:.0} contacts (max {}), position sweeps max {}; cold restarts {}",
+            s.max_flight_overlap,
+            s.late_sweeps_per_step,
+            s.most_late_sweeps,
+            s.late_contacts_per_step,
+            s.most_late_contacts,
+            s.most_late_position_sweeps,
+            s.restarts
+        );
+    }
 }
 
 #[test]
@@ -127,7 +191,7 @@ fn thousand_particles_settle_into_a_dense_bed_with_bounded_work() {
     // keeps a floor ~ (rows g dt / v0)^2 = (45 * 9.81e-5 / 1)^2 = 2e-5 of its start
     // (measured 1.4e-4): below 1e-3 here. The 1e-6 of the brief and an overlap below
     // 1 % d_p are not met by this scheme at dt = 1e-5 s; see the ignored test below.
-    let s = settle(CollisionScheme::Simplified, 4, 1000, 0.25, 1e-5, 0.5);
+    let s = settle(SIMPLIFIED_X4, 1000, 0.25, 1e-5, 0.5);
     report("simplified x4", &s);
     let phi = bulk_packing_fraction(&s.particles);
     assert!((0.80..=0.9069).contains(&phi), "bulk packing {phi}");
@@ -150,7 +214,16 @@ fn thousand_particles_settle_to_brief_targets() {
     // The brief's targets for test 5: KE below 1e-6 of its start and overlaps below
     // 1 % of d_p, with the paper's scheme (one collision per particle per step). With 4
     // passes (test above) the same bed reaches KE/KE0 = 1.4e-4..2e-4 and 1.7 % overlap.
-    let s = settle(CollisionScheme::Simplified, 1, 1000, 0.25, 1e-5, 1.0);
+    let s = settle(
+        Scheme {
+            passes: 1,
+            ..SIMPLIFIED_X4
+        },
+        1000,
+        0.25,
+        1e-5,
+        1.0,
+    );
     report("simplified x1", &s);
     assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
     assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
@@ -159,18 +232,97 @@ fn thousand_particles_settle_to_brief_targets() {
 #[test]
 fn both_schemes_agree_on_bed_height() {
     // 300 particles (15 rows) dropped at random into a 0.06 x 0.1 m box, 0.35 s at
-    // dt = 2e-5 s: the mean centre heights of the settled beds agree within one d_p.
-    let simplified = settle(CollisionScheme::Simplified, 4, 300, 0.1, 2e-5, 0.35);
-    let event_driven = settle(CollisionScheme::EventDriven, 1, 300, 0.1, 2e-5, 0.35);
+    // dt = 2e-5 s: the bed heights (twice the mean centre height) of the paper's scheme
+    // with 4 passes, the event-driven scheme and the paper's scheme with the contact
+    // solve agree within one d_p (item 6).
+    let simplified = settle(SIMPLIFIED_X4, 300, 0.1, 2e-5, 0.35);
+    let event_driven = settle(EVENT_DRIVEN, 300, 0.1, 2e-5, 0.35);
+    let contact_solve = settle(CONTACT_SOLVE, 300, 0.1, 2e-5, 0.35);
     report("simplified x4 (300)", &simplified);
     report("event-driven (300)", &event_driven);
-    let difference =
-        (mean_height(&simplified.particles) - mean_height(&event_driven.particles)).abs();
-    eprintln!("bed heights differ by {:.3} d_p", difference / D);
+    report("contact solve (300)", &contact_solve);
     // Mean centre height is half the bed height for a uniform bed.
+    for (name, a, b) in [
+        ("simplified x4 - event-driven", &simplified, &event_driven),
+        (
+            "contact solve - event-driven",
+            &contact_solve,
+            &event_driven,
+        ),
+        ("contact solve - simplified x4", &contact_solve, &simplified),
+    ] {
+        let difference = 2.0 * (mean_height(&a.particles) - mean_height(&b.particles)).abs();
+        eprintln!("{name}: bed heights differ by {:.3} d_p", difference / D);
+        assert!(
+            difference < D,
+            "{name}: bed heights differ by {} d_p",
+            difference / D
+        );
+    }
+}
+
+#[test]
+fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
+    // Item 5 with `resting_contacts = "contact-solve"` on the box of the bed-height test
+    // (300 particles, 15 rows, 0.06 x 0.1 m, 0.5 s at the paper's dt = 1e-5 s): the paper's scheme
+    // (one collision per particle) for impacts, the plastic velocity solve for the
+    // contacts that rest, positions corrected after the flight.
+    let s = settle(CONTACT_SOLVE, 300, 0.1, 1e-5, 0.5);
+    report("contact solve (300)", &s);
+    assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
+    assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
     assert!(
-        2.0 * difference < D,
-        "bed heights differ by {} d_p",
-        2.0 * difference / D
+        s.max_flight_overlap < 0.01,
+        "overlap {} d after a flight",
+        s.max_flight_overlap
+    );
+    // Work per step is bounded by construction (contact_sweeps = 50 sweeps of each
+    // solve; contacts are pairs of the neighbour list and walls, < 3.5 per particle);
+    // at rest the solve meets its tolerance before the bound on average (measured 28.6
+    // sweeps per step at 1.0 relaxation, 18.8 at 1.5) and impacts almost vanish.
+    assert!(s.most_late_sweeps <= 50, "{} sweeps", s.most_late_sweeps);
+    assert!(
+        s.late_sweeps_per_step < 40.0,
+        "{} sweeps",
+        s.late_sweeps_per_step
+    );
+    assert!(
+        s.late_collisions_per_step < 5.0,
+        "{} collisions",
+        s.late_collisions_per_step
+    );
+    assert!(s.most_late_position_sweeps <= 50);
+    assert!(
+        s.most_late_contacts < 3 * 300 + 300 / 2,
+        "{} contacts",
+        s.most_late_contacts
+    );
+}
+
+#[test]
+#[ignore = "~80 s: measured KE/KE0 = 1.6e-7, overlaps 2.0e-4 d (4.1e-3 d after a flight), packing 0.838, 50 sweeps per step (the bound); run with --ignored"]
+fn thousand_particles_come_to_rest_with_the_contact_solve() {
+    // Item 5 of the brief with `resting_contacts = "contact-solve"`: the box of the
+    // tests above, 1000 particles, 0.6 s at dt = 1e-5 s. Met: KE/KE0 < 1e-6, overlaps
+    // < 1 % d_p over the whole run (after the flights too), the packing. Not met: the
+    // brief's "well under 30 s" (80 s): in this bed of 50 rows the solve stalls near
+    // g dt and uses all its sweeps every step, and ~420 impacts per step act on the
+    // residual approach (see `collisions/resting.rs`).
+    let s = settle(CONTACT_SOLVE, 1000, 0.25, 1e-5, 0.6);
+    report("contact solve", &s);
+    let phi = bulk_packing_fraction(&s.particles);
+    assert!((0.80..=0.9069).contains(&phi), "bulk packing {phi}");
+    assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
+    assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
+    assert!(
+        s.max_flight_overlap < 0.01,
+        "overlap {} d after a flight",
+        s.max_flight_overlap
+    );
+    assert!(s.most_late_sweeps <= 50, "{} sweeps", s.most_late_sweeps);
+    assert!(
+        s.most_late_contacts < 3500,
+        "{} contacts",
+        s.most_late_contacts
     );
 }

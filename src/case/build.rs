@@ -1,10 +1,10 @@
 //! Turns a checked case into the physics' own set-up structs.
 
 use super::{
-    AxialBoundary, Case, CouplingMode, DriveKind, FlightKind, InitialLayoutKind, SchemeKind,
-    VoidageKind, VoidageMapKind,
+    AxialBoundary, Case, CouplingMode, DriveKind, FlightKind, InitialLayoutKind,
+    RestingContactsKind, SchemeKind, VoidageKind, VoidageMapKind,
 };
-use crate::collisions::{CollisionScheme, CollisionSettings, Flight};
+use crate::collisions::{CollisionScheme, CollisionSettings, Flight, RestingContacts};
 use crate::coupling::drag::DragLaw;
 use crate::coupling::voidage::{VoidageMap, VoidageScheme, VoidageSettings};
 use crate::gas::{Drive, GasProperties, SolverSettings};
@@ -92,6 +92,11 @@ fn particle_setup(case: &Case) -> ParticleSetup {
             max_events_per_particle: c.max_events_per_particle,
             separate_overlaps: c.separate_overlaps,
             collision_passes: c.collision_passes,
+            resting_contacts: match c.resting_contacts {
+                RestingContactsKind::Impulses => RestingContacts::Impulses,
+                RestingContactsKind::ContactSolve => RestingContacts::ContactSolve,
+            },
+            contact_sweeps: c.contact_sweeps,
         },
         count: p.count,
         layout: match p.initial {

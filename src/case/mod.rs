@@ -230,6 +230,22 @@ pub struct Collisions {
     /// Simplified scheme: passes over the contacts of a step; 1 is Ouyang & Li's rule
     /// (each particle collides at most once per step).
     pub collision_passes: u32,
+    /// How enduring contacts (a bed at rest on its support) are carried: "impulses"
+    /// (the paper's: by the scheme's collisions alone; default) or "contact-solve"
+    /// (simplified scheme with kick-drift flight: a plastic velocity-level solve of the
+    /// contacts that approach no faster than the forcing adds in a step, and overlaps
+    /// removed by moving positions only; `collisions/resting.rs`).
+    pub resting_contacts: RestingContactsKind,
+    /// "contact-solve": most Gauss-Seidel sweeps per step of the velocity solve and of
+    /// the position correction, each.
+    pub contact_sweeps: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestingContactsKind {
+    Impulses,
+    ContactSolve,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -371,6 +387,8 @@ impl Default for Collisions {
             max_events_per_particle: 100,
             separate_overlaps: true,
             collision_passes: 1,
+            resting_contacts: RestingContactsKind::Impulses,
+            contact_sweeps: 50,
         }
     }
 }
@@ -546,6 +564,35 @@ mod tests {
             ("", &["time.particle_substeps=500"], "particle_substeps"),
             ("", &["particles.diameter=0"], "diameter"),
             ("", &["collisions.scheme=magic"], "collisions.scheme"),
+            (
+                "",
+                &["collisions.resting_contacts=glue"],
+                "collisions.resting_contacts",
+            ),
+            (
+                "",
+                &[
+                    "collisions.resting_contacts=contact-solve",
+                    "collisions.contact_sweeps=0",
+                ],
+                "contact_sweeps",
+            ),
+            (
+                "",
+                &[
+                    "collisions.resting_contacts=contact-solve",
+                    "collisions.scheme=event-driven",
+                ],
+                "resting_contacts",
+            ),
+            (
+                "",
+                &[
+                    "collisions.resting_contacts=contact-solve",
+                    "collisions.flight=ballistic",
+                ],
+                "resting_contacts",
+            ),
             ("", &["pipe.axial=closed"], "axial"),
             ("", &["output.every=1e-7"], "every"),
             ("", &["gas"], "--set"),

@@ -2,7 +2,9 @@
 //!
 //! Each refusal names the section, the key, the value and what is allowed.
 
-use super::{AxialBoundary, Case, CaseError, InitialLayoutKind};
+use super::{
+    AxialBoundary, Case, CaseError, FlightKind, InitialLayoutKind, RestingContactsKind, SchemeKind,
+};
 
 /// Most particle steps per gas step (`time.particle_substeps`).
 const MAX_PARTICLE_SUBSTEPS: u32 = 1000;
@@ -308,6 +310,33 @@ fn check_analysis(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
+/// `resting_contacts = "contact-solve"` runs with the simplified scheme and kick-drift
+/// flight only (its velocity solve sees the whole step's kick); `contact_sweeps` bounds
+/// its work per step.
+fn check_resting_contacts(case: &Case) -> Result<(), CaseError> {
+    let c = &case.collisions;
+    if c.resting_contacts != RestingContactsKind::ContactSolve {
+        return Ok(());
+    }
+    if c.scheme != SchemeKind::Simplified || c.flight != FlightKind::KickDrift {
+        return Err(invalid(
+            "collisions",
+            "resting_contacts",
+            "\"contact-solve\"",
+            "needs scheme = \"simplified\" and flight = \"kick-drift\" (or resting_contacts = \"impulses\")",
+        ));
+    }
+    if c.contact_sweeps == 0 || c.contact_sweeps > 100_000 {
+        return Err(invalid(
+            "collisions",
+            "contact_sweeps",
+            c.contact_sweeps,
+            "must be in [1, 100000]",
+        ));
+    }
+    Ok(())
+}
+
 fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
     non_negative("collisions", "contact_time", case.collisions.contact_time)?;
     if case.collisions.collision_passes == 0 {
@@ -318,6 +347,7 @@ fn check_collisions_and_output(case: &Case) -> Result<(), CaseError> {
             "must be at least 1",
         ));
     }
+    check_resting_contacts(case)?;
     if case.collisions.max_events_per_particle == 0 {
         return Err(invalid(
             "collisions",

@@ -39,6 +39,7 @@
 mod candidate_order;
 mod event_driven;
 mod neighbours;
+mod resting;
 mod rule;
 mod separation;
 mod settings;
@@ -46,5 +47,5 @@ mod simplified;
 mod stepper;
 
 pub use rule::{collide_pair, pair_contact_time, wall_bounce, wall_contact_time};
-pub use settings::{CollisionScheme, CollisionSettings, Flight, SettingsError};
+pub use settings::{CollisionScheme, CollisionSettings, Flight, RestingContacts, SettingsError};
 pub use stepper::{Forcing, ParticleStepper, StepStats};

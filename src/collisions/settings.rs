@@ -24,6 +24,20 @@ pub enum Flight {
     Ballistic,
 }
 
+/// How a contact that endures (a bed resting on its support) is carried.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RestingContacts {
+    /// By the scheme's collisions alone (the paper's): a bed carries its weight by
+    /// impulses of restitution `e`, one collision per particle per pass.
+    Impulses,
+    /// Simplified scheme with kick-drift flight only: a velocity-level contact solve
+    /// (Moreau-Jean, projected Gauss-Seidel) for the contacts that touch and approach
+    /// no faster than the forcing adds in a step, before the step's impacts, and
+    /// overlaps removed by moving positions only after the flight
+    /// (`collisions/resting.rs`).
+    ContactSolve,
+}
+
 /// Settings of the collision process.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CollisionSettings {
@@ -45,6 +59,11 @@ pub struct CollisionSettings {
     /// a partner had collided are predicted again from the later of the partners' last
     /// collision and resolved in a further pass (a particle may collide again).
     pub collision_passes: u32,
+    /// How enduring contacts are carried (the paper's impulses by default).
+    pub resting_contacts: RestingContacts,
+    /// `ContactSolve`: most Gauss-Seidel sweeps per step of the velocity solve, and
+    /// of the position correction, each.
+    pub contact_sweeps: u32,
 }
 
 impl Default for CollisionSettings {
@@ -58,6 +77,8 @@ impl Default for CollisionSettings {
             max_events_per_particle: 100,
             separate_overlaps: true,
             collision_passes: 1,
+            resting_contacts: RestingContacts::Impulses,
+            contact_sweeps: 50,
         }
     }
 }
@@ -71,6 +92,10 @@ pub enum SettingsError {
     EventLimit,
     #[error("collision_passes must be at least 1")]
     CollisionPasses,
+    #[error("contact_sweeps must be at least 1")]
+    ContactSweeps,
+    #[error("the contact solve needs the simplified scheme with kick-drift flight")]
+    ContactSolveScheme,
 }
 
 impl CollisionSettings {
@@ -84,6 +109,14 @@ impl CollisionSettings {
         }
         if self.collision_passes == 0 {
             return Err(SettingsError::CollisionPasses);
+        }
+        if self.resting_contacts == RestingContacts::ContactSolve {
+            if self.contact_sweeps == 0 {
+                return Err(SettingsError::ContactSweeps);
+            }
+            if self.scheme != CollisionScheme::Simplified || self.flight != Flight::KickDrift {
+                return Err(SettingsError::ContactSolveScheme);
+            }
         }
         Ok(())
     }

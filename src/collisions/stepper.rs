@@ -10,6 +10,7 @@
 use super::candidate_order::CandidateOrder;
 use super::event_driven::Queued;
 use super::neighbours::NeighbourList;
+use super::resting::ContactSolver;
 use super::separation::SeparationOrder;
 use super::simplified::Candidate;
 use super::{rule, CollisionScheme, CollisionSettings, Flight};
@@ -45,6 +46,19 @@ pub struct StepStats {
     pub event_limit_hits: u32,
     /// Overlapping pairs pushed apart (simplified scheme, `separate_overlaps`).
     pub separated_pairs: u64,
+    /// Contact solve: contacts in the velocity solve (pairs and walls).
+    pub resting_contacts: u64,
+    /// Contact solve: Gauss-Seidel sweeps of the velocity solve (both solves of a
+    /// restarted step counted).
+    pub contact_sweeps: u32,
+    /// Contact solve: warm-started velocity solves that ended with more kinetic energy
+    /// than the free velocities and were scaled back (see `collisions/resting.rs`).
+    pub contact_restarts: u32,
+    /// Contact solve: sweeps of the position correction.
+    pub position_sweeps: u32,
+    /// Contact solve: largest overlap after the flight, before the position
+    /// correction, / d_p (particle-wall included).
+    pub flight_overlap: f64,
 }
 
 impl StepStats {
@@ -132,6 +146,9 @@ pub struct ParticleStepper {
     pub(super) reach_squared: f64,
     pub(super) queue: BinaryHeap<Queued>,
     pub(super) counts: Vec<u32>,
+    /// Resting-contact stage (`RestingContacts::ContactSolve`): workspaces and the
+    /// last step's impulses.
+    pub(super) resting: ContactSolver,
 }
 
 /// Cell-list cells are this much wider than d_p, the room particles may move in a step
@@ -180,6 +197,7 @@ impl ParticleStepper {
             ],
             queue: BinaryHeap::with_capacity(if event_driven { 2 * count } else { 0 }),
             counts: vec![0; if event_driven { count } else { 0 }],
+            resting: ContactSolver::default(),
         }
     }
 
@@ -201,7 +219,8 @@ impl ParticleStepper {
                 + self.neighbours.bytes()
                 + self.separation_order.bytes()
                 + self.queue.capacity() * std::mem::size_of::<Queued>()
-                + 4 * self.counts.capacity()) as f64
+                + 4 * self.counts.capacity()
+                + self.resting.bytes()) as f64
                 / n
     }
 
@@ -236,16 +255,24 @@ impl ParticleStepper {
                 (acceleration, fastest_speed(particles, acceleration, dt))
             }
         };
+        let mut stats = StepStats::default();
+        let fastest = if self.solves_contacts() {
+            // Resting contacts: the velocity solve sees the whole step (kick-drift only).
+            self.closing_reach = 2.0 * fastest * dt;
+            self.solve_resting_contacts(particles, forcing, dt, &mut stats)
+        } else {
+            fastest
+        };
         let substeps = self.substeps(fastest, dt);
         let h = dt / substeps as f64;
         self.closing_reach = 2.0 * fastest * h;
         self.reach_squared = (self.properties.diameter + self.closing_reach).powi(2);
-        let mut stats = StepStats {
-            substeps,
-            ..StepStats::default()
-        };
+        stats.substeps = substeps;
         for s in 0..substeps {
             self.collision_substep(particles, acceleration, h, time + s as f64 * h, &mut stats);
+        }
+        if self.solves_contacts() {
+            self.correct_positions(particles, &mut stats);
         }
         stats
     }
@@ -260,6 +287,7 @@ impl ParticleStepper {
                 self.last_tau.resize(n, 0.0);
             }
             self.neighbours.invalidate();
+            self.resting.forget();
         }
     }
 

@@ -1,0 +1,496 @@
+//! Resting contacts ([`RestingContacts::ContactSolve`]): a bed that rests on its
+//! support, solved at the velocity level (Moreau-Jean contact dynamics: Moreau 1988,
+//! Jean 1999), and overlaps removed by moving positions only.
+//!
+//! Why: a hard-sphere bed under gravity carries its weight by impulses. With the
+//! paper's scheme (one collision per particle per pass) the load is handed down a row
+//! per pass, so a particle `r` rows deep keeps a speed ~ `r g dt` and overlaps keep
+//! ~2 % of d_p (tests/particles_settling.rs). Here, each step:
+//!
+//! 1. **Velocity solve** (after the suspension kick, before the step's impacts: the
+//!    weight is carried within the step, so the flight never moves a resting particle
+//!    into its support). The contacts are the pairs of the neighbour list and the
+//!    particle-wall pairs with a gap `s <= 0.02 d_p` that approach no faster than the
+//!    *resting speed* `v_rest` ([`RESTING_STEPS`]), or that carried an impulse in the
+//!    last step (an enduring contact stays in the solve whatever its approach, so an
+//!    impact arriving on a resting bed is absorbed plastically by the contacts it
+//!    loads). A contact approaching no faster than `v_rest` is not an impact that the
+//!    time step resolves; it is perfectly plastic (the velocity threshold of
+//!    restitution in rigid-body solvers). Faster contacts are left to the scheme's
+//!    impacts, with restitution `e` at their exact contact times, as before. For the
+//!    contacts `c` the accumulated impulses `J_c >= 0` (per unit mass, equal masses)
+//!    make `v_n >= b_c`, with `b_c = 0` for a gap below [`POSITION_TOLERANCE`] d_p
+//!    (touching) and `b_c = -s / (2 dt)` beyond (the gap may close by half within the
+//!    step, so the step's impacts never meet it), by projected Gauss-Seidel: each
+//!    update sets one contact's `J_c = max(J_c + omega (b_c - v_n) / w_c, 0)` (`w_c = 2`
+//!    for a pair, 1 for a wall, `omega` = [`RELAXATION`]), with the normals of the start of the step. Pair impulses
+//!    are equal and opposite, so momentum is conserved to round-off. Sweeps go
+//!    symmetrically (bottom-up and left to right by the lower partner's cell row and
+//!    `x`, then back: chains of contacts wall to wall converge both ways), warm-started from the last step's
+//!    impulses of the same contacts, and stop when no update of a sweep changes a
+//!    normal velocity by more than [`TOLERANCE`] `max |a|_1 dt`, or after
+//!    `contact_sweeps` sweeps.
+//!
+//!    Energy: the solve is the dual of `min 1/2 |v - v_free|^2` over `J v >= b`, a
+//!    convex set that holds `v = 0` because `b <= 0`. Every update lowers the dual
+//!    `D(J) = 1/2 |v|^2 - 1/2 |v_free|^2 - J.b`, and `-J.b >= 0`, so from `J = 0`
+//!    the kinetic energy never exceeds that of the free velocities, converged or not.
+//!    A warm start can begin above that: if the sweeps end with more kinetic energy
+//!    than the free velocities had, all impulses are scaled by the factor in `[0, 1]`
+//!    that minimises the kinetic energy along the line from the free velocities to
+//!    the solved ones (a convex quadratic, no higher than at the free end; counted in
+//!    `StepStats::contact_restarts`). So the stage never adds kinetic energy.
+//! 2. **Position correction** (after the flight). Pairs closer than `1.02 d_p` are
+//!    swept bottom-up, each overlapping pair pushed apart to contact along its line of
+//!    centres, half each, centres kept out of the walls, until no overlap exceeds
+//!    [`POSITION_TOLERANCE`] d_p or after `contact_sweeps` sweeps. Velocities are not
+//!    touched (no velocity bias of Baumgarte type, the kind that feeds energy back into
+//!    a bed), and a pair push keeps the pair's centre of mass.
+//!
+//! Without forcing `v_rest = 0`: the solve holds only contacts that do not approach
+//! (and none carried an impulse before), which need none, so an elastic gas without
+//! gravity steps exactly as under the paper's scheme. Under gravity it is plastic by
+//! design: a bed of perfectly elastic hard spheres cannot come to rest.
+//!
+//! Known limits (measured, tests/particles_settling.rs): the solve rarely meets its
+//! tolerance in a bed of ~800 or more contacts (it stalls near `g dt` and uses its
+//! sweep bound), the warm start then needs a cold restart in a few % of the steps,
+//! and impacts still act on the residual approach (18 small collisions per step in
+//! the bed of 300 at rest, ~390 in the bed of 1000).
+
+use super::stepper::{Forcing, ParticleStepper, StepStats, WALL};
+use super::RestingContacts;
+use crate::particles::Particles;
+
+/// Relative stopping tolerance of the velocity solve: no update of the last sweep
+/// changed a normal velocity by more than this times `max |a|_1 dt` (1e-3 `g dt` under
+/// gravity alone, 1e-7 m/s at dt = 1e-5 s).
+pub(crate) const TOLERANCE: f64 = 1e-2;
+/// Over-relaxation `omega` of the Gauss-Seidel updates (projected SOR): each update
+/// moves its impulse `omega` times the way to its own solution, which for `0 < omega
+/// < 2` still lowers the dual of every update (a quadratic along the impulse), so the
+/// energy argument of the module docs holds. Measured on the bed of 300 at rest: 28.6
+/// sweeps per step at 1.0, 18.8 at 1.5.
+pub(crate) const RELAXATION: f64 = 1.5;
+/// A contact is resting when it approaches no faster than the forcing of both partners
+/// adds in this many steps (a wall counts as a partner under the same forcing):
+/// `v_rest = 200 (|a_a|_1 + |a_b|_1) dt`, 0.039 m/s under gravity at dt = 1e-5 s.
+/// A bounce at that speed would rise `(e v_rest)^2 / 2 g` = 2 % of d_p. Measured on the
+/// 1000-particle box: with 2 steps the bed stays agitated at KE/KE0 ~ 1e-2 (its
+/// contacts, carried by impacts as under the paper's scheme, approach faster than
+/// that and never join the solve), with 50 at ~2e-3 after 0.3 s, with 200 it comes to
+/// rest (tests/particles_settling.rs).
+pub(crate) const RESTING_STEPS: f64 = 200.0;
+/// Overlap / d_p left by the position correction.
+pub(crate) const POSITION_TOLERANCE: f64 = 1e-4;
+/// Pairs closer than this times d_p after the flight enter the position correction.
+const NEAR: f64 = 1.02;
+
+/// One contact of the velocity solve: particle `a` and partner `b` (a slot, or
+/// `WALL + wall`), unit normal `n` (from `b` to `a`; into the box for a wall), bound
+/// `b_c` [m/s] and accumulated impulse per unit mass `J_c` [m/s].
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    a: u32,
+    b: u32,
+    nx: f64,
+    ny: f64,
+    bound: f64,
+    impulse: f64,
+}
+
+impl Contact {
+    #[inline]
+    fn key(&self) -> u64 {
+        (self.a as u64) << 32 | self.b as u64
+    }
+}
+
+/// Workspaces and memory of the resting-contact stage.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ContactSolver {
+    contacts: Vec<Contact>,
+    /// Sweep order: (height key of the lower partner, contact index).
+    order: Vec<(u64, u32)>,
+    /// The last step's nonzero impulses, by contact key (increasing).
+    previous: Vec<(u64, f64)>,
+    /// Velocities before the solve (for the energy check and a cold restart).
+    free_vx: Vec<f64>,
+    free_vy: Vec<f64>,
+    /// `|a|_1 dt` of each particle [m/s].
+    kick: Vec<f64>,
+    /// Position correction: (height key, a, b) of the near pairs.
+    near: Vec<(u64, u32, u32)>,
+}
+
+impl ContactSolver {
+    /// Heap bytes (capacity included).
+    pub(crate) fn bytes(&self) -> usize {
+        self.contacts.capacity() * std::mem::size_of::<Contact>()
+            + self.order.capacity() * 16
+            + self.previous.capacity() * 16
+            + (self.free_vx.capacity() + self.free_vy.capacity() + self.kick.capacity()) * 8
+            + self.near.capacity() * 16
+    }
+
+    /// Forgets the last step's impulses (the particles changed).
+    pub(crate) fn forget(&mut self) {
+        self.previous.clear();
+    }
+}
+
+/// Sweep key: cell row, then `x` (positive, so its `f32` bits keep its order).
+#[inline]
+fn row_key(row: usize, x: f64) -> u64 {
+    (row as u64) << 32 | u64::from((x as f32).to_bits())
+}
+
+/// Order-preserving key of a height (as `f64::total_cmp`).
+#[inline]
+fn height_key(y: f64) -> u64 {
+    let bits = y.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+impl ParticleStepper {
+    /// Whether the resting-contact stage runs.
+    #[inline]
+    pub(super) fn solves_contacts(&self) -> bool {
+        self.settings.resting_contacts == RestingContacts::ContactSolve
+    }
+
+    /// The velocity solve of a step (after the kick); returns the largest
+    /// `|v_x| + |v_y|` after it [m/s].
+    pub(super) fn solve_resting_contacts(
+        &mut self,
+        p: &mut Particles,
+        forcing: Forcing<'_>,
+        dt: f64,
+        stats: &mut StepStats,
+    ) -> f64 {
+        let n = p.len();
+        let mut solver = std::mem::take(&mut self.resting);
+        solver.kick.clear();
+        match forcing {
+            Forcing::Uniform { ax, ay } => solver.kick.resize(n, (ax.abs() + ay.abs()) * dt),
+            Forcing::PerParticle { ax, ay } => {
+                (solver.kick).extend((0..n).map(|k| (ax[k].abs() + ay[k].abs()) * dt))
+            }
+        }
+        self.refresh_neighbours(p);
+        self.gather_contacts(p, &mut solver, dt);
+        stats.resting_contacts += solver.contacts.len() as u64;
+        let largest_kick = solver.kick.iter().fold(0.0f64, |m, &k| m.max(k));
+        let tolerance = TOLERANCE * largest_kick;
+        let sweeps = self.settings.contact_sweeps;
+        if !solver.contacts.is_empty() {
+            solver.free_vx.clear();
+            solver.free_vx.extend_from_slice(&p.vx[..n]);
+            solver.free_vy.clear();
+            solver.free_vy.extend_from_slice(&p.vy[..n]);
+            let warm = solver.warm_start(p);
+            stats.contact_sweeps += solver.sweeps(p, sweeps, tolerance);
+            if warm && solver.energy(p) > solver.free_energy() {
+                solver.scale_back(p);
+                stats.contact_restarts += 1;
+            }
+        }
+        solver.previous.clear();
+        let kept = solver.contacts.iter().filter(|c| c.impulse > 0.0);
+        (solver.previous).extend(kept.map(|c| (c.key(), c.impulse)));
+        self.resting = solver;
+        largest_speed(p)
+    }
+
+    /// The neighbour list, built again if a pair left out could be within reach (the
+    /// same test and build as the candidate search).
+    fn refresh_neighbours(&mut self, p: &Particles) {
+        let d = self.properties.diameter;
+        if self
+            .neighbours
+            .is_stale(p, &self.container, self.closing_reach)
+        {
+            let narrowest = self.cells.range() - d;
+            let widest = self.list_cells.range() - d;
+            let skin = self
+                .neighbours
+                .next_skin(self.closing_reach, narrowest, widest);
+            self.list_cells.build(p);
+            self.neighbours
+                .build(p, &self.list_cells, &self.container, d, skin);
+        }
+    }
+
+    /// The contacts of the solve, in increasing key (the neighbour list's pairs of each
+    /// particle, then its walls), and their bottom-up sweep order.
+    fn gather_contacts(&self, p: &Particles, solver: &mut ContactSolver, dt: f64) {
+        let d = self.properties.diameter;
+        let r = self.properties.radius();
+        let container = &self.container;
+        let (contacts, kick) = (&mut solver.contacts, &solver.kick);
+        let mut previous = solver.previous.iter().map(|&(k, _)| k).peekable();
+        let mut enduring = |key: u64| {
+            while previous.next_if(|&k| k < key).is_some() {}
+            previous.peek() == Some(&key)
+        };
+        let reach = (NEAR - 1.0) * d;
+        let touching = POSITION_TOLERANCE * d;
+        contacts.clear();
+        let pairs = self.neighbours.pairs();
+        let mut next = 0;
+        for a in 0..p.len() {
+            while next < pairs.len() && pairs[next].0 as usize == a {
+                let b = pairs[next].1 as usize;
+                next += 1;
+                let k = (p.x[a] - p.x[b], container.nearest_image(p.y[a] - p.y[b]));
+                let distance = k.0.hypot(k.1);
+                let resting_speed = RESTING_STEPS * (kick[a] + kick[b]);
+                let gap = distance - d;
+                if gap > reach || distance == 0.0 {
+                    continue;
+                }
+                let (nx, ny) = (k.0 / distance, k.1 / distance);
+                let normal_velocity = (p.vx[a] - p.vx[b]) * nx + (p.vy[a] - p.vy[b]) * ny;
+                if -normal_velocity <= resting_speed || enduring((a as u64) << 32 | b as u64) {
+                    contacts.push(Contact {
+                        a: a as u32,
+                        b: b as u32,
+                        nx,
+                        ny,
+                        bound: speculative(gap, touching, dt),
+                        impulse: 0.0,
+                    });
+                }
+            }
+            let resting_speed = 2.0 * RESTING_STEPS * kick[a];
+            let mut wall = |w: u32, gap: f64, nx: f64, ny: f64| {
+                let normal_velocity = p.vx[a] * nx + p.vy[a] * ny;
+                let key = (a as u64) << 32 | (WALL + w) as u64;
+                if gap <= reach && (-normal_velocity <= resting_speed || enduring(key)) {
+                    contacts.push(Contact {
+                        a: a as u32,
+                        b: WALL + w,
+                        nx,
+                        ny,
+                        bound: speculative(gap, touching, dt),
+                        impulse: 0.0,
+                    });
+                }
+            };
+            wall(0, p.x[a] - r, 1.0, 0.0);
+            wall(1, container.width - r - p.x[a], -1.0, 0.0);
+            if !container.is_periodic() {
+                wall(2, p.y[a] - r, 0.0, 1.0);
+                wall(3, container.height - r - p.y[a], 0.0, -1.0);
+            }
+        }
+        solver.order.clear();
+        let cells = &self.list_cells;
+        solver
+            .order
+            .extend(contacts.iter().enumerate().map(|(i, c)| {
+                let a = c.a as usize;
+                let lower = if c.b >= WALL || p.y[a] <= p.y[c.b as usize] {
+                    a
+                } else {
+                    c.b as usize
+                };
+                (row_key(cells.row_at(p.y[lower]), p.x[lower]), i as u32)
+            }));
+        solver.order.sort_unstable();
+    }
+}
+
+impl ContactSolver {
+    /// Applies the last step's impulses of the contacts that persist; returns whether
+    /// any did.
+    fn warm_start(&mut self, p: &mut Particles) -> bool {
+        let mut previous = self.previous.iter().peekable();
+        let mut any = false;
+        for c in self.contacts.iter_mut() {
+            let key = c.key();
+            while previous.next_if(|&&(k, _)| k < key).is_some() {}
+            if let Some(&&(k, impulse)) = previous.peek() {
+                if k == key {
+                    c.impulse = impulse;
+                    apply(p, c, impulse);
+                    any = true;
+                }
+            }
+        }
+        any
+    }
+
+    /// Projected Gauss-Seidel sweeps until no update changes a normal velocity by more
+    /// than `tolerance` [m/s], at most `limit`; returns the sweeps done.
+    fn sweeps(&mut self, p: &mut Particles, limit: u32, tolerance: f64) -> u32 {
+        for sweep in 1..=limit {
+            let mut largest = 0.0f64;
+            // Symmetric Gauss-Seidel: bottom-up and left to right, then back.
+            let forward = sweep % 2 == 1;
+            for k in 0..self.order.len() {
+                let k = if forward { k } else { self.order.len() - 1 - k };
+                let c = &mut self.contacts[self.order[k].1 as usize];
+                let a = c.a as usize;
+                let (normal_velocity, weight) = if c.b >= WALL {
+                    (p.vx[a] * c.nx + p.vy[a] * c.ny, 1.0)
+                } else {
+                    let b = c.b as usize;
+                    let w = (p.vx[a] - p.vx[b], p.vy[a] - p.vy[b]);
+                    (w.0 * c.nx + w.1 * c.ny, 2.0)
+                };
+                let step = RELAXATION * (c.bound - normal_velocity) / weight;
+                let impulse = (c.impulse + step).max(0.0);
+                let change = impulse - c.impulse;
+                c.impulse = impulse;
+                apply(p, c, change);
+                largest = largest.max((change * weight).abs());
+            }
+            if largest <= tolerance {
+                return sweep;
+            }
+        }
+        limit
+    }
+
+    /// Scales the solve's impulses by the `t` in `[0, 1]` that minimises the kinetic
+    /// energy of `v_free + t (v - v_free)`, a convex quadratic in `t` that is
+    /// `1/2 |v_free|^2` at `t = 0`: afterwards the energy is at most that of the free
+    /// velocities. Impulses stay `>= 0` and pairs equal and opposite.
+    fn scale_back(&mut self, p: &mut Particles) {
+        let n = p.len();
+        let (mut along, mut squared) = (0.0, 0.0);
+        for k in 0..n {
+            let change = (p.vx[k] - self.free_vx[k], p.vy[k] - self.free_vy[k]);
+            along += self.free_vx[k] * change.0 + self.free_vy[k] * change.1;
+            squared += change.0 * change.0 + change.1 * change.1;
+        }
+        let t = if squared > 0.0 {
+            (-along / squared).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        for k in 0..n {
+            p.vx[k] = self.free_vx[k] + t * (p.vx[k] - self.free_vx[k]);
+            p.vy[k] = self.free_vy[k] + t * (p.vy[k] - self.free_vy[k]);
+        }
+        self.contacts.iter_mut().for_each(|c| c.impulse *= t);
+    }
+
+    /// Kinetic energy per unit mass of the particles now [m^2/s^2].
+    fn energy(&self, p: &Particles) -> f64 {
+        let n = p.len();
+        energy(&p.vx[..n], &p.vy[..n])
+    }
+
+    /// Kinetic energy per unit mass of the free velocities [m^2/s^2].
+    fn free_energy(&self) -> f64 {
+        energy(&self.free_vx, &self.free_vy)
+    }
+}
+
+/// Bound `b_c` on the normal velocity of a contact with gap `gap` [m]: a gap below
+/// `touching` (what the position correction leaves) counts as contact, `v_n >= 0`; a
+/// wider one may close by half within the step, so that the step's impacts never meet
+/// it (its contact time lies beyond the step).
+#[inline]
+fn speculative(gap: f64, touching: f64, dt: f64) -> f64 {
+    if gap <= touching {
+        0.0
+    } else {
+        -0.5 * gap / dt
+    }
+}
+
+/// `1/2 sum |v|^2` [m^2/s^2].
+fn energy(vx: &[f64], vy: &[f64]) -> f64 {
+    0.5 * vx.iter().zip(vy).map(|(x, y)| x * x + y * y).sum::<f64>()
+}
+
+/// Impulse `change` (per unit mass, along `n`) on the partners of `c`.
+#[inline]
+fn apply(p: &mut Particles, c: &Contact, change: f64) {
+    let a = c.a as usize;
+    p.vx[a] += change * c.nx;
+    p.vy[a] += change * c.ny;
+    if c.b < WALL {
+        let b = c.b as usize;
+        p.vx[b] -= change * c.nx;
+        p.vy[b] -= change * c.ny;
+    }
+}
+
+/// Largest `|v_x| + |v_y|` [m/s].
+fn largest_speed(p: &Particles) -> f64 {
+    let n = p.len();
+    (p.vx[..n].iter().zip(&p.vy[..n])).fold(0.0f64, |m, (x, y)| m.max(x.abs() + y.abs()))
+}
+
+impl ParticleStepper {
+    /// Position correction after the flight: Gauss-Seidel sweeps of pair pushes (half
+    /// each, to contact, bottom-up) over the pairs closer than `NEAR d_p`, centres kept
+    /// out of the walls, until no overlap exceeds [`POSITION_TOLERANCE`] d_p.
+    /// Velocities are untouched. Records the largest overlap found before correcting.
+    pub(super) fn correct_positions(&mut self, p: &mut Particles, stats: &mut StepStats) {
+        let d = self.properties.diameter;
+        let r = self.properties.radius();
+        let container = self.container;
+        let n = p.len();
+        let (x_low, x_high) = (r, container.width - r);
+        let (y_low, y_high) = if container.is_periodic() {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (r, container.height - r)
+        };
+        let mut deepest = 0.0f64;
+        for k in 0..n {
+            deepest = deepest
+                .max(x_low - p.x[k])
+                .max(p.x[k] - x_high)
+                .max(y_low - p.y[k])
+                .max(p.y[k] - y_high);
+            p.x[k] = p.x[k].clamp(x_low, x_high);
+            p.y[k] = p.y[k].clamp(y_low, y_high);
+        }
+        let near = &mut self.resting.near;
+        near.clear();
+        let near_squared = (NEAR * d).powi(2);
+        for &(a, b) in self.neighbours.pairs() {
+            let (i, j) = (a as usize, b as usize);
+            let k = (p.x[i] - p.x[j], container.nearest_image(p.y[i] - p.y[j]));
+            let r2 = k.0 * k.0 + k.1 * k.1;
+            if r2 < near_squared {
+                deepest = deepest.max(d - r2.sqrt());
+                near.push((height_key(p.y[i].min(p.y[j])), a, b));
+            }
+        }
+        stats.flight_overlap = stats.flight_overlap.max(deepest.max(0.0) / d);
+        near.sort_unstable();
+        let tolerance = POSITION_TOLERANCE * d;
+        for sweep in 1..=self.settings.contact_sweeps {
+            let mut largest = 0.0f64;
+            for &(_, a, b) in near.iter() {
+                let (a, b) = (a as usize, b as usize);
+                let k = (p.x[a] - p.x[b], container.nearest_image(p.y[a] - p.y[b]));
+                let distance = k.0.hypot(k.1);
+                if distance >= d || distance == 0.0 {
+                    continue;
+                }
+                largest = largest.max(d - distance);
+                let push = 0.5 * (d - distance) / distance;
+                p.x[a] = (p.x[a] + push * k.0).clamp(x_low, x_high);
+                p.y[a] = container.wrap_y((p.y[a] + push * k.1).clamp(y_low, y_high));
+                p.x[b] = (p.x[b] - push * k.0).clamp(x_low, x_high);
+                p.y[b] = container.wrap_y((p.y[b] - push * k.1).clamp(y_low, y_high));
+            }
+            stats.position_sweeps = stats.position_sweeps.max(sweep);
+            if largest <= tolerance {
+                break;
+            }
+        }
+    }
+}
