@@ -32,9 +32,12 @@
 //! in row-major order of the lower partner's cell (bottom row first).
 //! [`StepStats::max_overlap`] reports the largest overlap found, / d_p.
 //!
-//! Known limitation: a hard-sphere bed under gravity carries its weight by impulses
-//! every step, so particles `r` rows deep keep speeds ~ `r g dt`; in a 1000-particle bed
-//! the simplified scheme also keeps overlaps of about 2 % d_p (tests/particles_settling.rs).
+//! Known limitation of the paper's scheme: a hard-sphere bed under gravity carries its
+//! weight by impulses every step, so particles `r` rows deep keep speeds ~ `r g dt`; in
+//! a 1000-particle bed the simplified scheme also keeps overlaps of about 2 % d_p
+//! (tests/particles_settling.rs). [`RestingContacts::ContactSolve`] (an option) solves
+//! the contacts that rest at the velocity level before the impacts and removes
+//! overlaps by moving positions after the flight (`resting.rs`), and such a bed rests.
 
 mod candidate_order;
 mod event_driven;
