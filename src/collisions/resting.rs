@@ -52,11 +52,14 @@
 //! gravity steps exactly as under the paper's scheme. Under gravity it is plastic by
 //! design: a bed of perfectly elastic hard spheres cannot come to rest.
 //!
-//! Known limits (measured, tests/particles_settling.rs): the solve rarely meets its
-//! tolerance in a bed of ~800 or more contacts (it stalls near `g dt` and uses its
-//! sweep bound), the warm start then needs a cold restart in a few % of the steps,
-//! and impacts still act on the residual approach (18 small collisions per step in
-//! the bed of 300 at rest, ~390 in the bed of 1000).
+//! Known limits (measured, tests/particles_settling.rs): in the bed of 1000 (50 rows,
+//! ~2600 contacts) the solve does not meet its tolerance at rest (it stalls near
+//! `g dt` and uses its sweep bound every step; the bed of 300, 15 rows, needs 19
+//! sweeps on average), the warm start then needs an energy scale-back in ~2 % of the
+//! steps, and impacts still act on the residual approach (~420 small collisions per
+//! step at rest, 0.7 in the bed of 300). The stall is at ~`g dt` per
+//! update whatever the bound (100 sweeps) or tolerance (0.5 `g dt`), fed by that
+//! residual approach, which the impacts bounce back, and by the energy scale-backs.
 
 use super::stepper::{Forcing, ParticleStepper, StepStats, WALL};
 use super::RestingContacts;
