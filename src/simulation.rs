@@ -232,6 +232,9 @@ pub struct SimulationState {
     /// Per-particle accelerations `(a_x, a_y)` [m/s^2] of the current gas step (coupled
     /// runs), which its remaining particle sub-steps still apply.
     pub accelerations: Option<(Vec<f64>, Vec<f64>)>,
+    /// The contact solve's impulses of the last step, its warm start
+    /// (`collisions.resting_contacts = "contact-solve"` only).
+    pub contact_impulses: Option<Vec<(u64, f64)>>,
     tally: Tally,
 }
 
@@ -385,6 +388,7 @@ impl Simulation {
                 (Some(_), Some(p)) => Some((p.ax.clone(), p.ay.clone())),
                 _ => None,
             },
+            contact_impulses: (self.particles.as_ref()).and_then(|p| p.stepper.contact_impulses()),
             tally: self.tally.clone(),
         }
     }
@@ -407,6 +411,10 @@ impl Simulation {
         }
         if let (Some(p), Some((ax, ay))) = (&mut self.particles, state.accelerations) {
             (p.ax, p.ay) = (ax, ay);
+        }
+        if let Some(p) = &mut self.particles {
+            p.stepper
+                .restore_contact_impulses(state.contact_impulses.unwrap_or_default());
         }
         self.tally = state.tally;
         Ok(())

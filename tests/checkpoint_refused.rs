@@ -134,7 +134,8 @@ fn each_kind_of_damaged_checkpoint_is_refused_and_the_folder_left_unchanged() {
 
     let version = damaged("version", &|p| {
         let mut bytes = std::fs::read(p).unwrap();
-        let at = bytes.windows(9).position(|w| w == b"format 1\n").unwrap();
+        let this = format!("format {}\n", checkpoint::FORMAT_VERSION);
+        let at = bytes.windows(9).position(|w| w == this.as_bytes()).unwrap();
         bytes[at + 7] = b'9';
         std::fs::write(p, bytes).unwrap();
     });

@@ -164,6 +164,42 @@ fn restored_simulation_steps_bit_identically() {
     }
 }
 
+/// The contact solve (`collisions.resting_contacts = "contact-solve"`) warm-starts
+/// from the last step's impulses, so they are part of the state: a packed bed of 300
+/// particles alone in a closed box, restored after 1500 steps, steps bit-identically.
+#[test]
+fn restored_simulation_with_the_contact_solve_steps_bit_identically() {
+    let set: Vec<String> = [
+        "collisions.resting_contacts=contact-solve",
+        "particles.count=300",
+        "pipe.axial=closed",
+        "pipe.height=0.1",
+        "grid.ny=15",
+        "gas.coupling=none",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let case = Case::from_toml_with_overrides("", &set).unwrap();
+    let setup = plugflow::case::build::setup(&case);
+    let mut original = Simulation::new(&setup).unwrap();
+    for _ in 0..1500 {
+        original.step().unwrap();
+    }
+    let state = original.state();
+    assert!(state
+        .contact_impulses
+        .as_ref()
+        .is_some_and(|j| !j.is_empty()));
+    let mut copy = Simulation::new(&setup).unwrap();
+    copy.restore(state).unwrap();
+    for _ in 0..300 {
+        original.step().unwrap();
+        copy.step().unwrap();
+    }
+    same_bits(&original.state(), &copy.state(), "contact solve");
+}
+
 #[test]
 fn state_of_another_set_up_is_refused() {
     let case =

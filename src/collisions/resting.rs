@@ -136,6 +136,16 @@ impl ContactSolver {
             + self.near.capacity() * 16
     }
 
+    /// The last step's nonzero impulses, by contact key (increasing).
+    pub(crate) fn impulses(&self) -> &[(u64, f64)] {
+        &self.previous
+    }
+
+    /// Takes back impulses saved from [`Self::impulses`].
+    pub(crate) fn restore(&mut self, impulses: Vec<(u64, f64)>) {
+        self.previous = impulses;
+    }
+
     /// Forgets the last step's impulses (the particles changed).
     pub(crate) fn forget(&mut self) {
         self.previous.clear();

@@ -201,6 +201,18 @@ impl ParticleStepper {
         }
     }
 
+    /// The contact solve's impulses of the last step by contact key (its warm start,
+    /// part of a checkpoint), or `None` without the contact solve.
+    pub fn contact_impulses(&self) -> Option<Vec<(u64, f64)>> {
+        self.solves_contacts()
+            .then(|| self.resting.impulses().to_vec())
+    }
+
+    /// Takes back impulses from [`Self::contact_impulses`] (none: a cold start).
+    pub fn restore_contact_impulses(&mut self, impulses: Vec<(u64, f64)>) {
+        self.resting.restore(impulses);
+    }
+
     /// The settings in use.
     pub fn settings(&self) -> &CollisionSettings {
         &self.settings

@@ -5,7 +5,7 @@
 //!
 //! ```text
 //! plugflow checkpoint
-//! format 1
+//! format 2
 //! step 12345
 //! case 2210 bytes
 //! payload 1048576 bytes
@@ -22,7 +22,8 @@ use super::write_atomic;
 use std::path::{Path, PathBuf};
 
 /// Format version written and read by this build.
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: the simulation state holds the contact solve's impulses (`None` without it).
+pub const FORMAT_VERSION: u32 = 2;
 /// Checkpoints kept in a run folder (the newest ones).
 pub const KEPT: usize = 2;
 const MAGIC: &str = "plugflow checkpoint";
@@ -345,7 +346,8 @@ mod tests {
     #[test]
     fn another_version_is_refused_as_such() {
         let text = encode(&sample());
-        let other = String::from_utf8_lossy(&text).replacen("format 1", "format 7", 1);
+        let this = format!("format {FORMAT_VERSION}");
+        let other = String::from_utf8_lossy(&text).replacen(&this, "format 7", 1);
         let e = decode(Path::new("c"), other.as_bytes()).unwrap_err();
         assert!(
             matches!(e, CheckpointError::Version { found: 7, .. }),
