@@ -278,16 +278,16 @@ fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
     );
     // Work per step is bounded by construction (contact_sweeps = 50 sweeps of each
     // solve; contacts are pairs of the neighbour list and walls, < 3.5 per particle);
-    // at rest the solve meets its tolerance before the bound on average (measured 28.6
-    // sweeps per step at 1.0 relaxation, 18.8 at 1.5) and impacts almost vanish.
+    // at rest the warm-started solve meets its tolerance in a few sweeps (measured 1.9
+    // per step) and impacts vanish (measured 0.0 per step).
     assert!(s.most_late_sweeps <= 50, "{} sweeps", s.most_late_sweeps);
     assert!(
-        s.late_sweeps_per_step < 40.0,
+        s.late_sweeps_per_step < 10.0,
         "{} sweeps",
         s.late_sweeps_per_step
     );
     assert!(
-        s.late_collisions_per_step < 5.0,
+        s.late_collisions_per_step < 1.0,
         "{} collisions",
         s.late_collisions_per_step
     );
@@ -300,14 +300,13 @@ fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
 }
 
 #[test]
-#[ignore = "~80 s: measured KE/KE0 = 1.6e-7, overlaps 2.0e-4 d (4.1e-3 d after a flight), packing 0.838, 50 sweeps per step (the bound); run with --ignored"]
+#[ignore = "~75 s: measured KE/KE0 = 9.4e-12, overlaps 2.6e-4 d (4.2e-3 d after a flight), packing 0.846, 39.5 sweeps per step at rest; run with --ignored"]
 fn thousand_particles_come_to_rest_with_the_contact_solve() {
     // Item 5 of the brief with `resting_contacts = "contact-solve"`: the box of the
     // tests above, 1000 particles, 0.6 s at dt = 1e-5 s. Met: KE/KE0 < 1e-6, overlaps
-    // < 1 % d_p over the whole run (after the flights too), the packing. Not met: the
-    // brief's "well under 30 s" (80 s): in this bed of 50 rows the solve stalls near
-    // g dt and uses all its sweeps every step, and ~420 impacts per step act on the
-    // residual approach (see `collisions/resting.rs`).
+    // < 1 % d_p over the whole run (after the flights too), the packing, bounded work
+    // at rest (39.5 sweeps per step, 0.1 impacts). Not met: the brief's "well under
+    // 30 s" (75 s; most of it while the bed forms, when the solve uses its bound).
     let s = settle(CONTACT_SOLVE, 1000, 0.25, 1e-5, 0.6);
     report("contact solve", &s);
     let phi = bulk_packing_fraction(&s.particles);
@@ -320,6 +319,11 @@ fn thousand_particles_come_to_rest_with_the_contact_solve() {
         s.max_flight_overlap
     );
     assert!(s.most_late_sweeps <= 50, "{} sweeps", s.most_late_sweeps);
+    assert!(
+        s.late_collisions_per_step < 5.0,
+        "{} impacts",
+        s.late_collisions_per_step
+    );
     assert!(
         s.most_late_contacts < 3500,
         "{} contacts",

@@ -39,7 +39,8 @@
 //!    than the free velocities had, all impulses are scaled by the factor in `[0, 1]`
 //!    that minimises the kinetic energy along the line from the free velocities to
 //!    the solved ones (a convex quadratic, no higher than at the free end; counted in
-//!    `StepStats::contact_restarts`). So the stage never adds kinetic energy.
+//!    `StepStats::contact_restarts`), while the unscaled impulses stay the next warm
+//!    start. So the stage never adds kinetic energy.
 //! 2. **Position correction** (after the flight). Pairs closer than `1.02 d_p` are
 //!    swept bottom-up, each overlapping pair pushed apart to contact along its line of
 //!    centres, half each, centres kept out of the walls, until no overlap exceeds
@@ -52,14 +53,10 @@
 //! gravity steps exactly as under the paper's scheme. Under gravity it is plastic by
 //! design: a bed of perfectly elastic hard spheres cannot come to rest.
 //!
-//! Known limits (measured, tests/particles_settling.rs): in the bed of 1000 (50 rows,
-//! ~2600 contacts) the solve does not meet its tolerance at rest (it stalls near
-//! `g dt` and uses its sweep bound every step; the bed of 300, 15 rows, needs 19
-//! sweeps on average), the warm start then needs an energy scale-back in ~2 % of the
-//! steps, and impacts still act on the residual approach (~420 small collisions per
-//! step at rest, 0.7 in the bed of 300). The stall is at ~`g dt` per
-//! update whatever the bound (100 sweeps) or tolerance (0.5 `g dt`), fed by that
-//! residual approach, which the impacts bounce back, and by the energy scale-backs.
+//! Known limits (measured, tests/particles_settling.rs): at rest the solve needs
+//! ~40 sweeps per step in the bed of 1000 (50 rows, ~2600 contacts) and ~19 in the
+//! bed of 300 (15 rows); while a bed forms it uses its sweep bound, and a warm start
+//! needs the energy scale-back in ~2 % of the steps.
 
 use super::stepper::{Forcing, ParticleStepper, StepStats, WALL};
 use super::RestingContacts;
@@ -370,10 +367,11 @@ impl ContactSolver {
         limit
     }
 
-    /// Scales the solve's impulses by the `t` in `[0, 1]` that minimises the kinetic
-    /// energy of `v_free + t (v - v_free)`, a convex quadratic in `t` that is
+    /// Scales the solve's velocity changes by the `t` in `[0, 1]` that minimises the
+    /// kinetic energy of `v_free + t (v - v_free)`, a convex quadratic in `t` that is
     /// `1/2 |v_free|^2` at `t = 0`: afterwards the energy is at most that of the free
-    /// velocities. Impulses stay `>= 0` and pairs equal and opposite.
+    /// velocities. The applied impulses are `t J`, still `>= 0` and equal and opposite
+    /// for pairs.
     fn scale_back(&mut self, p: &mut Particles) {
         let n = p.len();
         let (mut along, mut squared) = (0.0, 0.0);
@@ -391,7 +389,11 @@ impl ContactSolver {
             p.vx[k] = self.free_vx[k] + t * (p.vx[k] - self.free_vx[k]);
             p.vy[k] = self.free_vy[k] + t * (p.vy[k] - self.free_vy[k]);
         }
-        self.contacts.iter_mut().for_each(|c| c.impulse *= t);
+        // The impulses are kept unscaled as the next step's warm start: only this
+        // step's velocities carry the energy bound, and a scaled memory would start
+        // every later solve far from the load it carries (measured on the box of 1000
+        // at rest: with scaled memory the solve used all 50 sweeps every step and left
+        // ~420 impacts per step on its residual; unscaled, 39.5 sweeps and 0.1).
     }
 
     /// Kinetic energy per unit mass of the particles now [m^2/s^2].
