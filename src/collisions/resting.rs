@@ -69,14 +69,15 @@ pub(crate) const TOLERANCE: f64 = 1e-2;
 /// Over-relaxation `omega` of the Gauss-Seidel updates (projected SOR): each update
 /// moves its impulse `omega` times the way to its own solution, which for `0 < omega
 /// < 2` still lowers the dual of every update (a quadratic along the impulse), so the
-/// energy argument of the module docs holds. Measured on the bed of 300 at rest: 28.6
-/// sweeps per step at 1.0, 18.8 at 1.5.
+/// energy argument of the module docs holds. Measured on the bed of 300 at rest, before
+/// the warm start kept unscaled impulses: 28.6 sweeps per step at 1.0, 18.8 at 1.5.
 pub(crate) const RELAXATION: f64 = 1.5;
 /// A contact is resting when it approaches no faster than the forcing of both partners
 /// adds in this many steps (a wall counts as a partner under the same forcing):
 /// `v_rest = 200 (|a_a|_1 + |a_b|_1) dt`, 0.039 m/s under gravity at dt = 1e-5 s.
 /// A bounce at that speed would rise `(e v_rest)^2 / 2 g` = 2 % of d_p. Measured on the
-/// 1000-particle box: with 2 steps the bed stays agitated at KE/KE0 ~ 1e-2 (its
+/// 1000-particle box with an earlier form of the solve (no enduring contacts, cold
+/// restarts): with 2 steps the bed stays agitated at KE/KE0 ~ 1e-2 (its
 /// contacts, carried by impacts as under the paper's scheme, approach faster than
 /// that and never join the solve), with 50 at ~2e-3 after 0.3 s, with 200 it comes to
 /// rest (tests/particles_settling.rs).
