@@ -32,13 +32,17 @@
 //! in row-major order of the lower partner's cell (bottom row first).
 //! [`StepStats::max_overlap`] reports the largest overlap found, / d_p.
 //!
-//! Known limitation: a hard-sphere bed under gravity carries its weight by impulses
-//! every step, so particles `r` rows deep keep speeds ~ `r g dt`; in a 1000-particle bed
-//! the simplified scheme also keeps overlaps of about 2 % d_p (tests/particles_settling.rs).
+//! Known limitation of the paper's scheme: a hard-sphere bed under gravity carries its
+//! weight by impulses every step, so particles `r` rows deep keep speeds ~ `r g dt`; in
+//! a 1000-particle bed the simplified scheme also keeps overlaps of about 2 % d_p
+//! (tests/particles_settling.rs). [`RestingContacts::ContactSolve`] (an option) solves
+//! the contacts that rest at the velocity level before the impacts and removes
+//! overlaps by moving positions after the flight (`resting.rs`), and such a bed rests.
 
 mod candidate_order;
 mod event_driven;
 mod neighbours;
+mod resting;
 mod rule;
 mod separation;
 mod settings;
@@ -46,5 +50,5 @@ mod simplified;
 mod stepper;
 
 pub use rule::{collide_pair, pair_contact_time, wall_bounce, wall_contact_time};
-pub use settings::{CollisionScheme, CollisionSettings, Flight, SettingsError};
+pub use settings::{CollisionScheme, CollisionSettings, Flight, RestingContacts, SettingsError};
 pub use stepper::{Forcing, ParticleStepper, StepStats};
