@@ -63,8 +63,11 @@ use super::RestingContacts;
 use crate::particles::Particles;
 
 /// Relative stopping tolerance of the velocity solve: no update of the last sweep
-/// changed a normal velocity by more than this times `max |a|_1 dt` (1e-3 `g dt` under
-/// gravity alone, 1e-7 m/s at dt = 1e-5 s).
+/// changed a normal velocity by more than this times `max |a|_1 dt` (1e-2 `g dt` under
+/// gravity alone, 1e-6 m/s at dt = 1e-5 s). Measured on the box of 1000: at 1e-1 the
+/// bed at rest needs 15 sweeps per step instead of 40, but keeps ~5 impacts per step
+/// on the residual approach and ends at KE/KE0 1e-9 instead of 9e-12, while the run
+/// takes about as long (most of it while the bed forms, at the sweep bound).
 pub(crate) const TOLERANCE: f64 = 1e-2;
 /// Over-relaxation `omega` of the Gauss-Seidel updates (projected SOR): each update
 /// moves its impulse `omega` times the way to its own solution, which for `0 < omega
