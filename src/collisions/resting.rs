@@ -116,6 +116,10 @@ pub(crate) struct ContactSolver {
     contacts: Vec<Contact>,
     /// Sweep order: (height key of the lower partner, contact index).
     order: Vec<(u64, u32)>,
+    /// The contacts in sweep order during the sweeps (so that they are read in
+    /// sequence), and where each contact of key order went.
+    swept: Vec<Contact>,
+    key_position: Vec<u32>,
     /// The last step's nonzero impulses, by contact key (increasing).
     previous: Vec<(u64, f64)>,
     /// Velocities before the solve (for the energy check and a cold restart).
@@ -132,6 +136,8 @@ impl ContactSolver {
     pub(crate) fn bytes(&self) -> usize {
         self.contacts.capacity() * std::mem::size_of::<Contact>()
             + self.order.capacity() * 16
+            + self.swept.capacity() * std::mem::size_of::<Contact>()
+            + self.key_position.capacity() * 4
             + self.previous.capacity() * 16
             + (self.free_vx.capacity() + self.free_vy.capacity() + self.kick.capacity()) * 8
             + self.near.capacity() * 16
@@ -201,12 +207,17 @@ impl ParticleStepper {
         let largest_kick = solver.kick.iter().fold(0.0f64, |m, &k| m.max(k));
         let tolerance = TOLERANCE * largest_kick;
         let sweeps = self.settings.contact_sweeps;
-        if !solver.contacts.is_empty() {
+        if solver.contacts.is_empty() {
+            solver.swept.clear();
+            solver.key_position.clear();
+        } else {
+            // (The warm start reads the contacts in key order, the sweeps `swept`.)
             solver.free_vx.clear();
             solver.free_vx.extend_from_slice(&p.vx[..n]);
             solver.free_vy.clear();
             solver.free_vy.extend_from_slice(&p.vy[..n]);
             let warm = solver.warm_start(p);
+            solver.arrange_in_sweep_order();
             stats.contact_sweeps += solver.sweeps(p, sweeps, tolerance);
             if warm && solver.energy(p) > solver.free_energy() {
                 solver.scale_back(p);
@@ -214,7 +225,9 @@ impl ParticleStepper {
             }
         }
         solver.previous.clear();
-        let kept = solver.contacts.iter().filter(|c| c.impulse > 0.0);
+        let (swept, positions) = (&solver.swept, &solver.key_position);
+        let in_key_order = positions.iter().map(|&k| &swept[k as usize]);
+        let kept = in_key_order.filter(|c| c.impulse > 0.0);
         (solver.previous).extend(kept.map(|c| (c.key(), c.impulse)));
         self.resting = solver;
         largest_speed(p)
@@ -339,25 +352,39 @@ impl ContactSolver {
         any
     }
 
-    /// Projected Gauss-Seidel sweeps until no update changes a normal velocity by more
-    /// than `tolerance` [m/s], at most `limit`; returns the sweeps done.
+    /// Copies the contacts into `swept` in sweep order, and records where each went.
+    fn arrange_in_sweep_order(&mut self) {
+        self.swept.clear();
+        (self.swept).extend(self.order.iter().map(|&(_, i)| self.contacts[i as usize]));
+        self.key_position.clear();
+        self.key_position.resize(self.contacts.len(), 0);
+        for (position, &(_, i)) in self.order.iter().enumerate() {
+            self.key_position[i as usize] = position as u32;
+        }
+    }
+
+    /// Projected Gauss-Seidel sweeps over `swept` until no update changes a normal
+    /// velocity by more than `tolerance` [m/s], at most `limit`; returns the sweeps done.
     fn sweeps(&mut self, p: &mut Particles, limit: u32, tolerance: f64) -> u32 {
+        let n = self.swept.len();
         for sweep in 1..=limit {
             let mut largest = 0.0f64;
             // Symmetric Gauss-Seidel: bottom-up and left to right, then back.
             let forward = sweep % 2 == 1;
-            for k in 0..self.order.len() {
-                let k = if forward { k } else { self.order.len() - 1 - k };
-                let c = &mut self.contacts[self.order[k].1 as usize];
+            for k in 0..n {
+                let k = if forward { k } else { n - 1 - k };
+                let c = &mut self.swept[k];
                 let a = c.a as usize;
-                let (normal_velocity, weight) = if c.b >= WALL {
-                    (p.vx[a] * c.nx + p.vy[a] * c.ny, 1.0)
+                // (1 / weight is exact, 1 or 1/2: a product instead of a division in
+                // the chain of dependent updates, the same numbers.)
+                let (normal_velocity, weight, inverse_weight) = if c.b >= WALL {
+                    (p.vx[a] * c.nx + p.vy[a] * c.ny, 1.0, 1.0)
                 } else {
                     let b = c.b as usize;
                     let w = (p.vx[a] - p.vx[b], p.vy[a] - p.vy[b]);
-                    (w.0 * c.nx + w.1 * c.ny, 2.0)
+                    (w.0 * c.nx + w.1 * c.ny, 2.0, 0.5)
                 };
-                let step = RELAXATION * (c.bound - normal_velocity) / weight;
+                let step = RELAXATION * (c.bound - normal_velocity) * inverse_weight;
                 let impulse = (c.impulse + step).max(0.0);
                 let change = impulse - c.impulse;
                 c.impulse = impulse;
