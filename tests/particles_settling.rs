@@ -329,7 +329,7 @@ fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
 #[test]
 fn thousand_particles_come_to_rest_with_the_contact_solve() {
     // Item 5 of the brief with `resting_contacts = "contact-solve"`: the box of the
-    // tests above, 1000 particles, 0.6 s at dt = 1e-5 s (~75 s, the longest test of
+    // tests above, 1000 particles, 0.6 s at dt = 1e-5 s (~64 s, the longest test of
     // the suite). Measured: KE/KE0 9.4e-12 (asked < 1e-6), overlaps below 1 % d_p over
     // the whole run, after the flights too (2.6e-4 and 4.2e-3 d_p), packing 0.846.
     //
