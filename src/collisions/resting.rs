@@ -233,25 +233,6 @@ impl ParticleStepper {
         largest_speed(p)
     }
 
-    /// The neighbour list, built again if a pair left out could be within reach (the
-    /// same test and build as the candidate search).
-    fn refresh_neighbours(&mut self, p: &Particles) {
-        let d = self.properties.diameter;
-        if self
-            .neighbours
-            .is_stale(p, &self.container, self.closing_reach)
-        {
-            let narrowest = self.cells.range() - d;
-            let widest = self.list_cells.range() - d;
-            let skin = self
-                .neighbours
-                .next_skin(self.closing_reach, narrowest, widest);
-            self.list_cells.build(p);
-            self.neighbours
-                .build(p, &self.list_cells, &self.container, d, skin);
-        }
-    }
-
     /// The contacts of the solve, in increasing key (the neighbour list's pairs of each
     /// particle, then its walls), and their bottom-up sweep order.
     fn gather_contacts(&self, p: &Particles, solver: &mut ContactSolver, dt: f64) {

@@ -285,11 +285,10 @@ impl ParticleStepper {
         out_of_reach(y, vy, self.container.height, 0.5 * acc.1)
     }
 
-    /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
-    /// start; relative motion of a pair taken as linear). Returns the largest overlap /
-    /// d_p. Pairs come from the neighbour list (built again when stale), walls from a
-    /// pass over the particles.
-    fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
+    /// Builds the neighbour list again if a pair left out of it could come within reach
+    /// (also for the resting-contact stage, `collisions/resting.rs`).
+    #[inline]
+    pub(super) fn refresh_neighbours(&mut self, p: &Particles) {
         let d = self.properties.diameter;
         if self
             .neighbours
@@ -304,6 +303,15 @@ impl ParticleStepper {
             self.neighbours
                 .build(p, &self.list_cells, &self.container, d, skin);
         }
+    }
+
+    /// Fills `self.candidates` with the contacts of the sub-step (from the state at its
+    /// start; relative motion of a pair taken as linear). Returns the largest overlap /
+    /// d_p. Pairs come from the neighbour list (built again when stale), walls from a
+    /// pass over the particles.
+    fn find_candidates(&mut self, p: &Particles, acceleration: Acceleration<'_>, h: f64) -> f64 {
+        self.refresh_neighbours(p);
+        let d = self.properties.diameter;
         let mut found = Found {
             candidates: std::mem::take(&mut self.candidates),
             overlapping: std::mem::take(&mut self.overlapping),
