@@ -11,6 +11,21 @@ use plugflow::particles::{
 
 const SCHEMES: [CollisionScheme; 2] = [CollisionScheme::Simplified, CollisionScheme::EventDriven];
 
+/// The paper's scheme with `resting_contacts = "contact-solve"`.
+fn contact_solve() -> CollisionSettings {
+    CollisionSettings {
+        resting_contacts: RestingContacts::ContactSolve,
+        ..CollisionSettings::default()
+    }
+}
+
+fn label(settings: &CollisionSettings) -> String {
+    format!(
+        "{:?} {:?} {:?}",
+        settings.scheme, settings.flight, settings.resting_contacts
+    )
+}
+
 fn paper_pipe() -> Container {
     Container {
         width: 0.06,
@@ -24,39 +39,42 @@ fn free_fall_mean_axial_velocity_follows_minus_g_t() {
     // Gravity only, e = 0.9, periodic pipe: pair collisions conserve momentum and the
     // side walls only reverse v_x, so <v_y>(t) = <v_y>(0) - g t exactly (to round-off,
     // asserted at 1e-9 of g t). Peer-benchmark start: 2700 particles, lattice, +-0.5 m/s.
+    // Both schemes in both flights, and the contact solve (its pair impulses are equal
+    // and opposite, and its wall impulses act along x only in the periodic pipe).
     let properties = ParticleProperties::paper();
+    let mut variants = vec![contact_solve()];
     for scheme in SCHEMES {
         for flight in [Flight::KickDrift, Flight::Ballistic] {
-            let mut p = lattice_particles(2700, &properties, &paper_pipe(), 18, 0.5, 11).unwrap();
-            let settings = CollisionSettings {
+            variants.push(CollisionSettings {
                 scheme,
                 flight,
                 ..CollisionSettings::default()
-            };
-            let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
-            let (_, vy0) = mean_velocity(&p);
-            let (dt, steps) = (1e-5, 3000);
-            let mut collisions = 0;
-            for s in 0..steps {
-                collisions += stepper
-                    .step(
-                        &mut p,
-                        Forcing::Uniform { ax: 0.0, ay: -9.81 },
-                        dt,
-                        s as f64 * dt,
-                    )
-                    .collisions();
-            }
-            let t = steps as f64 * dt;
-            let (_, vy) = mean_velocity(&p);
-            let error = (vy - (vy0 - 9.81 * t)).abs();
-            eprintln!("{scheme:?} {flight:?}: {collisions} collisions, |<v_y> - (v0 - g t)| = {error:.2e}");
-            assert!(collisions > 10_000, "the load must collide: {collisions}");
-            assert!(
-                error < 1e-9 * 9.81 * t,
-                "{scheme:?} {flight:?}: error {error}"
-            );
+            });
         }
+    }
+    for settings in variants {
+        let name = label(&settings);
+        let mut p = lattice_particles(2700, &properties, &paper_pipe(), 18, 0.5, 11).unwrap();
+        let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
+        let (_, vy0) = mean_velocity(&p);
+        let (dt, steps) = (1e-5, 3000);
+        let mut collisions = 0;
+        for s in 0..steps {
+            collisions += stepper
+                .step(
+                    &mut p,
+                    Forcing::Uniform { ax: 0.0, ay: -9.81 },
+                    dt,
+                    s as f64 * dt,
+                )
+                .collisions();
+        }
+        let t = steps as f64 * dt;
+        let (_, vy) = mean_velocity(&p);
+        let error = (vy - (vy0 - 9.81 * t)).abs();
+        eprintln!("{name}: {collisions} collisions, |<v_y> - (v0 - g t)| = {error:.2e}");
+        assert!(collisions > 10_000, "the load must collide: {collisions}");
+        assert!(error < 1e-9 * 9.81 * t, "{name}: error {error}");
     }
 }
 
@@ -66,13 +84,20 @@ fn elastic_gas_conserves_energy_and_axial_momentum() {
     // 1 m/s plus a common axial drift of 0.3 m/s: kinetic energy and axial momentum are
     // constant to 1e-9 relative over 1e4 steps (walls reverse v_x, so x-momentum is not
     // conserved). The event-driven scheme keeps overlaps at round-off; the simplified
-    // one can miss a second contact within a step (at most ~2 v dt / d_p deep).
+    // one can miss a second contact within a step (at most ~2 v dt / d_p deep). Both
+    // schemes, and the contact solve: without forcing its resting speed is zero, so it
+    // has no contact to act on.
     let properties = ParticleProperties {
         restitution: 1.0,
         wall_restitution: 1.0,
         ..ParticleProperties::paper()
     };
-    for scheme in SCHEMES {
+    let schemes = SCHEMES.map(|scheme| CollisionSettings {
+        scheme,
+        ..CollisionSettings::default()
+    });
+    for settings in schemes.into_iter().chain([contact_solve()]) {
+        let name = label(&settings);
         let mut p = initial_particles(
             2000,
             &properties,
@@ -83,10 +108,6 @@ fn elastic_gas_conserves_energy_and_axial_momentum() {
         )
         .unwrap();
         p.vy.iter_mut().for_each(|v| *v += 0.3);
-        let settings = CollisionSettings {
-            scheme,
-            ..CollisionSettings::default()
-        };
         let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
         let (e0, (_, py0)) = (kinetic_energy(&p, &properties), momentum(&p, &properties));
         let (mut max_overlap, mut collisions) = (0.0f64, 0);
@@ -104,17 +125,17 @@ fn elastic_gas_conserves_energy_and_axial_momentum() {
         let energy_error = (kinetic_energy(&p, &properties) / e0 - 1.0).abs();
         let momentum_error = (momentum(&p, &properties).1 - py0).abs() / py0.abs();
         eprintln!(
-            "{scheme:?}: {collisions} pair collisions, dE/E = {energy_error:.2e}, dP/P = {momentum_error:.2e}, max overlap {max_overlap:.2e} d"
+            "{name}: {collisions} pair collisions, dE/E = {energy_error:.2e}, dP/P = {momentum_error:.2e}, max overlap {max_overlap:.2e} d"
         );
         // Enskog: omega = 2 n d g2 sqrt(pi T) = 450 /s (n = 3.7e4 /m^2, g2 = 1.62, T = 0.5),
         // so N omega t / 2 = 45 000 pair collisions in 0.1 s; the load must reach most.
         assert!(collisions > 30_000, "{collisions}");
-        assert!(energy_error < 1e-9 && momentum_error < 1e-9, "{scheme:?}");
-        let bound = match scheme {
+        assert!(energy_error < 1e-9 && momentum_error < 1e-9, "{name}");
+        let bound = match settings.scheme {
             CollisionScheme::EventDriven => 1e-9,
             CollisionScheme::Simplified => 2.0 * 2.0 * dt / properties.diameter,
         };
-        assert!(max_overlap < bound, "{scheme:?}: overlap {max_overlap} d");
+        assert!(max_overlap < bound, "{name}: overlap {max_overlap} d");
     }
 }
 
@@ -141,64 +162,4 @@ fn per_particle_forcing_equal_to_uniform_gives_identical_steps() {
         }
         assert_eq!(a, b, "{flight:?}");
     }
-}
-
-#[test]
-fn the_contact_solve_keeps_the_conservation_laws() {
-    // `resting_contacts = "contact-solve"` (simplified scheme, kick-drift). Free fall,
-    // e = 0.9, periodic pipe: the solve's pair impulses are equal and opposite and the
-    // side walls act along x only, so <v_y> = <v_y>(0) - g t to 1e-9 of g t. Elastic gas
-    // without gravity: the resting speed is zero, so the solve has no contact to act
-    // on and kinetic energy and axial momentum stay constant to 1e-9 over 1e4 steps.
-    let settings = CollisionSettings {
-        resting_contacts: RestingContacts::ContactSolve,
-        ..CollisionSettings::default()
-    };
-    let properties = ParticleProperties::paper();
-    let mut p = lattice_particles(2700, &properties, &paper_pipe(), 18, 0.5, 11).unwrap();
-    let mut stepper = ParticleStepper::new(properties, paper_pipe(), settings, p.len());
-    let (_, vy0) = mean_velocity(&p);
-    let (dt, steps) = (1e-5, 3000);
-    let (mut collisions, mut contacts) = (0, 0);
-    for s in 0..steps {
-        let stats = stepper.step(
-            &mut p,
-            Forcing::Uniform { ax: 0.0, ay: -9.81 },
-            dt,
-            s as f64 * dt,
-        );
-        collisions += stats.collisions();
-        contacts += stats.resting_contacts;
-    }
-    let t = steps as f64 * dt;
-    let error = (mean_velocity(&p).1 - (vy0 - 9.81 * t)).abs();
-    eprintln!("contact solve, free fall: {collisions} collisions, {contacts} resting contacts, |<v_y> - (v0 - g t)| = {error:.2e}");
-    assert!(collisions > 10_000, "the load must collide: {collisions}");
-    assert!(error < 1e-9 * 9.81 * t, "error {error}");
-
-    let elastic = ParticleProperties {
-        restitution: 1.0,
-        wall_restitution: 1.0,
-        ..properties
-    };
-    let mut p =
-        initial_particles(2000, &elastic, &paper_pipe(), InitialLayout::Random, 1.0, 5).unwrap();
-    p.vy.iter_mut().for_each(|v| *v += 0.3);
-    let mut stepper = ParticleStepper::new(elastic, paper_pipe(), settings, p.len());
-    let (e0, (_, py0)) = (kinetic_energy(&p, &elastic), momentum(&p, &elastic));
-    let mut collisions = 0;
-    for s in 0..10_000 {
-        let stats = stepper.step(
-            &mut p,
-            Forcing::Uniform { ax: 0.0, ay: 0.0 },
-            dt,
-            s as f64 * dt,
-        );
-        collisions += stats.pair_collisions;
-    }
-    let energy_error = (kinetic_energy(&p, &elastic) / e0 - 1.0).abs();
-    let momentum_error = (momentum(&p, &elastic).1 - py0).abs() / py0.abs();
-    eprintln!("contact solve, elastic gas: {collisions} pair collisions, dE/E = {energy_error:.2e}, dP/P = {momentum_error:.2e}");
-    assert!(collisions > 30_000, "{collisions}");
-    assert!(energy_error < 1e-9 && momentum_error < 1e-9);
 }

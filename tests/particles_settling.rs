@@ -187,6 +187,26 @@ fn report(name: &str, s: &Settled) {
     }
 }
 
+/// Item 5's targets for a bed stepped with the contact solve: KE below 1e-6 of its
+/// start, overlaps below 1 % of d_p over the whole run (after the flights too), and a
+/// speed that does not collapse at rest: contact updates (velocity sweeps x contacts)
+/// per step over the last 10 % within 1.5 times their mean over the run.
+fn assert_brief_targets(s: &Settled) {
+    assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
+    assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
+    assert!(
+        s.max_flight_overlap < 0.01,
+        "overlap {} d after a flight",
+        s.max_flight_overlap
+    );
+    assert!(
+        s.late_updates_per_step < 1.5 * s.updates_per_step,
+        "{} contact updates per step at rest, {} over the run",
+        s.late_updates_per_step,
+        s.updates_per_step
+    );
+}
+
 #[test]
 fn thousand_particles_settle_into_a_dense_bed_with_bounded_work() {
     // 1000 particles dropped at random (1 m/s) into a closed box 0.06 x 0.25 m, e = 0.9,
@@ -283,13 +303,7 @@ fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
     // contacts that rest, positions corrected after the flight.
     let s = settle(CONTACT_SOLVE, 300, 0.1, 1e-5, 0.5);
     report("contact solve (300)", &s);
-    assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
-    assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
-    assert!(
-        s.max_flight_overlap < 0.01,
-        "overlap {} d after a flight",
-        s.max_flight_overlap
-    );
+    assert_brief_targets(&s);
     // Work per step is bounded by construction (contact_sweeps = 50 sweeps of each
     // solve; contacts are pairs of the neighbour list and walls, < 3.5 per particle);
     // at rest the warm-started solve meets its tolerance in a few sweeps (measured 1.9
@@ -307,18 +321,11 @@ fn contact_solve_brings_a_bed_of_300_to_rest_without_overlaps() {
     );
     // At rest no pair overlaps after a flight: one position sweep finds nothing to push.
     assert_eq!(s.most_late_position_sweeps, 1);
-    // The speed does not collapse at rest: contact updates per step at rest within 1.5
-    // times their mean over the run, as for the box of 1000 below (measured 1.4k against
-    // 19k here; the sweeps at rest depend on the packing the bed happens to form: with
-    // sqrt(x^2 + y^2) for hypot in the contact geometry, a last-bit change, this bed
-    // packs at 0.88 instead of 0.80 and needs 41.8 sweeps per step at rest, 33k
-    // updates against 26k, 1.25 times).
-    assert!(
-        s.late_updates_per_step < 1.5 * s.updates_per_step,
-        "{} contact updates per step at rest, {} over the run",
-        s.late_updates_per_step,
-        s.updates_per_step
-    );
+    // (Speed at rest, in `assert_brief_targets`: measured 1.4k contact updates per step
+    // against 19k over the run; the sweeps at rest depend on the packing the bed happens
+    // to form: with sqrt(x^2 + y^2) for hypot in the contact geometry, a last-bit
+    // change, this bed packs at 0.88 instead of 0.80 and needs 41.8 sweeps per step at
+    // rest, 33k updates against 26k, 1.25 times.)
     assert!(
         s.most_late_contacts < 3 * 300 + 300 / 2,
         "{} contacts",
@@ -342,23 +349,11 @@ fn thousand_particles_come_to_rest_with_the_contact_solve() {
     report("contact solve", &s);
     let phi = bulk_packing_fraction(&s.particles);
     assert!((0.80..=0.9069).contains(&phi), "bulk packing {phi}");
-    assert!(s.energy_ratio < 1e-6, "KE/KE0 = {}", s.energy_ratio);
-    assert!(s.max_overlap < 0.01, "overlap {} d", s.max_overlap);
-    assert!(
-        s.max_flight_overlap < 0.01,
-        "overlap {} d after a flight",
-        s.max_flight_overlap
-    );
+    assert_brief_targets(&s);
     assert!(
         s.late_sweeps_per_step < 50.0,
         "{} sweeps per step at rest",
         s.late_sweeps_per_step
-    );
-    assert!(
-        s.late_updates_per_step < 1.5 * s.updates_per_step,
-        "{} contact updates per step at rest, {} over the run",
-        s.late_updates_per_step,
-        s.updates_per_step
     );
     assert!(
         s.late_collisions_per_step < 5.0,
