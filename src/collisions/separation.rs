@@ -34,9 +34,9 @@ const MIN_BLOCK: usize = 4;
 /// Workspaces of the separation order.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SeparationOrder {
-    /// Cell column and row of each particle slot (dense packings only).
-    particle_column: Vec<u32>,
-    particle_row: Vec<u32>,
+    /// Cell row and column of each particle slot, `row << 16 | column` (dense
+    /// packings only).
+    particle_cell: Vec<u32>,
     /// Cell of each pair's lower partner.
     cell: Vec<u32>,
     /// After the sort, where each cell's pairs end in `order`.
@@ -59,8 +59,7 @@ struct Streams {
 impl SeparationOrder {
     /// Bytes held (capacity included).
     pub(crate) fn bytes(&self) -> usize {
-        4 * (self.particle_column.capacity()
-            + self.particle_row.capacity()
+        4 * (self.particle_cell.capacity()
             + self.cell.capacity()
             + self.ends.capacity()
             + self.order.capacity())
@@ -72,8 +71,9 @@ impl SeparationOrder {
         let lower = |(a, b): (u32, u32)| if y[a as usize] <= y[b as usize] { a } else { b };
         self.cell.clear();
         self.streams = None;
-        if 2 * pairs.len() > x.len() {
-            self.locate_particles(x, y, cells);
+        if 2 * pairs.len() > x.len() && cells.pack_columns_and_rows(x, y, &mut self.particle_cell) {
+            // A dense packing: each particle is the lower partner of about two pairs, so
+            // its cell is located once.
             if self.cells_of_lower_partners(pairs, y, cells) {
                 self.streams = Streams::over(cells);
             }
@@ -86,15 +86,6 @@ impl SeparationOrder {
         self.counting_sort(cells.cell_count());
     }
 
-    /// A dense packing: each particle is the lower partner of about two pairs, so its
-    /// cell is located once (in one pass that overlaps the divisions).
-    fn locate_particles(&mut self, x: &[f64], y: &[f64], cells: &CellList) {
-        self.particle_column.clear();
-        (self.particle_column).extend(x.iter().map(|&x| cells.column_at(x) as u32));
-        self.particle_row.clear();
-        (self.particle_row).extend(y.iter().map(|&y| cells.row_at(y) as u32));
-    }
-
     /// Fills `cell` from the located particles; returns whether the partners of every
     /// pair are in the same or adjacent cells (rows `0` and `rows - 1` adjacent across a
     /// periodic seam), as the streams assume.
@@ -105,16 +96,17 @@ impl SeparationOrder {
         cells: &CellList,
     ) -> bool {
         let n = y.len();
-        let (column, row) = (&self.particle_column[..n], &self.particle_row[..n]);
+        let (located, y) = (&self.particle_cell[..n], &y[..n]);
         let (columns, seam) = (cells.columns as u32, cells.rows as u32 - 1);
         let mut adjacent = true;
         self.cell.extend(pairs.iter().map(|&(a, b)| {
             let (a, b) = (a as usize, b as usize);
-            let rows_apart = row[a].abs_diff(row[b]);
-            adjacent &=
-                (column[a].abs_diff(column[b]) <= 1) & ((rows_apart <= 1) | (rows_apart == seam));
-            let lower = if y[a] <= y[b] { a } else { b };
-            row[lower] * columns + column[lower]
+            let (cell_a, cell_b) = (located[a], located[b]);
+            let rows_apart = (cell_a >> 16).abs_diff(cell_b >> 16);
+            let columns_apart = (cell_a & 0xffff).abs_diff(cell_b & 0xffff);
+            adjacent &= (columns_apart <= 1) & ((rows_apart <= 1) | (rows_apart == seam));
+            let lower = if y[a] <= y[b] { cell_a } else { cell_b };
+            (lower >> 16) * columns + (lower & 0xffff)
         }));
         adjacent
     }

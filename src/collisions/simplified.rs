@@ -344,7 +344,7 @@ impl ParticleStepper {
         let reach_squared = self.reach_squared;
         let container = &self.container;
         let mut near = NearPairs::default();
-        let mut contacts = [Candidate(0); CHUNK];
+        let mut contacts = [0u8; CHUNK];
         let mut overlapping = [(0u32, 0u32); CHUNK];
         let mut min_distance_squared = found.min_distance_squared;
         for chunk in self.neighbours.pairs().chunks(CHUNK) {
@@ -370,13 +370,17 @@ impl ParticleStepper {
                 .overlapping
                 .extend_from_slice(&overlapping[..overlaps]);
             near.contact_times(count, d2, h);
+            // Indices of the contacts, advanced by each test's outcome; only those are
+            // packed into candidates (in a dense bed about one pair in five).
             let mut found_here = 0;
-            for k in 0..count {
-                let (a, b) = near.pair[k];
-                contacts[found_here] = Candidate::new(near.time[k], a, b);
+            for k in 0..count.min(CHUNK) {
+                contacts[found_here] = k as u8;
                 found_here += near.touches[k] as usize;
             }
-            found.candidates.extend_from_slice(&contacts[..found_here]);
+            (found.candidates).extend(contacts[..found_here].iter().map(|&k| {
+                let (a, b) = near.pair[k as usize];
+                Candidate::new(near.time[k as usize], a, b)
+            }));
         }
         found.min_distance_squared = min_distance_squared;
     }

@@ -72,6 +72,63 @@ impl CellList {
         ((y / self.cell_height) as isize).clamp(0, self.rows as isize - 1) as usize
     }
 
+    /// The column and row of every position `(x[k], y[k])`, packed as
+    /// `row << 16 | column` into `out` (exactly [`Self::column_at`] and
+    /// [`Self::row_at`]); false, with `out` untouched, if the grid has 2^16 columns or
+    /// rows or more. On x86-64 two positions at a time, divisions side by side.
+    pub fn pack_columns_and_rows(&self, x: &[f64], y: &[f64], out: &mut Vec<u32>) -> bool {
+        if self.columns > 1 << 16 || self.rows > 1 << 16 {
+            return false;
+        }
+        let n = x.len().min(y.len());
+        out.clear();
+        out.resize(n, 0);
+        let (x, y) = (&x[..n], &y[..n]);
+        let pack = |column: usize, row: usize| (row << 16 | column) as u32;
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut twos = out.chunks_exact_mut(2);
+            for ((o, x), y) in (&mut twos).zip(x.chunks_exact(2)).zip(y.chunks_exact(2)) {
+                let packed = self.packed_two([x[0], x[1]], [y[0], y[1]]);
+                (o[0], o[1]) = (packed as u32, (packed >> 32) as u32);
+            }
+            let done = n - twos.into_remainder().len();
+            for k in done..n {
+                out[k] = pack(self.column_at(x[k]), self.row_at(y[k]));
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        for k in 0..n {
+            out[k] = pack(self.column_at(x[k]), self.row_at(y[k]));
+        }
+        true
+    }
+
+    /// Two packed `row << 16 | column` (low, high 32 bits) with SSE2 (part of every
+    /// x86-64 processor). `(q as isize).clamp(0, m)` equals the truncation of `q` clamped
+    /// to `[0, m]` in floating point, NaN going to 0 as `as` sends it: `max_pd(q, 0)`
+    /// returns its second operand for NaN.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn packed_two(&self, x: [f64; 2], y: [f64; 2]) -> u64 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of every x86-64 processor (the target's baseline); the
+        // operations touch registers only.
+        unsafe {
+            let index = |v: [f64; 2], size: f64, count: usize| {
+                let q = _mm_div_pd(_mm_set_pd(v[1], v[0]), _mm_set1_pd(size));
+                let clamped = _mm_min_pd(
+                    _mm_max_pd(q, _mm_setzero_pd()),
+                    _mm_set1_pd((count - 1) as f64),
+                );
+                _mm_cvttpd_epi32(clamped)
+            };
+            let columns = index(x, self.cell_width, self.columns);
+            let rows = index(y, self.cell_height, self.rows);
+            _mm_cvtsi128_si64(_mm_or_si128(_mm_slli_epi32(rows, 16), columns)) as u64
+        }
+    }
+
     /// Row-major cell index of a position (positions just outside go to the edge cells).
     #[inline]
     pub fn cell_at(&self, x: f64, y: f64) -> u32 {
@@ -232,6 +289,54 @@ impl CellList {
 mod tests {
     use super::*;
     use crate::particles::{Axial, Random};
+
+    #[test]
+    fn packed_columns_and_rows_are_those_of_column_at_and_row_at() {
+        // Random positions, cell edges to the last bit either side, positions outside
+        // the box, infinities and NaN, in odd and even counts (the paired path and its
+        // remainder).
+        let container = Container {
+            width: 0.06,
+            height: 0.9,
+            axial: Axial::Closed,
+        };
+        let cells = CellList::new(&container, 0.00375, 0);
+        let mut random = Random::new(5);
+        let mut values = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1e-3,
+            2.0,
+        ];
+        for k in 0..=cells.rows {
+            let edge = k as f64 * cells.cell_height;
+            let width_edge = (k % (cells.columns + 1)) as f64 * cells.cell_width;
+            for v in [edge, width_edge] {
+                values.extend([
+                    v,
+                    f64::from_bits(v.to_bits() + 1),
+                    f64::from_bits(v.to_bits().max(1) - 1),
+                ]);
+            }
+        }
+        values.extend((0..2001).map(|_| random.uniform(-0.01, 0.91)));
+        let (x, y): (Vec<f64>, Vec<f64>) = (
+            values.iter().rev().map(|v| v * 0.07).collect(),
+            values.clone(),
+        );
+        for n in [x.len(), x.len() - 1] {
+            let mut packed = Vec::new();
+            assert!(cells.pack_columns_and_rows(&x[..n], &y[..n], &mut packed));
+            assert_eq!(packed.len(), n);
+            for k in 0..n {
+                let expected = (cells.row_at(y[k]) << 16 | cells.column_at(x[k])) as u32;
+                assert_eq!(packed[k], expected, "x = {:e}, y = {:e}", x[k], y[k]);
+            }
+        }
+    }
 
     #[test]
     fn neighbourhoods_find_every_pair_within_range_periodic_and_closed() {
