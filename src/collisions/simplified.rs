@@ -220,7 +220,9 @@ impl ParticleStepper {
     /// of the sub-step (walls are not partners, so they do not count against the one
     /// collision per step; without this a bed's bottom row, bouncing off the floor every
     /// step, could never be hit from above). Resolves up to one contact per wall
-    /// direction; returns how many.
+    /// direction; returns how many. The cheap rejection is inlined at the call (most
+    /// colliding particles are far from any wall), the rest is out of line.
+    #[inline(always)]
     fn walls_after_pair(
         &mut self,
         p: &mut Particles,
@@ -233,6 +235,20 @@ impl ParticleStepper {
         if self.walls_out_of_reach(p, acceleration, a, tau, h - tau) {
             return 0;
         }
+        self.walls_within_reach(p, acceleration, a, tau, h, start)
+    }
+
+    /// [`Self::walls_after_pair`] for a particle that may reach a wall.
+    #[inline(never)]
+    fn walls_within_reach(
+        &mut self,
+        p: &mut Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        tau: f64,
+        h: f64,
+        start: f64,
+    ) -> u64 {
         let mut resolved = 0;
         for _direction in 0..2 {
             let mut next: Option<(f64, u32)> = None;
@@ -257,7 +273,7 @@ impl ParticleStepper {
     /// Whether `a`, at `tau`, cannot reach any wall within `horizon`: every gap exceeds
     /// `(|v_n| + |a_n| / 2 horizon) horizon`, the cheap rejection of
     /// [`rule::wall_contact_time`] with the same operands (so the same answer).
-    #[inline]
+    #[inline(always)]
     fn walls_out_of_reach(
         &self,
         p: &Particles,
@@ -338,6 +354,16 @@ impl ParticleStepper {
     /// advanced by each test's outcome (in a dense bed each test is a coin toss for the
     /// branch predictor).
     fn pair_candidates(&self, p: &Particles, h: f64, found: &mut Found) {
+        if self.container.is_periodic() {
+            self.pair_candidates_in::<true>(p, h, found);
+        } else {
+            self.pair_candidates_in::<false>(p, h, found);
+        }
+    }
+
+    /// [`Self::pair_candidates`] with the nearest image along y taken (`PERIODIC`) or not.
+    #[inline(always)]
+    fn pair_candidates_in<const PERIODIC: bool>(&self, p: &Particles, h: f64, found: &mut Found) {
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
         let d2 = self.properties.diameter * self.properties.diameter;
@@ -352,18 +378,29 @@ impl ParticleStepper {
             // overlapping: in a dense bed the test is a coin toss for the branch predictor.
             let mut count = 0;
             let mut overlaps = 0;
-            for &(a, b) in chunk {
+            for (k, &(a, b)) in chunk.iter().enumerate() {
                 let (i, j) = (a as usize, b as usize);
-                let r = (x[i] - x[j], container.nearest_image(y[i] - y[j]));
+                let dy = y[i] - y[j];
+                let r = (
+                    x[i] - x[j],
+                    if PERIODIC {
+                        container.nearest_image(dy)
+                    } else {
+                        dy
+                    },
+                );
                 let r2 = r.0 * r.0 + r.1 * r.1;
                 if r2 > reach_squared {
                     continue; // too far apart to touch within the sub-step
                 }
-                // Over all pairs in reach: the same overlap as over the overlapping ones.
-                min_distance_squared = min_distance_squared.min(r2);
+                // Over all pairs in reach: the same overlap as over the overlapping ones
+                // (`f64::min` for a finite r^2, in one instruction).
+                if r2 < min_distance_squared {
+                    min_distance_squared = r2;
+                }
                 overlapping[overlaps] = (a, b);
                 overlaps += (r2 < d2) as usize;
-                near.set(count, (a, b), r, (vx[i] - vx[j], vy[i] - vy[j]));
+                near.set(count, k as u8, r, (vx[i] - vx[j], vy[i] - vy[j]));
                 count += 1;
             }
             found
@@ -378,7 +415,7 @@ impl ParticleStepper {
                 found_here += near.touches[k] as usize;
             }
             (found.candidates).extend(contacts[..found_here].iter().map(|&k| {
-                let (a, b) = near.pair[k as usize];
+                let (a, b) = chunk[near.index[k as usize] as usize];
                 Candidate::new(near.time[k as usize], a, b)
             }));
         }
@@ -623,7 +660,8 @@ const CHUNK: usize = 64;
 
 /// The pairs within reach of one chunk, as contiguous arrays.
 struct NearPairs {
-    pair: [(u32, u32); CHUNK],
+    /// Position of the pair in its chunk.
+    index: [u8; CHUNK],
     rx: [f64; CHUNK],
     ry: [f64; CHUNK],
     wx: [f64; CHUNK],
@@ -635,7 +673,7 @@ struct NearPairs {
 impl Default for NearPairs {
     fn default() -> Self {
         NearPairs {
-            pair: [(0, 0); CHUNK],
+            index: [0; CHUNK],
             rx: [0.0; CHUNK],
             ry: [0.0; CHUNK],
             wx: [0.0; CHUNK],
@@ -648,8 +686,8 @@ impl Default for NearPairs {
 
 impl NearPairs {
     #[inline(always)]
-    fn set(&mut self, k: usize, pair: (u32, u32), r: (f64, f64), w: (f64, f64)) {
-        self.pair[k] = pair;
+    fn set(&mut self, k: usize, index: u8, r: (f64, f64), w: (f64, f64)) {
+        self.index[k] = index;
         (self.rx[k], self.ry[k], self.wx[k], self.wy[k]) = (r.0, r.1, w.0, w.1);
     }
 
