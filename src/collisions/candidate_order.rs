@@ -1,8 +1,8 @@
 //! Sorting the simplified scheme's candidates into the order of their keys (contact
 //! time, then particle, then partner), as `sort_unstable` would, but faster: the
-//! candidates are ranked by plain `u64` keys, each the top 44 bits of the time key with
+//! candidates are ranked by plain `u64` keys, each the top 33 bits of the time key with
 //! the candidate's index below, and each run of tied truncated times (times within a
-//! relative 2e-10, or equal, as for particles resting on a floor) is then sorted by full
+//! relative 5e-7, or equal, as for particles resting on a floor) is then sorted by full
 //! key. Keys are distinct, so the order is the full key order, however it is reached.
 
 use super::simplified::Candidate;
@@ -10,9 +10,12 @@ use super::simplified::Candidate;
 /// Bits of a sort key that hold the candidate's index; the rest holds the top of its
 /// time key.
 const INDEX_BITS: u32 = 20;
-/// Digit width of the radix sort: four digits cover the 44 bits above the index.
+/// Digit width of the radix sort: three digits cover the 33 time bits above the index
+/// (sign, exponent and 21 bits of mantissa: a dense bed's contact times rarely tie there,
+/// and one pass fewer than 44 bits saved 1 % of its step).
 const DIGIT_BITS: u32 = 11;
-const DIGITS: usize = 4;
+const DIGITS: usize = 3;
+const TIME_BITS: u32 = DIGIT_BITS * DIGITS as u32;
 const BUCKETS: usize = 1 << DIGIT_BITS;
 /// From this many candidates on, the radix sort beats the comparison sort of the keys
 /// (a dense bed has thousands a step; free fall a few dozen).
@@ -43,7 +46,7 @@ impl CandidateOrder {
             candidates.sort_unstable();
             return;
         }
-        let coarse = |c: &Candidate| (c.key() >> 64) as u64 >> INDEX_BITS << INDEX_BITS;
+        let coarse = |c: &Candidate| ((c.key() >> 64) as u64 >> (64 - TIME_BITS)) << INDEX_BITS;
         self.keys.clear();
         (self.keys).extend((candidates.iter().enumerate()).map(|(i, c)| coarse(c) | i as u64));
         if len >= RADIX_FROM {
