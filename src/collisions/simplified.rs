@@ -337,9 +337,7 @@ impl ParticleStepper {
         found.candidates.clear();
         found.overlapping.clear();
         found.min_wall_gap = self.smallest_wall_gap(p);
-        for a in 0..p.len() {
-            self.wall_candidates(p, acceleration, a, h, &mut found);
-        }
+        self.all_wall_candidates(p, acceleration, h, &mut found);
         self.pair_candidates(p, h, &mut found);
         self.candidates = found.candidates;
         self.overlapping = found.overlapping;
@@ -422,8 +420,47 @@ impl ParticleStepper {
         found.min_distance_squared = min_distance_squared;
     }
 
+    /// [`Self::wall_candidates`] of every slot, in slot order. The slots that may reach
+    /// a wall are picked out first, a block at a time and without branches (an index
+    /// advanced by each test's outcome: at a bed's edges each test is a coin toss for
+    /// the branch predictor), then visited.
+    fn all_wall_candidates(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        h: f64,
+        found: &mut Found,
+    ) {
+        const BLOCK: usize = 256;
+        let n = p.len();
+        let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
+        let flags = &self.flags[..n];
+        let (r, width, height) = (
+            self.properties.radius(),
+            self.container.width,
+            self.container.height,
+        );
+        let closed = !self.container.is_periodic();
+        let mut near = [0u32; BLOCK];
+        for start in (0..n).step_by(BLOCK) {
+            let mut count = 0;
+            for a in start..(start + BLOCK).min(n) {
+                let (ax, ay) = acceleration.of(a, flags[a]);
+                let mut far = clear_of_walls(x[a], vx[a], 0.5 * ax, r, width, h);
+                if closed {
+                    far &= clear_of_walls(y[a], vy[a], 0.5 * ay, r, height, h);
+                }
+                near[count] = a as u32;
+                count += !far as usize;
+            }
+            for &a in &near[..count] {
+                self.visit_walls(p, acceleration, a as usize, h, found);
+            }
+        }
+    }
+
     /// Wall candidates of slot `a` at the start of the sub-step.
-    #[inline(always)]
+    #[cfg(test)]
     fn wall_candidates(
         &self,
         p: &Particles,
@@ -432,9 +469,21 @@ impl ParticleStepper {
         h: f64,
         found: &mut Found,
     ) {
-        if self.far_from_walls(p, acceleration, a, h) {
-            return;
+        if !self.far_from_walls(p, acceleration, a, h) {
+            self.visit_walls(p, acceleration, a, h, found);
         }
+    }
+
+    /// The wall contacts of slot `a` within the sub-step (its smallest gap noted).
+    #[inline(always)]
+    fn visit_walls(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        a: usize,
+        h: f64,
+        found: &mut Found,
+    ) {
         self.for_each_wall(p, acceleration, a, 0.0, |wall, gap, slope, half| {
             found.min_wall_gap = found.min_wall_gap.min(gap);
             if let Some(u) = rule::wall_contact_time(gap, slope, half, h) {
@@ -477,11 +526,10 @@ impl ParticleStepper {
         lanes[0].min(lanes[1]).min(lanes[2].min(lanes[3]))
     }
 
-    /// Whether slot `a` cannot reach any wall within `h`: every gap `s` exceeds
-    /// `(|v_n| + |a_n| h / 2) h`, the cheap rejection of [`rule::wall_contact_time`]
-    /// (same gaps, same bound, so the same answer). The smallest gap is found by
+    /// Whether slot `a` cannot reach any wall within `h` ([`clear_of_walls`] across the
+    /// pipe and, closed, along it). The smallest gap is found by
     /// [`Self::smallest_wall_gap`].
-    #[inline(always)]
+    #[cfg(test)]
     fn far_from_walls(
         &self,
         p: &Particles,
@@ -491,18 +539,22 @@ impl ParticleStepper {
     ) -> bool {
         let r = self.properties.radius();
         let (ax, ay) = acceleration.of(a, self.flags[a]);
-        let (x, width) = (p.x[a], self.container.width);
-        let (low, high) = (x - r, width - r - x);
-        let reach = (p.vx[a].abs() + (0.5 * ax).abs() * h) * h;
-        let mut far = low > reach && high > reach;
+        let mut far = clear_of_walls(p.x[a], p.vx[a], 0.5 * ax, r, self.container.width, h);
         if !self.container.is_periodic() {
-            let (y, height) = (p.y[a], self.container.height);
-            let (low, high) = (y - r, height - r - y);
-            let reach = (p.vy[a].abs() + (0.5 * ay).abs() * h) * h;
-            far &= low > reach && high > reach;
+            far &= clear_of_walls(p.y[a], p.vy[a], 0.5 * ay, r, self.container.height, h);
         }
         far
     }
+}
+
+/// Whether a particle at `s` between walls at `0` and `length`, with wall-normal
+/// velocity `v` and half acceleration `half_accel`, cannot reach either within `h`:
+/// both gaps exceed `(|v| + |half_accel| h) h`, the cheap rejection of
+/// [`rule::wall_contact_time`] (same gaps, same bound, so the same answer).
+#[inline(always)]
+fn clear_of_walls(s: f64, v: f64, half_accel: f64, r: f64, length: f64, h: f64) -> bool {
+    let reach = (v.abs() + half_accel.abs() * h) * h;
+    (s - r > reach) & (length - r - s > reach)
 }
 
 /// One push of overlap separation.
