@@ -341,17 +341,34 @@ impl ParticleStepper {
     /// Virtual start state -> real state at the end of the sub-step; `y` wraps.
     /// Also clears the per-sub-step flags.
     fn finish_substep(&mut self, p: &mut Particles, acceleration: Acceleration<'_>, h: f64) {
+        match acceleration {
+            // The kick-drift flight (the default): no acceleration within the sub-step.
+            Acceleration::Zero => self.drift(p, h, |_, _| (0.0, 0.0)),
+            _ => self.drift(p, h, |k, flags| acceleration.of(k, flags)),
+        }
+    }
+
+    /// [`Self::finish_substep`] with the acceleration of each slot from `accel(k, flags)`.
+    /// One pass moves every particle and notes whether any left `[0, H)`; only then
+    /// (periodic) a second wraps them (`wrap_y` keeps positions inside as they are).
+    #[inline(always)]
+    fn drift(&mut self, p: &mut Particles, h: f64, accel: impl Fn(usize, u8) -> (f64, f64)) {
         let n = p.len();
         let (x, y) = (&mut p.x[..n], &mut p.y[..n]);
         let (vx, vy, flags) = (&mut p.vx[..n], &mut p.vy[..n], &mut self.flags[..n]);
-        let container = &self.container;
+        let height = self.container.height;
+        let mut outside = false;
         for k in 0..n {
-            let (ax, ay) = acceleration.of(k, flags[k]);
+            let (ax, ay) = accel(k, flags[k]);
             flags[k] = 0;
             x[k] += (vx[k] + 0.5 * ax * h) * h;
-            y[k] = container.wrap_y(y[k] + (vy[k] + 0.5 * ay * h) * h);
+            y[k] += (vy[k] + 0.5 * ay * h) * h;
+            outside |= !((0.0 <= y[k]) & (y[k] < height));
             vx[k] += ax * h;
             vy[k] += ay * h;
+        }
+        if outside && self.container.is_periodic() {
+            y.iter_mut().for_each(|y| *y = self.container.wrap_y(*y));
         }
     }
 
