@@ -431,6 +431,26 @@ impl ParticleStepper {
         h: f64,
         found: &mut Found,
     ) {
+        match acceleration {
+            // The kick-drift flight (the default): no acceleration within the sub-step.
+            Acceleration::Zero => {
+                self.wall_candidates_with(p, acceleration, |_, _| (0.0, 0.0), h, found)
+            }
+            _ => self.wall_candidates_with(p, acceleration, |k, f| acceleration.of(k, f), h, found),
+        }
+    }
+
+    /// [`Self::all_wall_candidates`] with the acceleration of each slot from
+    /// `accel(k, flags)` (as `acceleration.of`).
+    #[inline(always)]
+    fn wall_candidates_with(
+        &self,
+        p: &Particles,
+        acceleration: Acceleration<'_>,
+        accel: impl Fn(usize, u8) -> (f64, f64),
+        h: f64,
+        found: &mut Found,
+    ) {
         const BLOCK: usize = 256;
         let n = p.len();
         let (x, y, vx, vy) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n]);
@@ -445,7 +465,7 @@ impl ParticleStepper {
         for start in (0..n).step_by(BLOCK) {
             let mut count = 0;
             for a in start..(start + BLOCK).min(n) {
-                let (ax, ay) = acceleration.of(a, flags[a]);
+                let (ax, ay) = accel(a, flags[a]);
                 let mut far = clear_of_walls(x[a], vx[a], 0.5 * ax, r, width, h);
                 if closed {
                     far &= clear_of_walls(y[a], vy[a], 0.5 * ay, r, height, h);
