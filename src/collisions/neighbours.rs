@@ -78,13 +78,11 @@ impl NeighbourList {
         if !self.built || self.x0.len() != n {
             return true;
         }
-        let (mut low_x, mut high_x, mut low_y, mut high_y) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        let moves = p.x[..n].iter().zip(&self.x0[..n]);
-        for ((x, x0), (y, y0)) in moves.zip(p.y[..n].iter().zip(&self.y0[..n])) {
-            let (dx, dy) = (x - x0, container.nearest_image(y - y0));
-            (low_x, high_x) = (low_x.min(dx), high_x.max(dx));
-            (low_y, high_y) = (low_y.min(dy), high_y.max(dy));
-        }
+        let [low_x, high_x, low_y, high_y] = if container.is_periodic() {
+            displacement_ranges::<true>(p, &self.x0, &self.y0, container.height)
+        } else {
+            displacement_ranges::<false>(p, &self.x0, &self.y0, container.height)
+        };
         let closing = (high_x - low_x).hypot(high_y - low_y);
         self.closing = closing;
         self.uses += 1;
@@ -165,6 +163,64 @@ impl NeighbourList {
         8 * (self.pairs.capacity() + self.x0.capacity() + self.y0.capacity())
             + 4 * self.partners.capacity()
     }
+}
+
+/// Smallest and largest displacement since the build along x and y (nearest image along
+/// y when `PERIODIC`, pipe height `height`), each range holding 0: `[low_x, high_x,
+/// low_y, high_y]` [m]. Four lanes of running minima and maxima break the chains of
+/// dependent comparisons (the extremes do not depend on the order). Each keeps the
+/// value it has on a NaN, as `f64::min`/`max` do, so the answer is theirs; displacements
+/// of `-0.0` cannot arise (positions are never `-0.0` and `x - x = +0`).
+#[inline(always)]
+fn displacement_ranges<const PERIODIC: bool>(
+    p: &Particles,
+    x0: &[f64],
+    y0: &[f64],
+    height: f64,
+) -> [f64; 4] {
+    const LANES: usize = 4;
+    let n = p.len();
+    let (x, y, x0, y0) = (&p.x[..n], &p.y[..n], &x0[..n], &y0[..n]);
+    let half = 0.5 * height;
+    let displacement = |k: usize| {
+        let dy = y[k] - y0[k];
+        // Container::nearest_image, written out.
+        let dy = if !PERIODIC {
+            dy
+        } else if dy > half {
+            dy - height
+        } else if dy < -half {
+            dy + height
+        } else {
+            dy
+        };
+        (x[k] - x0[k], dy)
+    };
+    let mut lanes = [[0.0f64; LANES]; 4];
+    let mut note = |lane: usize, (dx, dy): (f64, f64)| {
+        let [low_x, high_x, low_y, high_y] = &mut lanes;
+        low_x[lane] = if dx < low_x[lane] { dx } else { low_x[lane] };
+        high_x[lane] = if dx > high_x[lane] { dx } else { high_x[lane] };
+        low_y[lane] = if dy < low_y[lane] { dy } else { low_y[lane] };
+        high_y[lane] = if dy > high_y[lane] { dy } else { high_y[lane] };
+    };
+    let whole = n / LANES * LANES;
+    for start in (0..whole).step_by(LANES) {
+        for lane in 0..LANES {
+            note(lane, displacement(start + lane));
+        }
+    }
+    for k in whole..n {
+        note(0, displacement(k));
+    }
+    let fold =
+        |v: &[f64; LANES], pick: fn(f64, f64) -> f64| pick(pick(v[0], v[1]), pick(v[2], v[3]));
+    [
+        fold(&lanes[0], f64::min),
+        fold(&lanes[1], f64::max),
+        fold(&lanes[2], f64::min),
+        fold(&lanes[3], f64::max),
+    ]
 }
 
 #[cfg(test)]
