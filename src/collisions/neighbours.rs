@@ -129,23 +129,27 @@ impl NeighbourList {
         self.y0.extend_from_slice(&p.y[..n]);
         self.pairs.clear();
         let range_squared = range * range;
+        let (x, y) = (&p.x[..n], &p.y[..n]);
         let mut neighbours = [0usize; 9];
         for a in 0..n {
             let count = cells.neighbourhood(cells.cell_of(a), &mut neighbours);
-            self.partners.clear();
-            for &cell in &neighbours[..count] {
+            let cells_of_a = &neighbours[..count];
+            // Every member is written and only a partner kept (the index advanced by
+            // the test's outcome): half the members are lower slots and many are out of
+            // range, a coin toss for the branch predictor either way.
+            let members: usize = cells_of_a.iter().map(|&c| cells.members(c).len()).sum();
+            self.partners.resize(members, 0);
+            let mut found = 0;
+            for &cell in cells_of_a {
                 for &b in cells.members(cell) {
-                    if b as usize <= a {
-                        continue;
-                    }
                     let k = b as usize;
-                    let dx = p.x[a] - p.x[k];
-                    let dy = container.nearest_image(p.y[a] - p.y[k]);
-                    if dx * dx + dy * dy < range_squared {
-                        self.partners.push(b);
-                    }
+                    let dx = x[a] - x[k];
+                    let dy = container.nearest_image(y[a] - y[k]);
+                    self.partners[found] = b;
+                    found += ((k > a) & (dx * dx + dy * dy < range_squared)) as usize;
                 }
             }
+            self.partners.truncate(found);
             self.partners.sort_unstable();
             let a = a as u32;
             self.pairs.extend(self.partners.iter().map(|&b| (a, b)));
