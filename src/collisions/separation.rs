@@ -30,6 +30,10 @@ const MAX_STREAMS: usize = 4;
 /// Narrowest block of columns: with the last two columns deferred, tails of
 /// neighbouring streams stay 3 columns apart.
 const MIN_BLOCK: usize = 4;
+/// Fewer pairs than one per this many cells are ordered by a comparison sort (the
+/// counting sort's sweep over the cells would cost more: a free fall of 45 000 has
+/// 38 400 cells and a handful of overlaps).
+const SPARSE: usize = 16;
 
 /// Workspaces of the separation order.
 #[derive(Debug, Clone, Default)]
@@ -83,7 +87,11 @@ impl SeparationOrder {
                 cells.cell_at(x[lower], y[lower])
             }));
         }
-        self.counting_sort(cells.cell_count());
+        if self.streams.is_some() || SPARSE * self.cell.len() >= cells.cell_count() {
+            self.counting_sort(cells.cell_count());
+        } else {
+            self.comparison_sort();
+        }
     }
 
     /// Fills `cell` from the located particles; returns whether the partners of every
@@ -115,6 +123,16 @@ impl SeparationOrder {
     #[cfg(test)]
     pub(crate) fn uses_streams(&self) -> bool {
         self.streams.is_some()
+    }
+
+    /// [`Self::counting_sort`]'s order for a few pairs among many cells (a dilute gas,
+    /// where a counting sort would sweep every cell): by `(cell, index)`, which is the
+    /// stable order. The streams, and so `ends`, are not used then.
+    fn comparison_sort(&mut self) {
+        self.order.clear();
+        self.order.extend(0..self.cell.len() as u32);
+        let cell = &self.cell;
+        self.order.sort_unstable_by_key(|&i| (cell[i as usize], i));
     }
 
     /// Stable counting sort of the pairs into `order` by `cell`.
