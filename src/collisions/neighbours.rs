@@ -173,8 +173,8 @@ impl NeighbourList {
 /// y when `PERIODIC`, pipe height `height`), each range holding 0: `[low_x, high_x,
 /// low_y, high_y]` [m]. Four lanes of running minima and maxima break the chains of
 /// dependent comparisons (the extremes do not depend on the order). Each keeps the
-/// value it has on a NaN, as `f64::min`/`max` do, so the answer is theirs; displacements
-/// of `-0.0` cannot arise (positions are never `-0.0` and `x - x = +0`).
+/// value it has on a NaN, as `f64::min`/`max` do, so the ranges are theirs (where the
+/// two could differ, in the sign of a zero extreme, `high - low` does not).
 #[inline(always)]
 fn displacement_ranges<const PERIODIC: bool>(
     p: &Particles,

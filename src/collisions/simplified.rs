@@ -729,6 +729,8 @@ fn clamp(v: f64, low: f64, high: f64) -> f64 {
 
 /// Pairs per chunk of the pair search.
 const CHUNK: usize = 64;
+// Positions in a chunk are kept as `u8`.
+const _: () = assert!(CHUNK <= 256);
 
 /// The pairs within reach of one chunk, as contiguous arrays.
 struct NearPairs {
