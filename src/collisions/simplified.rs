@@ -420,10 +420,11 @@ impl ParticleStepper {
         found.min_distance_squared = min_distance_squared;
     }
 
-    /// [`Self::wall_candidates`] of every slot, in slot order. The slots that may reach
-    /// a wall are picked out first, a block at a time and without branches (an index
-    /// advanced by each test's outcome: at a bed's edges each test is a coin toss for
-    /// the branch predictor), then visited.
+    /// The wall candidates of every slot at the start of the sub-step, in slot order.
+    /// The slots that may reach a wall ([`clear_of_walls`]) are picked out first, a
+    /// block at a time and without branches (an index advanced by each test's outcome:
+    /// at a bed's edges each test is a coin toss for the branch predictor), then
+    /// visited ([`Self::visit_walls`]).
     fn all_wall_candidates(
         &self,
         p: &Particles,
@@ -479,21 +480,6 @@ impl ParticleStepper {
         }
     }
 
-    /// Wall candidates of slot `a` at the start of the sub-step.
-    #[cfg(test)]
-    fn wall_candidates(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        a: usize,
-        h: f64,
-        found: &mut Found,
-    ) {
-        if !self.far_from_walls(p, acceleration, a, h) {
-            self.visit_walls(p, acceleration, a, h, found);
-        }
-    }
-
     /// The wall contacts of slot `a` within the sub-step (its smallest gap noted).
     #[inline(always)]
     fn visit_walls(
@@ -521,7 +507,7 @@ impl ParticleStepper {
     }
 
     /// Smallest particle-wall gap over the particles \[m\]: the gaps of
-    /// [`Self::far_from_walls`], reduced in four running minima (the minimum does not
+    /// [`clear_of_walls`], reduced in four running minima (the minimum does not
     /// depend on the order; a minimum kept in `Found` waited on memory each particle).
     fn smallest_wall_gap(&self, p: &Particles) -> f64 {
         let r = self.properties.radius();
@@ -544,26 +530,6 @@ impl ParticleStepper {
             gaps(&p.y[..n], self.container.height);
         }
         lanes[0].min(lanes[1]).min(lanes[2].min(lanes[3]))
-    }
-
-    /// Whether slot `a` cannot reach any wall within `h` ([`clear_of_walls`] across the
-    /// pipe and, closed, along it). The smallest gap is found by
-    /// [`Self::smallest_wall_gap`].
-    #[cfg(test)]
-    fn far_from_walls(
-        &self,
-        p: &Particles,
-        acceleration: Acceleration<'_>,
-        a: usize,
-        h: f64,
-    ) -> bool {
-        let r = self.properties.radius();
-        let (ax, ay) = acceleration.of(a, self.flags[a]);
-        let mut far = clear_of_walls(p.x[a], p.vx[a], 0.5 * ax, r, self.container.width, h);
-        if !self.container.is_periodic() {
-            far &= clear_of_walls(p.y[a], p.vy[a], 0.5 * ay, r, self.container.height, h);
-        }
-        far
     }
 }
 
@@ -1032,7 +998,8 @@ mod tests {
                     min_wall_gap: f64::INFINITY,
                 };
                 for a in 0..p.len() {
-                    stepper.wall_candidates(&p, Acceleration::Zero, a, h, &mut all);
+                    // Every particle's walls, without the rejection of the search.
+                    stepper.visit_walls(&p, Acceleration::Zero, a, h, &mut all);
                     for b in a + 1..p.len() {
                         let state = |k: usize| [p.x[k], p.y[k], p.vx[k], p.vy[k]];
                         stepper.test_pair(&state(a), &state(b), (a as u32, b as u32), h, &mut all);
