@@ -16,3 +16,4 @@ pub mod paper;
 pub mod particles;
 pub mod run;
 pub mod simulation;
+pub mod sweep;

@@ -7,6 +7,7 @@
 use clap::{Parser, Subcommand};
 use plugflow::case::Case;
 use plugflow::run::{self, RunError, RunOptions};
+use plugflow::sweep::{Axis, SweepError, SweepOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -66,6 +67,33 @@ enum Command {
         /// Detect the plugs again at this 2-D solids fraction of a plug bin.
         #[arg(long)]
         threshold: Option<f64>,
+    },
+    /// Run a case over a grid of key values, in parallel, into one table (sweep.csv, sweep.md).
+    ///
+    /// Each run goes to OUT/<key>=<value>,...; started again, a sweep reuses the finished
+    /// runs of the same case and resumes the stopped ones.
+    Sweep {
+        /// Base case (TOML); absent keys take the paper's values.
+        case: Option<PathBuf>,
+        /// A key and its values, e.g. --vary gas.superficial_velocity=2.1,2.5,2.9
+        /// (repeatable: every combination is run, the first key varying slowest).
+        #[arg(long = "vary", value_name = "SECTION.KEY=V1,V2,...", required = true)]
+        axes: Vec<String>,
+        /// Override a case key for every run (repeatable).
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Folder for the runs and the table.
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+        /// Runs at a time (default: one per core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Run again the finished runs in the folder.
+        #[arg(long)]
+        overwrite: bool,
+        /// No progress bars and no table on the terminal.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run the paper's five cases in parallel and print its Table 2 beside plugflow's.
     Paper {
@@ -164,7 +192,45 @@ fn main() -> ExitCode {
             overwrite,
             quiet,
         } => paper(case, overrides, out, overwrite, !quiet),
+        Command::Sweep {
+            case,
+            axes,
+            overrides,
+            out,
+            jobs,
+            overwrite,
+            quiet,
+        } => {
+            let options = SweepOptions {
+                dir: out,
+                overwrite,
+                jobs,
+                progress: !quiet,
+            };
+            match sweep(case, &axes, &overrides, &options) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("plugflow: error: {e}");
+                    ExitCode::from(e.exit_status())
+                }
+            }
+        }
     }
+}
+
+fn sweep(
+    case: Option<PathBuf>,
+    axes: &[String],
+    overrides: &[String],
+    options: &SweepOptions,
+) -> Result<(), SweepError> {
+    let axes = axes
+        .iter()
+        .map(|a| Axis::parse(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    let text = Case::read_text(case.as_deref())?;
+    let runs = plugflow::sweep::grid(&text, overrides, &axes)?;
+    plugflow::sweep::run_sweep(runs, &axes, options).map(|_| ())
 }
 
 fn paper(

@@ -22,7 +22,7 @@ mod resume;
 mod session;
 
 pub use inspect::{analyze, plot};
-pub use resume::resume;
+pub use resume::{resume, resume_with_bar};
 pub use session::RunState;
 
 /// Why a run did not finish.
@@ -79,7 +79,7 @@ pub struct RunOptions {
 
 /// `summary.json`: the figures of a finished run. Plug figures are over the analysis
 /// window (`analysis_window`); they are absent when no plug could be tracked.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub particles: usize,
     /// U_g [m/s].

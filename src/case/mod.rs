@@ -440,14 +440,18 @@ impl Case {
 
     /// Reads and checks a case file (or the paper's case when `path` is `None`).
     pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Case, CaseError> {
-        let text = match path {
+        Case::from_toml_with_overrides(&Case::read_text(path)?, overrides)
+    }
+
+    /// The text of a case file (empty, the paper's case, when `path` is `None`).
+    pub fn read_text(path: Option<&std::path::Path>) -> Result<String, CaseError> {
+        match path {
             Some(p) => std::fs::read_to_string(p).map_err(|source| CaseError::Io {
                 path: p.display().to_string(),
                 source,
-            })?,
-            None => String::new(),
-        };
-        Case::from_toml_with_overrides(&text, overrides)
+            }),
+            None => Ok(String::new()),
+        }
     }
 
     /// The full resolved case as TOML (every key, defaults filled in).

@@ -11,6 +11,20 @@ use std::path::{Path, PathBuf};
 
 /// Continues the run in `dir` to the end of its case and writes its outputs.
 pub fn resume(dir: &Path, progress: bool) -> Result<Summary, RunError> {
+    resume_to_end(dir, |total| Progress::new(progress, total))
+}
+
+/// [`resume`] with its progress on `bar` (one line of an `indicatif::MultiProgress`),
+/// labelled `label`.
+pub fn resume_with_bar(
+    dir: &Path,
+    bar: indicatif::ProgressBar,
+    label: &str,
+) -> Result<Summary, RunError> {
+    resume_to_end(dir, |total| Progress::on(bar, total, label))
+}
+
+fn resume_to_end(dir: &Path, progress: impl FnOnce(u64) -> Progress) -> Result<Summary, RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
     let state = newest_valid_state(dir, &case, &case_path)?;
@@ -22,7 +36,7 @@ pub fn resume(dir: &Path, progress: bool) -> Result<Summary, RunError> {
     let steps = restored.steps();
     let mut session = restored.open()?;
     let total = session.schedule.total_steps;
-    let bar = Progress::new(progress, total);
+    let bar = progress(total);
     bar.start_at(steps);
     session.advance(total, &bar)?;
     bar.finish();

@@ -1,0 +1,565 @@
+//! `plugflow sweep`: one case run over a grid of key values, the runs in parallel (one
+//! per core, or `--jobs`), each in its own folder, with one table of the figures a
+//! designer needs (`sweep.csv`, `sweep.md`).
+//!
+//! Every run of the grid is checked before any starts, so a bad value writes nothing.
+//! A sweep started again in the same folder takes the finished runs of the same case
+//! from their `summary.json`, resumes the ones that stopped from their newest
+//! checkpoint, and runs the rest: a crash or Ctrl-C loses at most the unfinished part
+//! of the runs in flight.
+
+use crate::case::{Case, CaseError};
+use crate::output::{checkpoint, write_atomic};
+use crate::run::{resume_with_bar, run_with_bar, RunError, RunOptions, Summary};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Why a sweep did not start or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// A `--vary` argument that is not `section.key=v1,v2,...`.
+    #[error("--vary {argument:?}: {reason}")]
+    Vary { argument: String, reason: String },
+    /// The base case (file or `--set`).
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// One run of the grid is not a valid case.
+    #[error("sweep run {label}: {source}")]
+    RunCase { label: String, source: CaseError },
+    /// A run folder holds something this sweep must not overwrite.
+    #[error("sweep run {label}: {reason}")]
+    Occupied { label: String, reason: String },
+    /// Some runs failed (the others finished and are in the table).
+    #[error("{} of {total} runs failed:{}", failed.len(), list_failures(failed))]
+    Failed {
+        total: usize,
+        failed: Vec<(String, RunError)>,
+    },
+    #[error("sweep: {0}")]
+    Threads(String),
+    #[error("writing {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+fn list_failures(failed: &[(String, RunError)]) -> String {
+    failed.iter().fold(String::new(), |mut s, (label, e)| {
+        let _ = write!(s, "\n  {label}: {e}");
+        s
+    })
+}
+
+impl SweepError {
+    /// Exit status: 2 for bad input, 1 for a failure during a run.
+    pub fn exit_status(&self) -> u8 {
+        match self {
+            SweepError::Vary { .. }
+            | SweepError::Case(_)
+            | SweepError::RunCase { .. }
+            | SweepError::Occupied { .. } => 2,
+            SweepError::Failed { failed, .. } => failed
+                .iter()
+                .map(|(_, e)| e.exit_status())
+                .max()
+                .unwrap_or(1),
+            SweepError::Threads(_) | SweepError::Io { .. } => 1,
+        }
+    }
+}
+
+/// One varied key and its values, as typed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// `section.key`.
+    pub key: String,
+    pub values: Vec<String>,
+}
+
+impl Axis {
+    /// Reads `section.key=v1,v2,...` (values as `--set` reads them; no value may be
+    /// empty or hold a path separator, since values name the run folders).
+    pub fn parse(argument: &str) -> Result<Axis, SweepError> {
+        let fail = |reason: &str| SweepError::Vary {
+            argument: argument.to_string(),
+            reason: reason.to_string(),
+        };
+        let (key, list) = argument
+            .split_once('=')
+            .ok_or_else(|| fail("expected section.key=v1,v2,..."))?;
+        let key = key.trim();
+        let well_formed = key
+            .split_once('.')
+            .is_some_and(|(s, k)| !s.is_empty() && !k.is_empty() && !k.contains('.'));
+        if !well_formed {
+            return Err(fail(
+                "expected section.key=v1,v2,..., e.g. gas.superficial_velocity=2.1,2.9",
+            ));
+        }
+        if key == "output.dir" {
+            return Err(fail("the sweep names each run's folder itself (use --out)"));
+        }
+        let values: Vec<String> = list.split(',').map(|v| v.trim().to_string()).collect();
+        if values.iter().any(String::is_empty) {
+            return Err(fail(
+                "every value must be given (no empty entry in the list)",
+            ));
+        }
+        if let Some(v) = values
+            .iter()
+            .find(|v| v.contains(['/', '\\']) || *v == "." || *v == "..")
+        {
+            return Err(fail(&format!(
+                "value {v:?} cannot name a run folder (no path separators)"
+            )));
+        }
+        for (i, v) in values.iter().enumerate() {
+            if values[..i].contains(v) {
+                return Err(fail(&format!("value {v} is listed twice")));
+            }
+        }
+        Ok(Axis {
+            key: key.to_string(),
+            values,
+        })
+    }
+}
+
+/// One run of the grid.
+#[derive(Debug, Clone)]
+pub struct SweepRun {
+    /// `key=value` of each axis, joined by `,`: also the run folder's name.
+    pub label: String,
+    /// The value of each axis, in axis order.
+    pub values: Vec<String>,
+    pub case: Case,
+}
+
+/// The grid of runs: every combination of the axes' values (the first axis varies
+/// slowest), each case `base` with `overrides` and then the axis values applied.
+pub fn grid(
+    base_text: &str,
+    overrides: &[String],
+    axes: &[Axis],
+) -> Result<Vec<SweepRun>, SweepError> {
+    check_axes(overrides, axes)?;
+    Case::from_toml_with_overrides(base_text, overrides)?;
+    let combinations = axes.iter().fold(vec![Vec::new()], |done, axis| {
+        let mut next = Vec::with_capacity(done.len() * axis.values.len());
+        for start in &done {
+            for v in &axis.values {
+                let mut c: Vec<String> = start.clone();
+                c.push(v.clone());
+                next.push(c);
+            }
+        }
+        next
+    });
+    combinations
+        .into_iter()
+        .map(|values| {
+            let settings: Vec<String> = (axes.iter().zip(&values))
+                .map(|(a, v)| format!("{}={v}", a.key))
+                .collect();
+            let label = settings.join(",");
+            let all: Vec<String> = overrides.iter().cloned().chain(settings).collect();
+            let case = Case::from_toml_with_overrides(base_text, &all).map_err(|source| {
+                SweepError::RunCase {
+                    label: label.clone(),
+                    source,
+                }
+            })?;
+            Ok(SweepRun {
+                label,
+                values,
+                case,
+            })
+        })
+        .collect()
+}
+
+/// At least one axis, each key varied once and not also set.
+fn check_axes(overrides: &[String], axes: &[Axis]) -> Result<(), SweepError> {
+    let fail = |argument: &str, reason: &str| SweepError::Vary {
+        argument: argument.to_string(),
+        reason: reason.to_string(),
+    };
+    if axes.is_empty() {
+        return Err(fail("", "give at least one --vary section.key=v1,v2,..."));
+    }
+    for (i, axis) in axes.iter().enumerate() {
+        if axes[..i].iter().any(|a| a.key == axis.key) {
+            return Err(fail(&axis.key, "this key is varied twice"));
+        }
+        let set = |o: &String| o.split_once('=').is_some_and(|(k, _)| k.trim() == axis.key);
+        if overrides.iter().any(set) {
+            return Err(fail(&axis.key, "this key is also given with --set"));
+        }
+    }
+    Ok(())
+}
+
+/// How a sweep is carried out.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// Folder of the sweep: one subfolder per run, and the tables.
+    pub dir: PathBuf,
+    /// Run again even the finished runs of the same case.
+    pub overwrite: bool,
+    /// Runs at a time (0: one per core).
+    pub jobs: usize,
+    pub progress: bool,
+}
+
+/// What a run's folder holds when the sweep starts.
+#[derive(Debug, Clone, PartialEq)]
+enum Start {
+    /// Nothing of this run: run it.
+    Fresh,
+    /// A run of this case that stopped: go on from its newest checkpoint.
+    Resume,
+    /// A run of this case that stopped before its first checkpoint: run it again.
+    Restart,
+    /// A finished run of this case.
+    Done(Box<Summary>),
+}
+
+/// How each run of the table came about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Ran,
+    Resumed,
+    /// Taken from a finished run in the folder.
+    Reused,
+    Failed,
+}
+
+impl Status {
+    fn name(self) -> &'static str {
+        match self {
+            Status::Ran => "ran",
+            Status::Resumed => "resumed",
+            Status::Reused => "reused",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// One row of the sweep's table.
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    pub run: SweepRun,
+    pub status: Status,
+    pub summary: Option<Summary>,
+}
+
+/// Runs the grid into `options.dir`, writes `sweep.csv` and `sweep.md` there (also when
+/// some runs failed) and returns the rows, or the failures.
+pub fn run_sweep(
+    runs: Vec<SweepRun>,
+    axes: &[Axis],
+    options: &SweepOptions,
+) -> Result<Vec<SweepResult>, SweepError> {
+    // Every folder is looked at before any run starts: a refusal writes nothing.
+    let starts = runs
+        .iter()
+        .map(|r| start_of(r, &options.dir.join(&r.label), options.overwrite))
+        .collect::<Result<Vec<_>, _>>()?;
+    let dir = &options.dir;
+    std::fs::create_dir_all(dir).map_err(|source| SweepError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.jobs)
+        .build()
+        .map_err(|e| SweepError::Threads(e.to_string()))?;
+    let bars = options.progress.then(indicatif::MultiProgress::new);
+    let outcomes: Vec<(Status, Result<Summary, RunError>)> = pool.install(|| {
+        (runs.par_iter().zip(starts))
+            .map(|(run, start)| carry_out(run, start, dir, bars.as_ref()))
+            .collect()
+    });
+    let mut results = Vec::with_capacity(runs.len());
+    let mut failed = Vec::new();
+    for (run, (status, outcome)) in runs.into_iter().zip(outcomes) {
+        let summary = match outcome {
+            Ok(s) => Some(s),
+            Err(e) => {
+                failed.push((run.label.clone(), e));
+                None
+            }
+        };
+        let status = if summary.is_some() {
+            status
+        } else {
+            Status::Failed
+        };
+        results.push(SweepResult {
+            run,
+            status,
+            summary,
+        });
+    }
+    let md = markdown_table(axes, &results);
+    for (name, text) in [("sweep.md", &md), ("sweep.csv", &csv_table(axes, &results))] {
+        let path = dir.join(name);
+        write_atomic(&path, text.as_bytes()).map_err(|source| SweepError::Io { path, source })?;
+    }
+    if options.progress {
+        print!("{md}");
+    }
+    if failed.is_empty() {
+        Ok(results)
+    } else {
+        Err(SweepError::Failed {
+            total: results.len(),
+            failed,
+        })
+    }
+}
+
+/// What to do with run `run` in `folder`; refuses a folder that holds another case.
+fn start_of(run: &SweepRun, folder: &Path, overwrite: bool) -> Result<Start, SweepError> {
+    let summary = folder.join("summary.json");
+    let holds_run = summary.exists() || folder.join("timeseries.csv").exists();
+    if !holds_run {
+        return Ok(Start::Fresh);
+    }
+    let occupied = |reason: String| SweepError::Occupied {
+        label: run.label.clone(),
+        reason,
+    };
+    let case_path = folder.join("case.toml");
+    let same_case = Case::load(Some(&case_path), &[]).is_ok_and(|c| c == run.case);
+    if !same_case && !overwrite {
+        return Err(occupied(format!(
+            "{} holds a run of another case (or none readable); choose another --out, or pass --overwrite",
+            folder.display()
+        )));
+    }
+    if overwrite {
+        return Ok(Start::Restart);
+    }
+    if summary.exists() {
+        let text = std::fs::read_to_string(&summary)
+            .map_err(|e| occupied(format!("cannot read {}: {e}", summary.display())))?;
+        let done: Summary = serde_json::from_str(&text).map_err(|e| {
+            occupied(format!(
+                "{} is not a plugflow summary ({e}); pass --overwrite to run again",
+                summary.display()
+            ))
+        })?;
+        return Ok(Start::Done(Box::new(done)));
+    }
+    let checkpoints = checkpoint::list(folder).unwrap_or_default();
+    Ok(if checkpoints.is_empty() {
+        Start::Restart
+    } else {
+        Start::Resume
+    })
+}
+
+/// Runs, resumes or reuses one run.
+fn carry_out(
+    run: &SweepRun,
+    start: Start,
+    dir: &Path,
+    bars: Option<&indicatif::MultiProgress>,
+) -> (Status, Result<Summary, RunError>) {
+    let folder = dir.join(&run.label);
+    let bar = || {
+        bars.map_or_else(indicatif::ProgressBar::hidden, |b| {
+            b.add(indicatif::ProgressBar::new(0))
+        })
+    };
+    let options = |overwrite| RunOptions {
+        dir: folder.clone(),
+        overwrite,
+        progress: false,
+    };
+    match start {
+        Start::Done(summary) => (Status::Reused, Ok(*summary)),
+        Start::Fresh => (
+            Status::Ran,
+            run_with_bar(&run.case, &options(false), bar(), &run.label),
+        ),
+        Start::Restart => (
+            Status::Ran,
+            run_with_bar(&run.case, &options(true), bar(), &run.label),
+        ),
+        Start::Resume => (Status::Resumed, resume_with_bar(&folder, bar(), &run.label)),
+    }
+}
+
+fn fmt(x: Option<f64>, digits: usize) -> String {
+    x.map_or("–".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// The sweep as Markdown: one row per run, the axis values first.
+pub fn markdown_table(axes: &[Axis], results: &[SweepResult]) -> String {
+    let mut s = String::from("|");
+    for a in axes {
+        let _ = write!(s, " {} |", a.key);
+    }
+    s.push_str(" U_p (m/s) | U_p particles | U_p 1-D model | U_s (m/s) | plug length (m) | plugs | between plugs | plug voidage | G (Pa/m) | max overlap (d_p) | wall (s) | status |\n|");
+    s.push_str(&"---:|".repeat(axes.len() + 11));
+    s.push_str("---|\n");
+    for r in results {
+        s.push('|');
+        for v in &r.run.values {
+            let _ = write!(s, " {v} |");
+        }
+        let m = r.summary.as_ref();
+        let get = |f: fn(&Summary) -> Option<f64>| m.and_then(f);
+        let between = get(|m| m.particles_between_plugs).map(|f| 100.0 * f);
+        let _ = writeln!(
+            s,
+            " {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            fmt(get(|m| m.plug_velocity), 2),
+            fmt(get(|m| m.plug_velocity_particles), 2),
+            fmt(get(|m| m.plug_velocity_model), 2),
+            fmt(get(|m| m.slip_velocity), 2),
+            fmt(get(|m| m.plug_length), 3),
+            fmt(get(|m| m.plug_count), 2),
+            between.map_or("–".into(), |b| format!("{b:.1} %")),
+            fmt(get(|m| m.plug_voidage), 3),
+            fmt(get(|m| m.pressure_gradient), 0),
+            fmt(get(|m| Some(m.max_overlap)), 4),
+            fmt(get(|m| Some(m.wall_time)), 1),
+            r.status.name(),
+        );
+    }
+    s
+}
+
+/// The sweep as CSV: `run`, the axis keys, `status`, then the figures of
+/// `summary.json` under its names (empty where a run has none).
+pub fn csv_table(axes: &[Axis], results: &[SweepResult]) -> String {
+    const FIGURES: [&str; 17] = [
+        "particles",
+        "superficial_gas_velocity",
+        "simulated_time",
+        "plug_velocity",
+        "plug_velocity_particles",
+        "plug_velocity_model",
+        "slip_velocity",
+        "plug_length",
+        "plug_count",
+        "particles_between_plugs",
+        "plug_voidage",
+        "mean_voidage",
+        "pressure_gradient",
+        "collisions",
+        "max_overlap",
+        "final_kinetic_energy",
+        "wall_time",
+    ];
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let header = ["run"]
+        .into_iter()
+        .chain(axes.iter().map(|a| a.key.as_str()))
+        .chain(["status"])
+        .chain(FIGURES);
+    w.write_record(header).expect("writes to memory");
+    let v = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:e}"));
+    for r in results {
+        let figures: Vec<String> = match &r.summary {
+            None => vec![String::new(); FIGURES.len()],
+            Some(m) => vec![
+                m.particles.to_string(),
+                v(Some(m.superficial_gas_velocity)),
+                v(Some(m.simulated_time)),
+                v(m.plug_velocity),
+                v(m.plug_velocity_particles),
+                v(m.plug_velocity_model),
+                v(m.slip_velocity),
+                v(m.plug_length),
+                v(m.plug_count),
+                v(m.particles_between_plugs),
+                v(m.plug_voidage),
+                v(m.mean_voidage),
+                v(m.pressure_gradient),
+                m.collisions.to_string(),
+                v(Some(m.max_overlap)),
+                v(m.final_kinetic_energy),
+                v(Some(m.wall_time)),
+            ],
+        };
+        let record = [r.run.label.clone()]
+            .into_iter()
+            .chain(r.run.values.iter().cloned())
+            .chain([r.status.name().to_string()])
+            .chain(figures);
+        w.write_record(record).expect("writes to memory");
+    }
+    String::from_utf8(w.into_inner().expect("flushes to memory")).expect("UTF-8 fields")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_axis_is_a_key_and_its_values() {
+        let a = Axis::parse("gas.superficial_velocity= 2.1, 2.5 ,2.9").unwrap();
+        assert_eq!(a.key, "gas.superficial_velocity");
+        assert_eq!(a.values, ["2.1", "2.5", "2.9"]);
+        for bad in [
+            "gas.superficial_velocity",
+            "superficial_velocity=2.1",
+            "gas.superficial_velocity=2.1,,2.9",
+            "gas.superficial_velocity=",
+            "gas.superficial_velocity=2.1,2.1",
+            "output.dir=a,b",
+            "collisions.scheme=../x",
+        ] {
+            assert!(
+                matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_grid_is_every_combination_first_axis_slowest() {
+        let axes = [
+            Axis::parse("particles.count=10,20").unwrap(),
+            Axis::parse("particles.restitution=0.8,0.9,1.0").unwrap(),
+        ];
+        let runs = grid("", &["gas.coupling=\"none\"".into()], &axes).unwrap();
+        let labels: Vec<&str> = runs.iter().map(|r| r.label.as_str()).collect();
+        assert_eq!(labels.len(), 6);
+        assert_eq!(labels[0], "particles.count=10,particles.restitution=0.8");
+        assert_eq!(labels[2], "particles.count=10,particles.restitution=1.0");
+        assert_eq!(labels[3], "particles.count=20,particles.restitution=0.8");
+        assert_eq!(runs[4].case.particles.count, 20);
+        assert_eq!(runs[4].case.particles.restitution, 0.9);
+    }
+
+    #[test]
+    fn a_key_varied_twice_or_also_set_is_refused() {
+        let axis = Axis::parse("particles.count=10,20").unwrap();
+        let twice = grid("", &[], &[axis.clone(), axis.clone()]);
+        assert!(matches!(twice, Err(SweepError::Vary { .. })));
+        let set = grid("", &["particles.count=30".into()], &[axis]);
+        assert!(matches!(set, Err(SweepError::Vary { .. })));
+        assert!(matches!(grid("", &[], &[]), Err(SweepError::Vary { .. })));
+    }
+
+    #[test]
+    fn a_bad_value_names_its_run() {
+        let axis = Axis::parse("particles.restitution=0.9,1.5").unwrap();
+        match grid("", &[], &[axis]) {
+            Err(e @ SweepError::RunCase { .. }) => {
+                let message = e.to_string();
+                assert!(message.contains("particles.restitution=1.5"), "{message}");
+                assert!(message.contains("restitution = 1.5"), "{message}");
+                assert_eq!(e.exit_status(), 2);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
