@@ -300,3 +300,89 @@ fn a_bad_sweep_exits_2_naming_what_is_wrong_and_writes_nothing() {
     assert!(!out.join("sweep.csv").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_sweep_killed_mid_run_loses_nothing_finished_and_resumes_the_rest() {
+    let out = scratch("killed");
+    let sweep_args = |out: &Path| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_plugflow"));
+        command
+            .args(["sweep", "--quiet", "--jobs", "1", "--out"])
+            .arg(out);
+        command.args(["--set", "particles.count=300", "--set", "time.duration=0.2"]);
+        command.args([
+            "--set",
+            "output.vtk_every=0",
+            "--set",
+            "output.checkpoint_every=0.01",
+        ]);
+        command.args(["--vary", "particles.restitution=0.8,0.9"]);
+        command
+    };
+    let labels = ["particles.restitution=0.8", "particles.restitution=0.9"];
+    let mut child = sweep_args(&out).spawn().unwrap();
+    // Kill once one run has finished and the other has left a checkpoint.
+    let started = std::time::Instant::now();
+    let state = || {
+        let done = labels.map(|l| out.join(l).join("summary.json").exists());
+        let saved = labels.map(|l| {
+            !plugflow::output::checkpoint::list(&out.join(l))
+                .unwrap()
+                .is_empty()
+        });
+        (done, saved)
+    };
+    let stopped = loop {
+        let (done, saved) = state();
+        if let Some(i) = (0..2).find(|&i| done[i] && saved[1 - i] && !done[1 - i]) {
+            child.kill().unwrap(); // SIGKILL on Unix
+            break 1 - i;
+        }
+        assert!(!(done[0] && done[1]), "both runs ended before the kill");
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "the sweep made no progress"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    child.wait().unwrap();
+    let finished = 1 - stopped;
+    let kept = std::fs::read(out.join(labels[finished]).join("summary.json")).unwrap();
+    assert!(!out.join(labels[stopped]).join("summary.json").exists());
+
+    let again = sweep_args(&out).output().unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let table = rows(&std::fs::read_to_string(out.join("sweep.csv")).unwrap());
+    assert_eq!(table[finished]["status"], "reused");
+    assert_eq!(table[stopped]["status"], "resumed");
+    assert_eq!(
+        std::fs::read(out.join(labels[finished]).join("summary.json")).unwrap(),
+        kept
+    );
+    // The resumed run ends as the run never interrupted.
+    let lone = scratch("killed-lone");
+    let mut run_args = vec!["run", "--quiet", "--out", lone.to_str().unwrap()];
+    run_args.extend(["--set", "particles.count=300", "--set", "time.duration=0.2"]);
+    run_args.extend([
+        "--set",
+        "output.vtk_every=0",
+        "--set",
+        "output.checkpoint_every=0.01",
+    ]);
+    run_args.extend(["--set", labels[stopped]]); // the label is the setting
+    assert!(plugflow(&run_args).status.success());
+    assert_eq!(
+        physics(summary(&lone)),
+        physics(summary(&out.join(labels[stopped])))
+    );
+    assert_eq!(
+        std::fs::read(lone.join("timeseries.csv")).unwrap(),
+        std::fs::read(out.join(labels[stopped]).join("timeseries.csv")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&lone);
+}
