@@ -75,8 +75,9 @@ enum Command {
     Sweep {
         /// Base case (TOML); absent keys take the paper's values.
         case: Option<PathBuf>,
-        /// A key and its values, e.g. --vary gas.superficial_velocity=2.1,2.5,2.9
-        /// (repeatable: every combination is run, the first key varying slowest).
+        /// A key and its values, e.g. --vary gas.superficial_velocity=2.1,2.5,2.9, or a
+        /// range start:stop:step (2.1:3.3:0.4, exact decimal steps, stop included);
+        /// repeatable: every combination is run, the first key varying slowest.
         #[arg(long = "vary", value_name = "SECTION.KEY=V1,V2,...", required = true)]
         axes: Vec<String>,
         /// Override a case key for every run (repeatable).

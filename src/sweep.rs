@@ -101,7 +101,11 @@ impl Axis {
         if key == "output.dir" {
             return Err(fail("the sweep names each run's folder itself (use --out)"));
         }
-        let values: Vec<String> = list.split(',').map(|v| v.trim().to_string()).collect();
+        let values: Vec<String> = if list.contains(':') {
+            decimal_range(list).map_err(|reason| fail(&reason))?
+        } else {
+            list.split(',').map(|v| v.trim().to_string()).collect()
+        };
         if values.iter().any(String::is_empty) {
             return Err(fail(
                 "every value must be given (no empty entry in the list)",
@@ -125,6 +129,53 @@ impl Axis {
             values,
         })
     }
+}
+
+/// The values of `start:stop:step` (plain decimals, `step > 0`): `start`, `start + step`,
+/// ... up to `stop` inclusive, computed in integers of the finest decimal place given so
+/// that `2.0:3.0:0.1` gives `2.0, 2.1, ..., 3.0` exactly, each written with that many
+/// decimals.
+fn decimal_range(text: &str) -> Result<Vec<String>, String> {
+    const MOST: i64 = 1000;
+    let parts: Vec<&str> = text.split(':').map(str::trim).collect();
+    let [start, stop, step] = parts[..] else {
+        return Err("a range is start:stop:step, e.g. 2.1:3.3:0.4".into());
+    };
+    let decimals = |v: &str| v.split_once('.').map_or(0, |(_, f)| f.len());
+    let places = decimals(start).max(decimals(stop)).max(decimals(step));
+    let scaled = |v: &str| -> Result<i64, String> {
+        let (negative, digits) = v.strip_prefix('-').map_or((false, v), |d| (true, d));
+        let (whole, fraction) = digits.split_once('.').unwrap_or((digits, ""));
+        let plain = !whole.is_empty()
+            && (whole.chars().chain(fraction.chars())).all(|c| c.is_ascii_digit())
+            && places <= 12;
+        let padded = format!("{whole}{fraction:0<places$}");
+        let value: i64 = (padded.parse().ok())
+            .filter(|_| plain)
+            .ok_or_else(|| format!("{v:?} in a range must be a plain decimal number"))?;
+        Ok(if negative { -value } else { value })
+    };
+    let (first, last, by) = (scaled(start)?, scaled(stop)?, scaled(step)?);
+    if by <= 0 || last < first {
+        return Err("a range needs step > 0 and stop >= start".into());
+    }
+    let count = (last - first) / by + 1;
+    if count > MOST {
+        return Err(format!("a range of {count} values (at most {MOST})"));
+    }
+    let scale = 10i64.pow(places as u32);
+    Ok((0..count)
+        .map(|i| {
+            let v = first + i * by;
+            let sign = if v < 0 { "-" } else { "" };
+            let (whole, fraction) = (v.abs() / scale, v.abs() % scale);
+            if places == 0 {
+                format!("{sign}{whole}")
+            } else {
+                format!("{sign}{whole}.{fraction:0places$}")
+            }
+        })
+        .collect())
 }
 
 /// One run of the grid.
@@ -515,6 +566,40 @@ mod tests {
             "gas.superficial_velocity=2.1,2.1",
             "output.dir=a,b",
             "collisions.scheme=../x",
+        ] {
+            assert!(
+                matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_range_is_exact_decimal_steps_up_to_its_stop() {
+        let values = |a: &str| Axis::parse(a).map(|a| a.values);
+        assert_eq!(
+            values("gas.superficial_velocity=2.1:3.3:0.4").unwrap(),
+            ["2.1", "2.5", "2.9", "3.3"]
+        );
+        let tenths = values("gas.superficial_velocity=2.0:3.0:0.1").unwrap();
+        assert_eq!(tenths.len(), 11);
+        assert_eq!((tenths[3].as_str(), tenths[10].as_str()), ("2.3", "3.0"));
+        assert_eq!(
+            values("particles.count=2700:4500:900").unwrap(),
+            ["2700", "3600", "4500"]
+        );
+        assert_eq!(
+            values("pipe.gravity=-1:1:0.75").unwrap(),
+            ["-1.00", "-0.25", "0.50"]
+        );
+        for bad in [
+            "gas.superficial_velocity=2.1:3.3",
+            "gas.superficial_velocity=3.3:2.1:0.4",
+            "gas.superficial_velocity=2.1:3.3:0",
+            "gas.superficial_velocity=2.1:3.3:-0.4",
+            "gas.superficial_velocity=2e0:3:1",
+            "gas.superficial_velocity=a:b:c",
+            "particles.count=0:100000:1",
         ] {
             assert!(
                 matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
