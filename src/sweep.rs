@@ -178,6 +178,9 @@ fn decimal_range(text: &str) -> Result<Vec<String>, String> {
         .collect())
 }
 
+/// Longest run label: a folder name (most file systems allow 255 bytes).
+const MAX_LABEL: usize = 255;
+
 /// One run of the grid.
 #[derive(Debug, Clone)]
 pub struct SweepRun {
@@ -215,6 +218,14 @@ pub fn grid(
                 .map(|(a, v)| format!("{}={v}", a.key))
                 .collect();
             let label = settings.join(",");
+            if label.len() > MAX_LABEL {
+                return Err(SweepError::Vary {
+                    argument: label,
+                    reason: format!(
+                        "names a run folder longer than {MAX_LABEL} bytes; vary fewer keys per sweep"
+                    ),
+                });
+            }
             let all: Vec<String> = overrides.iter().cloned().chain(settings).collect();
             let case = Case::from_toml_with_overrides(base_text, &all).map_err(|source| {
                 SweepError::RunCase {
@@ -632,6 +643,21 @@ mod tests {
         let set = grid("", &["particles.count=30".into()], &[axis]);
         assert!(matches!(set, Err(SweepError::Vary { .. })));
         assert!(matches!(grid("", &[], &[]), Err(SweepError::Vary { .. })));
+    }
+
+    #[test]
+    fn a_label_too_long_for_a_folder_name_is_refused() {
+        let long = "x".repeat(250);
+        let axes = [
+            Axis::parse("particles.count=10").unwrap(),
+            Axis::parse(&format!("output.note={long}")).unwrap(),
+        ];
+        match grid("", &[], &axes) {
+            Err(e @ SweepError::Vary { .. }) => {
+                assert!(e.to_string().contains("longer than 255 bytes"), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
