@@ -116,6 +116,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    stop_on_ctrl_c();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -248,6 +249,23 @@ fn paper(
     match plugflow::paper::run_paper(&case, &out, overwrite, progress) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => fail(&e),
+    }
+}
+
+/// Ctrl-C asks every run to save a checkpoint at its next step and stop (exit status
+/// 130); a second Ctrl-C quits at once.
+fn stop_on_ctrl_c() {
+    let handler = || {
+        if run::stop_requested() {
+            std::process::exit(130);
+        }
+        run::request_stop();
+        eprintln!(
+            "\nplugflow: stopping after this step with a checkpoint (Ctrl-C again to quit at once)"
+        );
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("plugflow: warning: Ctrl-C will not save a checkpoint: {e}");
     }
 }
 

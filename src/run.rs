@@ -16,6 +16,7 @@ use crate::simulation::{Simulation, SimulationError};
 use serde::{Deserialize, Serialize};
 use session::Session;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 mod inspect;
 mod resume;
@@ -49,6 +50,23 @@ pub enum RunError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// Stopped on request (Ctrl-C) after saving a checkpoint of the step reached.
+    #[error("stopped at t = {time:.5} s with a checkpoint there; continue with `plugflow resume {}`", dir.display())]
+    Stopped { dir: PathBuf, time: f64 },
+}
+
+/// Set by [`request_stop`]; read once per step by every run of the process.
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every run of this process to save a checkpoint at its next step and stop there
+/// with [`RunError::Stopped`] (the command line's Ctrl-C handler calls it).
+pub fn request_stop() {
+    STOP_REQUESTED.store(true, Ordering::Relaxed);
+}
+
+/// Whether [`request_stop`] has been called.
+pub fn stop_requested() -> bool {
+    STOP_REQUESTED.load(Ordering::Relaxed)
 }
 
 impl RunError {
@@ -62,6 +80,8 @@ impl RunError {
             | RunError::Analysis { .. } => 2,
             RunError::Simulation(e) if e.is_bad_input() => 2,
             RunError::Simulation(_) | RunError::Io { .. } => 1,
+            // 128 + SIGINT, as a shell reports a program stopped by Ctrl-C.
+            RunError::Stopped { .. } => 130,
         }
     }
 }
@@ -189,8 +209,9 @@ fn run_to_end(
     let mut session = start(case, options)?;
     let total = session.schedule.total_steps;
     let progress = progress(total);
-    session.advance(total, &progress)?;
+    let advanced = session.advance(total, &progress);
     progress.finish();
+    advanced?;
     session.finish()
 }
 

@@ -36,6 +36,13 @@ pub enum SweepError {
         total: usize,
         failed: Vec<(String, RunError)>,
     },
+    /// Stopped on request (Ctrl-C): the runs in flight saved a checkpoint.
+    #[error("sweep stopped: {stopped} runs saved a checkpoint, {left} did not start and {failed} failed; run the same command again to continue")]
+    Stopped {
+        stopped: usize,
+        left: usize,
+        failed: usize,
+    },
     #[error("sweep: {0}")]
     Threads(String),
     #[error("writing {path}: {source}")]
@@ -66,6 +73,7 @@ impl SweepError {
                 .max()
                 .unwrap_or(1),
             SweepError::Threads(_) | SweepError::Io { .. } => 1,
+            SweepError::Stopped { .. } => 130,
         }
     }
 }
@@ -295,6 +303,10 @@ pub enum Status {
     Resumed,
     /// Taken from a finished run in the folder.
     Reused,
+    /// Stopped on request, with a checkpoint (resumed next time).
+    Stopped,
+    /// Not started, a stop having been requested (run next time).
+    NotStarted,
     Failed,
 }
 
@@ -304,6 +316,8 @@ impl Status {
             Status::Ran => "ran",
             Status::Resumed => "resumed",
             Status::Reused => "reused",
+            Status::Stopped => "stopped",
+            Status::NotStarted => "not started",
             Status::Failed => "failed",
         }
     }
@@ -339,25 +353,28 @@ pub fn run_sweep(
         .build()
         .map_err(|e| SweepError::Threads(e.to_string()))?;
     let bars = options.progress.then(indicatif::MultiProgress::new);
-    let outcomes: Vec<(Status, Result<Summary, RunError>)> = pool.install(|| {
+    let outcomes: Vec<Outcome> = pool.install(|| {
         (runs.par_iter().zip(starts))
             .map(|(run, start)| carry_out(run, start, dir, bars.as_ref()))
             .collect()
     });
     let mut results = Vec::with_capacity(runs.len());
-    let mut failed = Vec::new();
-    for (run, (status, outcome)) in runs.into_iter().zip(outcomes) {
-        let summary = match outcome {
-            Ok(s) => Some(s),
-            Err(e) => {
-                failed.push((run.label.clone(), e));
-                None
+    let (mut failed, mut stopped, mut left) = (Vec::new(), 0, 0);
+    for (run, outcome) in runs.into_iter().zip(outcomes) {
+        let (status, summary) = match outcome {
+            Outcome::Finished(status, summary) => (status, Some(*summary)),
+            Outcome::Stopped => {
+                stopped += 1;
+                (Status::Stopped, None)
             }
-        };
-        let status = if summary.is_some() {
-            status
-        } else {
-            Status::Failed
+            Outcome::NotStarted => {
+                left += 1;
+                (Status::NotStarted, None)
+            }
+            Outcome::Failed(e) => {
+                failed.push((run.label.clone(), e));
+                (Status::Failed, None)
+            }
         };
         results.push(SweepResult {
             run,
@@ -373,7 +390,13 @@ pub fn run_sweep(
     if options.progress {
         print!("{md}");
     }
-    if failed.is_empty() {
+    if stopped + left > 0 {
+        Err(SweepError::Stopped {
+            stopped,
+            left,
+            failed: failed.len(),
+        })
+    } else if failed.is_empty() {
         Ok(results)
     } else {
         Err(SweepError::Failed {
@@ -424,13 +447,23 @@ fn start_of(run: &SweepRun, folder: &Path, overwrite: bool) -> Result<Start, Swe
     })
 }
 
-/// Runs, resumes or reuses one run.
+/// What became of one run of the sweep.
+enum Outcome {
+    Finished(Status, Box<Summary>),
+    /// Stopped on request, with a checkpoint.
+    Stopped,
+    /// Not started: a stop had been requested.
+    NotStarted,
+    Failed(RunError),
+}
+
+/// Runs, resumes or reuses one run (after a stop request, only reuses).
 fn carry_out(
     run: &SweepRun,
     start: Start,
     dir: &Path,
     bars: Option<&indicatif::MultiProgress>,
-) -> (Status, Result<Summary, RunError>) {
+) -> Outcome {
     let folder = dir.join(&run.label);
     let bar = || {
         bars.map_or_else(indicatif::ProgressBar::hidden, |b| {
@@ -442,8 +475,9 @@ fn carry_out(
         overwrite,
         progress: false,
     };
-    match start {
-        Start::Done(summary) => (Status::Reused, Ok(*summary)),
+    let (status, result) = match start {
+        Start::Done(summary) => return Outcome::Finished(Status::Reused, summary),
+        _ if crate::run::stop_requested() => return Outcome::NotStarted,
         Start::Fresh => (
             Status::Ran,
             run_with_bar(&run.case, &options(false), bar(), &run.label),
@@ -453,6 +487,11 @@ fn carry_out(
             run_with_bar(&run.case, &options(true), bar(), &run.label),
         ),
         Start::Resume => (Status::Resumed, resume_with_bar(&folder, bar(), &run.label)),
+    };
+    match result {
+        Ok(summary) => Outcome::Finished(status, Box::new(summary)),
+        Err(RunError::Stopped { .. }) => Outcome::Stopped,
+        Err(e) => Outcome::Failed(e),
     }
 }
 

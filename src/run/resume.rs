@@ -38,8 +38,9 @@ fn resume_to_end(dir: &Path, progress: impl FnOnce(u64) -> Progress) -> Result<S
     let total = session.schedule.total_steps;
     let bar = progress(total);
     bar.start_at(steps);
-    session.advance(total, &bar)?;
+    let advanced = session.advance(total, &bar);
     bar.finish();
+    advanced?;
     session.finish()
 }
 

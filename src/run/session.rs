@@ -203,6 +203,13 @@ impl<'a> Session<'a> {
             if self.schedule.checkpoint_due(steps) {
                 self.save_checkpoint()?;
             }
+            if super::stop_requested() && steps < stop {
+                self.save_checkpoint()?;
+                return Err(RunError::Stopped {
+                    dir: self.dir.clone(),
+                    time: self.simulation.time(),
+                });
+            }
         }
         Ok(())
     }
