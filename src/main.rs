@@ -211,10 +211,7 @@ fn main() -> ExitCode {
             };
             match sweep(case, &axes, &overrides, &options) {
                 Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("plugflow: error: {e}");
-                    ExitCode::from(e.exit_status())
-                }
+                Err(e) => fail_runs(&e),
             }
         }
     }
@@ -248,7 +245,7 @@ fn paper(
     };
     match plugflow::paper::run_paper(&case, &out, overwrite, progress) {
         Ok(_) => ExitCode::SUCCESS,
-        Err(e) => fail(&e),
+        Err(e) => fail_runs(&e),
     }
 }
 
@@ -267,6 +264,12 @@ fn stop_on_ctrl_c() {
     if let Err(e) = ctrlc::set_handler(handler) {
         eprintln!("plugflow: warning: Ctrl-C will not save a checkpoint: {e}");
     }
+}
+
+/// [`fail`] for the commands that carry out several runs.
+fn fail_runs(error: &SweepError) -> ExitCode {
+    eprintln!("plugflow: error: {error}");
+    ExitCode::from(error.exit_status())
 }
 
 fn fail(error: &RunError) -> ExitCode {

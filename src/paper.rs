@@ -3,8 +3,8 @@
 
 use crate::case::Case;
 use crate::output::write_atomic;
-use crate::run::{run, run_with_bar, RunError, RunOptions, Summary};
-use rayon::prelude::*;
+use crate::run::Summary;
+use crate::sweep::{carry_out_all, SweepError, SweepOptions, SweepRun};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -54,50 +54,50 @@ pub const PAPER_CASES: [PaperCase; 5] = [
 ];
 
 /// Runs the five cases of `base` (overrides already applied) into `dir/<label>`, on
-/// every core, and writes `table2.md` and `table2.csv` in `dir`. With `progress`, each
-/// case shows its own progress bar on the terminal.
+/// every core, and writes `table2.md` and `table2.csv` in `dir` (the finished cases).
+/// As a sweep does, it takes a finished case of the same settings from the folder and
+/// resumes a stopped one. With `progress`, each case shows its own progress bar.
 pub fn run_paper(
     base: &Case,
     dir: &Path,
     overwrite: bool,
     progress: bool,
-) -> Result<Vec<(PaperCase, Summary)>, RunError> {
-    std::fs::create_dir_all(dir).map_err(|source| RunError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let bars = progress.then(indicatif::MultiProgress::new);
-    let results: Vec<Result<(PaperCase, Summary), RunError>> = PAPER_CASES
-        .par_iter()
+) -> Result<Vec<(PaperCase, Summary)>, SweepError> {
+    let runs = PAPER_CASES
+        .iter()
         .map(|pc| {
             let mut case = base.clone();
             case.particles.count = pc.particles;
             case.gas.superficial_velocity = pc.gas_velocity;
-            crate::case::validate(&case)?;
-            let options = RunOptions {
-                dir: dir.join(pc.label),
-                overwrite,
-                progress: false,
-            };
-            match &bars {
-                Some(bars) => {
-                    let bar = bars.add(indicatif::ProgressBar::new(0));
-                    run_with_bar(&case, &options, bar, pc.label)
-                }
-                None => run(&case, &options),
-            }
-            .map(|s| (*pc, s))
+            crate::case::validate(&case).map_err(|source| SweepError::RunCase {
+                label: pc.label.to_string(),
+                source,
+            })?;
+            Ok(SweepRun {
+                label: pc.label.to_string(),
+                values: vec![pc.particles.to_string(), pc.gas_velocity.to_string()],
+                case,
+            })
         })
+        .collect::<Result<Vec<_>, SweepError>>()?;
+    let options = SweepOptions {
+        dir: dir.to_path_buf(),
+        overwrite,
+        jobs: 0,
+        progress,
+    };
+    let done = carry_out_all(runs, &options)?;
+    let finished: Vec<(PaperCase, Summary)> = (PAPER_CASES.iter().zip(&done.results))
+        .filter_map(|(pc, r)| r.summary.clone().map(|s| (*pc, s)))
         .collect();
-    let results = results.into_iter().collect::<Result<Vec<_>, _>>()?;
-    let md = markdown_table(&results);
-    let csv = csv_table(&results);
+    let md = markdown_table(&finished);
+    let csv = csv_table(&finished);
     for (name, text) in [("table2.md", &md), ("table2.csv", &csv)] {
         let path: PathBuf = dir.join(name);
-        write_atomic(&path, text.as_bytes()).map_err(|source| RunError::Io { path, source })?;
+        write_atomic(&path, text.as_bytes()).map_err(|source| SweepError::Io { path, source })?;
     }
     print!("{md}");
-    Ok(results)
+    done.into_result().map(|_| finished)
 }
 
 fn fmt(x: Option<f64>, digits: usize) -> String {

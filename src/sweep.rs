@@ -332,18 +332,63 @@ pub struct SweepResult {
 }
 
 /// Runs the grid into `options.dir`, writes `sweep.csv` and `sweep.md` there (also when
-/// some runs failed) and returns the rows, or the failures.
+/// some runs failed or were stopped) and returns the rows, or what went wrong.
 pub fn run_sweep(
     runs: Vec<SweepRun>,
     axes: &[Axis],
     options: &SweepOptions,
 ) -> Result<Vec<SweepResult>, SweepError> {
-    // Every folder is looked at before any run starts: a refusal writes nothing.
+    let done = carry_out_all(runs, options)?;
+    let md = markdown_table(axes, &done.results);
+    let csv = csv_table(axes, &done.results);
+    for (name, text) in [("sweep.md", &md), ("sweep.csv", &csv)] {
+        let path = options.dir.join(name);
+        write_atomic(&path, text.as_bytes()).map_err(|source| SweepError::Io { path, source })?;
+    }
+    if options.progress {
+        print!("{md}");
+    }
+    done.into_result()
+}
+
+/// What became of every run of a sweep.
+pub struct Carried {
+    /// One row per run, in the order given.
+    pub results: Vec<SweepResult>,
+    failed: Vec<(String, RunError)>,
+    stopped: usize,
+    left: usize,
+}
+
+impl Carried {
+    /// The rows if every run finished; otherwise why not.
+    pub fn into_result(self) -> Result<Vec<SweepResult>, SweepError> {
+        if self.stopped + self.left > 0 {
+            Err(SweepError::Stopped {
+                stopped: self.stopped,
+                left: self.left,
+                failed: self.failed.len(),
+            })
+        } else if self.failed.is_empty() {
+            Ok(self.results)
+        } else {
+            Err(SweepError::Failed {
+                total: self.results.len(),
+                failed: self.failed,
+            })
+        }
+    }
+}
+
+/// Runs, resumes or reuses every run into `options.dir/<label>`, `options.jobs` at a
+/// time. Every folder is looked at first: a refusal (a folder holding another case)
+/// returns before anything is written.
+pub fn carry_out_all(runs: Vec<SweepRun>, options: &SweepOptions) -> Result<Carried, SweepError> {
+    let dir = &options.dir;
     let starts = runs
         .iter()
-        .map(|r| start_of(r, &options.dir.join(&r.label), options.overwrite))
+        .map(|r| start_of(r, &dir.join(&r.label), options.overwrite))
         .collect::<Result<Vec<_>, _>>()?;
-    let dir = &options.dir;
     std::fs::create_dir_all(dir).map_err(|source| SweepError::Io {
         path: dir.clone(),
         source,
@@ -358,52 +403,35 @@ pub fn run_sweep(
             .map(|(run, start)| carry_out(run, start, dir, bars.as_ref()))
             .collect()
     });
-    let mut results = Vec::with_capacity(runs.len());
-    let (mut failed, mut stopped, mut left) = (Vec::new(), 0, 0);
+    let mut done = Carried {
+        results: Vec::with_capacity(runs.len()),
+        failed: Vec::new(),
+        stopped: 0,
+        left: 0,
+    };
     for (run, outcome) in runs.into_iter().zip(outcomes) {
         let (status, summary) = match outcome {
             Outcome::Finished(status, summary) => (status, Some(*summary)),
             Outcome::Stopped => {
-                stopped += 1;
+                done.stopped += 1;
                 (Status::Stopped, None)
             }
             Outcome::NotStarted => {
-                left += 1;
+                done.left += 1;
                 (Status::NotStarted, None)
             }
             Outcome::Failed(e) => {
-                failed.push((run.label.clone(), e));
+                done.failed.push((run.label.clone(), e));
                 (Status::Failed, None)
             }
         };
-        results.push(SweepResult {
+        done.results.push(SweepResult {
             run,
             status,
             summary,
         });
     }
-    let md = markdown_table(axes, &results);
-    for (name, text) in [("sweep.md", &md), ("sweep.csv", &csv_table(axes, &results))] {
-        let path = dir.join(name);
-        write_atomic(&path, text.as_bytes()).map_err(|source| SweepError::Io { path, source })?;
-    }
-    if options.progress {
-        print!("{md}");
-    }
-    if stopped + left > 0 {
-        Err(SweepError::Stopped {
-            stopped,
-            left,
-            failed: failed.len(),
-        })
-    } else if failed.is_empty() {
-        Ok(results)
-    } else {
-        Err(SweepError::Failed {
-            total: results.len(),
-            failed,
-        })
-    }
+    Ok(done)
 }
 
 /// What to do with run `run` in `folder`; refuses a folder that holds another case.
