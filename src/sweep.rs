@@ -11,7 +11,6 @@
 use crate::case::{Case, CaseError};
 use crate::output::{checkpoint, write_atomic};
 use crate::run::{resume_with_bar, run_with_bar, RunError, RunOptions, Summary};
-use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -43,8 +42,6 @@ pub enum SweepError {
         left: usize,
         failed: usize,
     },
-    #[error("sweep: {0}")]
-    Threads(String),
     #[error("writing {path}: {source}")]
     Io {
         path: PathBuf,
@@ -72,7 +69,7 @@ impl SweepError {
                 .map(|(_, e)| e.exit_status())
                 .max()
                 .unwrap_or(1),
-            SweepError::Threads(_) | SweepError::Io { .. } => 1,
+            SweepError::Io { .. } => 1,
             SweepError::Stopped { .. } => 130,
         }
     }
@@ -393,15 +390,9 @@ pub fn carry_out_all(runs: Vec<SweepRun>, options: &SweepOptions) -> Result<Carr
         path: dir.clone(),
         source,
     })?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs)
-        .build()
-        .map_err(|e| SweepError::Threads(e.to_string()))?;
     let bars = options.progress.then(indicatif::MultiProgress::new);
-    let outcomes: Vec<Outcome> = pool.install(|| {
-        (runs.par_iter().zip(starts))
-            .map(|(run, start)| carry_out(run, start, dir, bars.as_ref()))
-            .collect()
+    let outcomes = dearest_first(&runs, starts, options.jobs, |run, start| {
+        carry_out(run, start, dir, bars.as_ref())
     });
     let mut done = Carried {
         results: Vec::with_capacity(runs.len()),
@@ -432,6 +423,48 @@ pub fn carry_out_all(runs: Vec<SweepRun>, options: &SweepOptions) -> Result<Carr
         });
     }
     Ok(done)
+}
+
+/// `work` on every run, `jobs` at a time (0: one per core), the dearest first by
+/// particle-steps, so that the runs finishing last are short ones and the cores stay
+/// busy to the end; the outcomes in the runs' order.
+fn dearest_first(
+    runs: &[SweepRun],
+    starts: Vec<Start>,
+    jobs: usize,
+    work: impl Fn(&SweepRun, Start) -> Outcome + Sync,
+) -> Vec<Outcome> {
+    let cost = |r: &SweepRun| {
+        let steps = r.case.time.duration / r.case.time.step;
+        // A gas-only run costs about as much as a few hundred particles.
+        (r.case.particles.count as f64 + 300.0) * steps
+    };
+    let mut queue: Vec<(usize, Start)> = starts.into_iter().enumerate().collect();
+    queue.sort_by(|a, b| cost(&runs[a.0]).total_cmp(&cost(&runs[b.0])));
+    let queue = std::sync::Mutex::new(queue);
+    let outcomes = std::sync::Mutex::new((0..runs.len()).map(|_| None).collect::<Vec<_>>());
+    let threads = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(runs.len()) {
+            scope.spawn(|| loop {
+                let Some((i, start)) = queue.lock().expect("no panic holds it").pop() else {
+                    return;
+                };
+                let outcome = work(&runs[i], start);
+                outcomes.lock().expect("no panic holds it")[i] = Some(outcome);
+            });
+        }
+    });
+    (outcomes
+        .into_inner()
+        .expect("no panic holds it")
+        .into_iter())
+    .map(|o| o.expect("every run taken"))
+    .collect()
 }
 
 /// What to do with run `run` in `folder`; refuses a folder that holds another case.
@@ -725,6 +758,36 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn runs_are_taken_dearest_first_and_their_outcomes_kept_in_order() {
+        let axes = [Axis::parse("particles.count=100,900,300").unwrap()];
+        let runs = grid("", &["time.duration=0.5".into()], &axes).unwrap();
+        let taken = std::sync::Mutex::new(Vec::new());
+        let starts = vec![Start::Fresh, Start::Fresh, Start::Fresh];
+        let outcomes = dearest_first(&runs, starts, 1, |run, _| {
+            taken.lock().unwrap().push(run.case.particles.count);
+            Outcome::Failed(RunError::Analysis {
+                reason: run.label.clone(),
+            })
+        });
+        assert_eq!(taken.into_inner().unwrap(), [900, 300, 100]);
+        let labels: Vec<String> = outcomes
+            .into_iter()
+            .map(|o| match o {
+                Outcome::Failed(RunError::Analysis { reason }) => reason,
+                _ => unreachable!(),
+            })
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "particles.count=100",
+                "particles.count=900",
+                "particles.count=300"
+            ]
+        );
     }
 
     #[test]
