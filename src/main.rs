@@ -116,7 +116,6 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    stop_on_ctrl_c();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -125,6 +124,16 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    // Only the commands that step runs stop at a step; the others keep Ctrl-C's default.
+    if matches!(
+        cli.command,
+        Command::Run { .. }
+            | Command::Resume { .. }
+            | Command::Sweep { .. }
+            | Command::Paper { .. }
+    ) {
+        stop_on_ctrl_c();
+    }
     match cli.command {
         Command::Run {
             case,

@@ -235,9 +235,19 @@ fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunErr
     let dir = &options.dir;
     let folder = crate::output::checkpoint::folder(dir);
     crate::output::checkpoint::remove_all(dir).map_err(io_error(&folder))?;
+    // A replaced run's summary must not outlive it (it would pass for this run's).
+    let summary = dir.join("summary.json");
+    if summary.exists() {
+        std::fs::remove_file(&summary).map_err(io_error(&summary))?;
+    }
     let case_path = dir.join("case.toml");
     write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
     Session::start(case, dir, simulation, analysis)
+}
+
+/// Steps of a whole run of `case`.
+pub fn total_steps(case: &Case) -> u64 {
+    session::Schedule::of(case).total_steps
 }
 
 /// Plug analysis for runs with particles in a periodic pipe.

@@ -26,6 +26,12 @@ pub enum SweepError {
     /// One run of the grid is not a valid case.
     #[error("sweep run {label}: {source}")]
     RunCase { label: String, source: CaseError },
+    /// One run of the grid cannot start (e.g. its particles do not fit).
+    #[error("sweep run {label}: {source}")]
+    RunStart {
+        label: String,
+        source: crate::simulation::SimulationError,
+    },
     /// A run folder holds something this sweep must not overwrite.
     #[error("sweep run {label}: {reason}")]
     Occupied { label: String, reason: String },
@@ -36,11 +42,11 @@ pub enum SweepError {
         failed: Vec<(String, RunError)>,
     },
     /// Stopped on request (Ctrl-C): the runs in flight saved a checkpoint.
-    #[error("sweep stopped: {stopped} runs saved a checkpoint, {left} did not start and {failed} failed; run the same command again to continue")]
+    #[error("sweep stopped: {stopped} runs saved a checkpoint, {left} did not start and {} failed; run the same command again to continue{}", failed.len(), list_failures(failed))]
     Stopped {
         stopped: usize,
         left: usize,
-        failed: usize,
+        failed: Vec<(String, RunError)>,
     },
     #[error("writing {path}: {source}")]
     Io {
@@ -64,11 +70,14 @@ impl SweepError {
             | SweepError::Case(_)
             | SweepError::RunCase { .. }
             | SweepError::Occupied { .. } => 2,
-            SweepError::Failed { failed, .. } => failed
-                .iter()
-                .map(|(_, e)| e.exit_status())
-                .max()
-                .unwrap_or(1),
+            SweepError::RunStart { source, .. } => {
+                if source.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
+            SweepError::Failed { .. } => 1,
             SweepError::Io { .. } => 1,
             SweepError::Stopped { .. } => 130,
         }
@@ -116,12 +125,11 @@ impl Axis {
                 "every value must be given (no empty entry in the list)",
             ));
         }
-        if let Some(v) = values
-            .iter()
-            .find(|v| v.contains(['/', '\\']) || *v == "." || *v == "..")
-        {
+        if let Some(v) = values.iter().find(|v| !names_a_folder(v)) {
             return Err(fail(&format!(
-                "value {v:?} cannot name a run folder (no path separators)"
+                "value {v:?} cannot name a run folder: no path separators, quotes, \
+                 <>|?* or control characters, and no trailing dot or space \
+                 (write strings bare: collisions.scheme=simplified,event-driven)"
             )));
         }
         for (i, v) in values.iter().enumerate() {
@@ -134,6 +142,12 @@ impl Axis {
             values,
         })
     }
+}
+
+/// Whether a value can be part of a folder name on Linux, macOS and Windows alike.
+fn names_a_folder(v: &str) -> bool {
+    let forbidden = |c: char| "/\\\":<>|?*".contains(c) || c.is_control();
+    !v.contains(forbidden) && !v.ends_with(['.', ' ']) && v != "." && v != ".."
 }
 
 /// The values of `start:stop:step` (plain decimals, `step > 0`): `start`, `start + step`,
@@ -164,10 +178,11 @@ fn decimal_range(text: &str) -> Result<Vec<String>, String> {
     if by <= 0 || last < first {
         return Err("a range needs step > 0 and stop >= start".into());
     }
-    let count = (last - first) / by + 1;
-    if count > MOST {
-        return Err(format!("a range of {count} values (at most {MOST})"));
-    }
+    let count = last
+        .checked_sub(first)
+        .map(|span| span / by + 1)
+        .filter(|&count| count <= MOST)
+        .ok_or_else(|| format!("a range of more than {MOST} values"))?;
     let scale = 10i64.pow(places as u32);
     Ok((0..count)
         .map(|i| {
@@ -203,8 +218,8 @@ pub fn grid(
     overrides: &[String],
     axes: &[Axis],
 ) -> Result<Vec<SweepRun>, SweepError> {
+    // The base alone is not checked: a key's valid values may depend on a varied one.
     check_axes(overrides, axes)?;
-    Case::from_toml_with_overrides(base_text, overrides)?;
     let combinations = axes.iter().fold(vec![Vec::new()], |done, axis| {
         let mut next = Vec::with_capacity(done.len() * axis.values.len());
         for start in &done {
@@ -244,7 +259,32 @@ pub fn grid(
                 case,
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>, SweepError>>()
+        .and_then(check_runs)
+}
+
+/// Refuses a grid with two runs of the same case (`3` and `3.0`), two labels that a
+/// case-insensitive file system would take for one folder, or a run that cannot start
+/// (its initial layout is built, as the run would build it, then dropped).
+fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepError> {
+    for (i, run) in runs.iter().enumerate() {
+        let twin = runs[..i]
+            .iter()
+            .find(|r| r.case == run.case || r.label.eq_ignore_ascii_case(&run.label));
+        if let Some(twin) = twin {
+            return Err(SweepError::Vary {
+                argument: run.label.clone(),
+                reason: format!("is the same run as {} (one folder, one case)", twin.label),
+            });
+        }
+        crate::simulation::Simulation::new(&crate::case::build::setup(&run.case)).map_err(
+            |source| SweepError::RunStart {
+                label: run.label.clone(),
+                source,
+            },
+        )?;
+    }
+    Ok(runs)
 }
 
 /// At least one axis, each key varied once and not also set.
@@ -364,7 +404,7 @@ impl Carried {
             Err(SweepError::Stopped {
                 stopped: self.stopped,
                 left: self.left,
-                failed: self.failed.len(),
+                failed: self.failed,
             })
         } else if self.failed.is_empty() {
             Ok(self.results)
@@ -469,43 +509,43 @@ fn dearest_first(
 
 /// What to do with run `run` in `folder`; refuses a folder that holds another case.
 fn start_of(run: &SweepRun, folder: &Path, overwrite: bool) -> Result<Start, SweepError> {
-    let summary = folder.join("summary.json");
-    let holds_run = summary.exists() || folder.join("timeseries.csv").exists();
+    let checkpoints = checkpoint::list(folder).unwrap_or_default();
+    let holds_run = ["summary.json", "timeseries.csv", "case.toml"]
+        .iter()
+        .any(|f| folder.join(f).exists())
+        || !checkpoints.is_empty();
     if !holds_run {
         return Ok(Start::Fresh);
     }
-    let occupied = |reason: String| SweepError::Occupied {
-        label: run.label.clone(),
-        reason,
-    };
-    let case_path = folder.join("case.toml");
-    let same_case = Case::load(Some(&case_path), &[]).is_ok_and(|c| c == run.case);
-    if !same_case && !overwrite {
-        return Err(occupied(format!(
-            "{} holds a run of another case (or none readable); choose another --out, or pass --overwrite",
-            folder.display()
-        )));
-    }
+    let same_case = Case::load(Some(&folder.join("case.toml")), &[]).is_ok_and(|c| c == run.case);
     if overwrite {
         return Ok(Start::Restart);
     }
-    if summary.exists() {
-        let text = std::fs::read_to_string(&summary)
-            .map_err(|e| occupied(format!("cannot read {}: {e}", summary.display())))?;
-        let done: Summary = serde_json::from_str(&text).map_err(|e| {
-            occupied(format!(
-                "{} is not a plugflow summary ({e}); pass --overwrite to run again",
-                summary.display()
-            ))
-        })?;
+    if !same_case {
+        return Err(SweepError::Occupied {
+            label: run.label.clone(),
+            reason: format!(
+                "{} holds a run of another case (or none readable); choose another --out, or pass --overwrite",
+                folder.display()
+            ),
+        });
+    }
+    if let Some(done) = finished_summary(folder, run) {
         return Ok(Start::Done(Box::new(done)));
     }
-    let checkpoints = checkpoint::list(folder).unwrap_or_default();
+    // Not finished (or its summary unreadable): from the newest checkpoint, if any.
     Ok(if checkpoints.is_empty() {
         Start::Restart
     } else {
         Start::Resume
     })
+}
+
+/// The summary of a run of `run`'s case that went to its end, if `folder` holds one.
+fn finished_summary(folder: &Path, run: &SweepRun) -> Option<Summary> {
+    let text = std::fs::read_to_string(folder.join("summary.json")).ok()?;
+    let summary: Summary = serde_json::from_str(&text).ok()?;
+    (summary.steps == crate::run::total_steps(&run.case)).then_some(summary)
 }
 
 /// What became of one run of the sweep.
@@ -677,6 +717,9 @@ mod tests {
             "gas.superficial_velocity=2.1,2.1",
             "output.dir=a,b",
             "collisions.scheme=../x",
+            "collisions.scheme=\"simplified\"",
+            "pipe.height=1.",
+            "particles.restitution=-5000000000000000000:5000000000000000000:1",
         ] {
             assert!(
                 matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
@@ -788,6 +831,30 @@ mod tests {
                 "particles.count=300"
             ]
         );
+    }
+
+    #[test]
+    fn two_runs_of_one_case_or_a_run_that_cannot_start_are_refused() {
+        let same = [Axis::parse("gas.superficial_velocity=3,3.0").unwrap()];
+        match grid("", &[], &same) {
+            Err(e @ SweepError::Vary { .. }) => assert!(e.to_string().contains("same run")),
+            other => panic!("{other:?}"),
+        }
+        let too_many = [Axis::parse("particles.count=300,6928").unwrap()];
+        match grid("", &[], &too_many) {
+            Err(e @ SweepError::RunStart { .. }) => {
+                assert!(e.to_string().contains("particles.count=6928"), "{e}");
+                assert_eq!(e.exit_status(), 2);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_base_valid_only_with_the_varied_key_is_accepted() {
+        let axes = [Axis::parse("gas.coupling=none").unwrap()];
+        let runs = grid("", &["pipe.axial=closed".into()], &axes).unwrap();
+        assert_eq!(runs.len(), 1);
     }
 
     #[test]

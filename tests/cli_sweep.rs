@@ -325,10 +325,12 @@ fn a_sweep_killed_mid_run_loses_nothing_finished_and_resumes_the_rest() {
     let started = std::time::Instant::now();
     let state = || {
         let done = labels.map(|l| out.join(l).join("summary.json").exists());
+        // A checkpoint past the start (a run writes one of step 0 as it begins).
         let saved = labels.map(|l| {
-            !plugflow::output::checkpoint::list(&out.join(l))
+            plugflow::output::checkpoint::list(&out.join(l))
                 .unwrap()
-                .is_empty()
+                .iter()
+                .any(|c| !c.ends_with("step-000000000000.ckpt"))
         });
         (done, saved)
     };
@@ -385,4 +387,58 @@ fn a_sweep_killed_mid_run_loses_nothing_finished_and_resumes_the_rest() {
     );
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&lone);
+}
+
+#[test]
+fn a_run_replaced_and_stopped_is_resumed_not_taken_for_the_old_finished_one() {
+    let out = scratch("replaced");
+    let (runs, axes) = granular_grid();
+    let options = |overwrite| SweepOptions {
+        dir: out.clone(),
+        overwrite,
+        jobs: 2,
+        progress: false,
+    };
+    sweep::run_sweep(runs, &axes, &options(false)).unwrap();
+    // The same label, now 0.06 s long, run with --overwrite and stopped at 0.045 s.
+    let longer: Vec<String> = [
+        "gas.coupling=\"none\"",
+        "particles.count=400",
+        "particles.initial=\"random\"",
+        "particles.initial_speed=0.5",
+        "time.duration=0.06",
+        "output.vtk_every=0",
+        "output.checkpoint_every=0.01",
+    ]
+    .map(String::from)
+    .to_vec();
+    let axis = vec![Axis::parse("particles.restitution=0.7").unwrap()];
+    let runs = sweep::grid("", &longer, &axis).unwrap();
+    let folder = out.join(&runs[0].label);
+    let run_options = RunOptions {
+        dir: folder.clone(),
+        overwrite: true,
+        progress: false,
+    };
+    run::run_until(&runs[0].case, &run_options, 4500).unwrap();
+    assert!(
+        !folder.join("summary.json").exists(),
+        "the old summary is gone"
+    );
+    let whole = run::run(
+        &runs[0].case,
+        &RunOptions {
+            dir: scratch("replaced-whole"),
+            overwrite: false,
+            progress: false,
+        },
+    )
+    .unwrap();
+    let results = sweep::run_sweep(runs, &axis, &options(false)).unwrap();
+    assert_eq!(results[0].status, Status::Resumed);
+    let resumed = results[0].summary.clone().unwrap();
+    assert_eq!(resumed.steps, 6000);
+    assert_eq!(without_speed(resumed), without_speed(whole));
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(scratch("replaced-whole"));
 }
