@@ -4,7 +4,7 @@
 use crate::case::Case;
 use crate::output::write_atomic;
 use crate::run::Summary;
-use crate::sweep::{carry_out_all, SweepError, SweepOptions, SweepRun};
+use crate::sweep::{carry_out_all, check_runs, SweepError, SweepOptions, SweepRun};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -79,7 +79,8 @@ pub fn run_paper(
                 case,
             })
         })
-        .collect::<Result<Vec<_>, SweepError>>()?;
+        .collect::<Result<Vec<_>, SweepError>>()
+        .and_then(check_runs)?;
     let options = SweepOptions {
         dir: dir.to_path_buf(),
         overwrite,

@@ -266,7 +266,7 @@ pub fn grid(
 /// Refuses a grid with two runs of the same case (`3` and `3.0`), two labels that a
 /// case-insensitive file system would take for one folder, or a run that cannot start
 /// (its initial layout is built, as the run would build it, then dropped).
-fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepError> {
+pub(crate) fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepError> {
     for (i, run) in runs.iter().enumerate() {
         let twin = runs[..i]
             .iter()
@@ -323,12 +323,11 @@ pub struct SweepOptions {
 /// What a run's folder holds when the sweep starts.
 #[derive(Debug, Clone, PartialEq)]
 enum Start {
-    /// Nothing of this run: run it.
-    Fresh,
+    /// Run it from the start, replacing whatever the folder holds (checked to be
+    /// nothing, a run of this case without a checkpoint, or `--overwrite`).
+    Run,
     /// A run of this case that stopped: go on from its newest checkpoint.
     Resume,
-    /// A run of this case that stopped before its first checkpoint: run it again.
-    Restart,
     /// A finished run of this case.
     Done(Box<Summary>),
 }
@@ -515,11 +514,11 @@ fn start_of(run: &SweepRun, folder: &Path, overwrite: bool) -> Result<Start, Swe
         .any(|f| folder.join(f).exists())
         || !checkpoints.is_empty();
     if !holds_run {
-        return Ok(Start::Fresh);
+        return Ok(Start::Run);
     }
     let same_case = Case::load(Some(&folder.join("case.toml")), &[]).is_ok_and(|c| c == run.case);
     if overwrite {
-        return Ok(Start::Restart);
+        return Ok(Start::Run);
     }
     if !same_case {
         return Err(SweepError::Occupied {
@@ -535,7 +534,7 @@ fn start_of(run: &SweepRun, folder: &Path, overwrite: bool) -> Result<Start, Swe
     }
     // Not finished (or its summary unreadable): from the newest checkpoint, if any.
     Ok(if checkpoints.is_empty() {
-        Start::Restart
+        Start::Run
     } else {
         Start::Resume
     })
@@ -571,22 +570,20 @@ fn carry_out(
             b.add(indicatif::ProgressBar::new(0))
         })
     };
-    let options = |overwrite| RunOptions {
-        dir: folder.clone(),
-        overwrite,
-        progress: false,
-    };
     let (status, result) = match start {
         Start::Done(summary) => return Outcome::Finished(Status::Reused, summary),
         _ if crate::run::stop_requested() => return Outcome::NotStarted,
-        Start::Fresh => (
-            Status::Ran,
-            run_with_bar(&run.case, &options(false), bar(), &run.label),
-        ),
-        Start::Restart => (
-            Status::Ran,
-            run_with_bar(&run.case, &options(true), bar(), &run.label),
-        ),
+        Start::Run => {
+            let options = RunOptions {
+                dir: folder.clone(),
+                overwrite: true,
+                progress: false,
+            };
+            (
+                Status::Ran,
+                run_with_bar(&run.case, &options, bar(), &run.label),
+            )
+        }
         Start::Resume => (Status::Resumed, resume_with_bar(&folder, bar(), &run.label)),
     };
     match result {
@@ -709,7 +706,7 @@ mod tests {
         let a = Axis::parse("gas.superficial_velocity= 2.1, 2.5 ,2.9").unwrap();
         assert_eq!(a.key, "gas.superficial_velocity");
         assert_eq!(a.values, ["2.1", "2.5", "2.9"]);
-        for bad in [
+        assert_refused(&[
             "gas.superficial_velocity",
             "superficial_velocity=2.1",
             "gas.superficial_velocity=2.1,,2.9",
@@ -720,7 +717,12 @@ mod tests {
             "collisions.scheme=\"simplified\"",
             "pipe.height=1.",
             "particles.restitution=-5000000000000000000:5000000000000000000:1",
-        ] {
+        ]);
+    }
+
+    /// Each of `arguments` is refused as a `--vary` argument.
+    fn assert_refused(arguments: &[&str]) {
+        for bad in arguments {
             assert!(
                 matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
                 "{bad}"
@@ -746,7 +748,7 @@ mod tests {
             values("pipe.gravity=-1:1:0.75").unwrap(),
             ["-1.00", "-0.25", "0.50"]
         );
-        for bad in [
+        assert_refused(&[
             "gas.superficial_velocity=2.1:3.3",
             "gas.superficial_velocity=3.3:2.1:0.4",
             "gas.superficial_velocity=2.1:3.3:0",
@@ -754,12 +756,7 @@ mod tests {
             "gas.superficial_velocity=2e0:3:1",
             "gas.superficial_velocity=a:b:c",
             "particles.count=0:100000:1",
-        ] {
-            assert!(
-                matches!(Axis::parse(bad), Err(SweepError::Vary { .. })),
-                "{bad}"
-            );
-        }
+        ]);
     }
 
     #[test]
@@ -808,7 +805,7 @@ mod tests {
         let axes = [Axis::parse("particles.count=100,900,300").unwrap()];
         let runs = grid("", &["time.duration=0.5".into()], &axes).unwrap();
         let taken = std::sync::Mutex::new(Vec::new());
-        let starts = vec![Start::Fresh, Start::Fresh, Start::Fresh];
+        let starts = vec![Start::Run, Start::Run, Start::Run];
         let outcomes = dearest_first(&runs, starts, 1, |run, _| {
             taken.lock().unwrap().push(run.case.particles.count);
             Outcome::Failed(RunError::Analysis {
