@@ -22,11 +22,13 @@ use plugflow::collisions::{
 };
 use plugflow::particles::{
     initial_particles, lattice_particles, Axial, Container, InitialLayout, ParticleProperties,
-    Particles,
+    Particles, Random,
 };
+use plugflow::pipe3d::{lattice, Forcing3, Pipe3, Settings3, Shape, Spheres, Stepper3};
 
 const DT: f64 = 1e-5;
 const GRAVITY: Forcing<'static> = Forcing::Uniform { ax: 0.0, ay: -9.81 };
+const GRAVITY_3D: Forcing3<'static> = Forcing3::Uniform([0.0, -9.81, 0.0]);
 
 fn settings(scheme: CollisionScheme) -> CollisionSettings {
     CollisionSettings {
@@ -145,30 +147,91 @@ fn selected(group: &str, name: &str) -> bool {
     })
 }
 
-fn run(
-    c: &mut Criterion,
-    group: &str,
-    name: &str,
-    setup: impl FnOnce() -> (Particles, ParticleStepper),
-) {
+/// A granular load the benches step: the slice's particles or the 3-D spheres.
+trait Load {
+    /// One step at `time`; returns its (collisions, overlapping pairs pushed).
+    fn advance(&mut self, time: f64) -> (u64, u64);
+    fn count(&self) -> usize;
+    /// (storage, stepper) bytes per particle.
+    fn bytes(&self) -> (f64, f64);
+    /// Checksum of positions and velocities (in id order for the slice).
+    fn checksum(&self) -> u64;
+}
+
+impl Load for (Particles, ParticleStepper) {
+    fn advance(&mut self, time: f64) -> (u64, u64) {
+        let stats = self.1.step(&mut self.0, GRAVITY, DT, time);
+        (stats.collisions(), stats.separated_pairs)
+    }
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    fn bytes(&self) -> (f64, f64) {
+        (
+            self.0.bytes_per_particle(),
+            self.1.bytes_per_particle(self.0.len()),
+        )
+    }
+    fn checksum(&self) -> u64 {
+        // In id order, so that builds which reorder the slots can be compared.
+        let p = &self.0;
+        let mut by_id: Vec<usize> = (0..p.len()).collect();
+        by_id.sort_unstable_by_key(|&k| p.id[k]);
+        fold_bits([&p.x, &p.y, &p.vx, &p.vy], &by_id)
+    }
+}
+
+impl Load for (Spheres, Stepper3) {
+    fn advance(&mut self, time: f64) -> (u64, u64) {
+        let stats = self.1.step(&mut self.0, GRAVITY_3D, DT, time);
+        (
+            stats.pair_collisions + stats.wall_collisions,
+            stats.separated_pairs,
+        )
+    }
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    fn bytes(&self) -> (f64, f64) {
+        let n = self.0.len();
+        let own = 80.0;
+        (own, self.1.bytes_per_particle(n) - own)
+    }
+    fn checksum(&self) -> u64 {
+        let s = &self.0;
+        let slots: Vec<usize> = (0..s.len()).collect();
+        fold_bits([&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz], &slots)
+    }
+}
+
+fn fold_bits<const N: usize>(fields: [&Vec<f64>; N], order: &[usize]) -> u64 {
+    let mut checksum = 0u64;
+    for v in fields {
+        for &k in order {
+            checksum = checksum.rotate_left(5) ^ v[k].to_bits();
+        }
+    }
+    checksum
+}
+
+fn run<L: Load>(c: &mut Criterion, group: &str, name: &str, setup: impl FnOnce() -> L) {
     if !selected(group, name) {
         return;
     }
-    let (mut particles, mut stepper) = setup();
-    let n = particles.len();
+    let mut load = setup();
+    let n = load.count();
     let mut time = 0.0;
     let (mut collisions, mut separated) = (0u64, 0u64);
     for _ in 0..1000 {
-        let stats = stepper.step(&mut particles, GRAVITY, DT, time);
-        collisions += stats.collisions();
-        separated += stats.separated_pairs;
+        let (c, s) = load.advance(time);
+        collisions += c;
+        separated += s;
         time += DT;
     }
+    let (storage, stepper) = load.bytes();
     eprintln!(
-        "{group}/{name}: {:.0} B/particle (storage {:.0} + stepper {:.0}), {:.3} collisions and {:.3} overlapping pairs per particle-step in warm-up",
-        particles.bytes_per_particle() + stepper.bytes_per_particle(n),
-        particles.bytes_per_particle(),
-        stepper.bytes_per_particle(n),
+        "{group}/{name}: {:.0} B/particle (storage {storage:.0} + stepper {stepper:.0}), {:.3} collisions and {:.3} overlapping pairs per particle-step in warm-up",
+        storage + stepper,
         collisions as f64 / (1000 * n) as f64,
         separated as f64 / (1000 * n) as f64
     );
@@ -176,7 +239,7 @@ fn run(
         .ok()
         .and_then(|s| s.parse::<u32>().ok())
     {
-        cpu_timed(group, name, steps, &mut particles, &mut stepper, time);
+        cpu_timed(group, name, steps, &mut load, time);
         return;
     }
     let mut g = c.benchmark_group(group);
@@ -184,7 +247,7 @@ fn run(
     g.sample_size(20);
     g.bench_function(name, |b| {
         b.iter(|| {
-            let stats = stepper.step(&mut particles, GRAVITY, DT, time);
+            let stats = load.advance(time);
             time += DT;
             stats
         })
@@ -195,35 +258,37 @@ fn run(
 /// `PLUGFLOW_BENCH_STEPS=<steps>`: instead of criterion, times `steps` steps in thread
 /// CPU time (robust on a loaded machine) and prints a checksum of the final state, so
 /// two builds can be checked bit-identical.
-fn cpu_timed(
-    group: &str,
-    name: &str,
-    steps: u32,
-    particles: &mut Particles,
-    stepper: &mut ParticleStepper,
-    mut time: f64,
-) {
-    let n = particles.len();
+fn cpu_timed(group: &str, name: &str, steps: u32, load: &mut impl Load, mut time: f64) {
+    let n = load.count();
     let start = thread_cpu_seconds();
     for _ in 0..steps {
-        stepper.step(particles, GRAVITY, DT, time);
+        load.advance(time);
         time += DT;
     }
     let cpu = thread_cpu_seconds() - start;
-    // In id order, so that builds which reorder the slots can be compared.
-    let mut by_id: Vec<usize> = (0..n).collect();
-    by_id.sort_unstable_by_key(|&k| particles.id[k]);
-    let mut checksum = 0u64;
-    for v in [&particles.x, &particles.y, &particles.vx, &particles.vy] {
-        for &k in &by_id {
-            checksum = checksum.rotate_left(5) ^ v[k].to_bits();
-        }
-    }
     eprintln!(
-        "{group}/{name}: {:.1} us CPU/step, {:.3e} particle-steps per CPU second, checksum {checksum:016x}",
+        "{group}/{name}: {:.1} us CPU/step, {:.3e} particle-steps per CPU second, checksum {:016x}",
         1e6 * cpu / steps as f64,
-        (n as f64 * steps as f64) / cpu
+        (n as f64 * steps as f64) / cpu,
+        load.checksum()
     );
+}
+
+/// The LIGGGHTS pipe benchmark's load (`../shared/peers/in.liggghts_pipe3d`): a round
+/// pipe W = 0.06 m, `height` long and periodic; spheres of 3 mm on a simple cubic lattice
+/// of spacing W/18 within 0.0285 m of the axis from the bottom up to `top`, velocity
+/// components uniform in +-0.5 m/s; e = 0.9 and mu = 0.3 for pairs and the wall.
+fn round_free_fall(height: f64, top: f64) -> (Spheres, Stepper3) {
+    let pipe = Pipe3 {
+        shape: Shape::Round,
+        width: 0.06,
+        height,
+        axial: Axial::Periodic,
+    };
+    let mut spheres = lattice(&pipe, 0.06 / 18.0, 0.0285, top, usize::MAX);
+    spheres.give_uniform_velocities(0.5, &mut Random::new(1));
+    let stepper = Stepper3::new(pipe, rough(0.3), Settings3::default());
+    (spheres, stepper)
 }
 
 fn thread_cpu_seconds() -> f64 {
@@ -250,6 +315,11 @@ fn benches(c: &mut Criterion) {
     // Issue 18, scale: 10^6 at the particles per metre of N = 4500 (5000 /m).
     run(c, "free_fall", "simplified_1000000", || {
         free_fall(1_000_000, 200.0, Simplified)
+    });
+    // Issue 16: the LIGGGHTS 3-D load (45 240 spheres in 9 m), and ten times as many.
+    run(c, "free_fall", "round_45240", || round_free_fall(9.0, 0.65));
+    run(c, "free_fall", "round_452400", || {
+        round_free_fall(90.0, 6.5)
     });
     run(c, "dense_bed", "simplified_4500", || {
         dense_bed(4500, Simplified)

@@ -14,6 +14,7 @@ pub mod grid;
 pub mod output;
 pub mod paper;
 pub mod particles;
+pub mod pipe3d;
 pub mod run;
 pub mod simulation;
 pub mod sweep;

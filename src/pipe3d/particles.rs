@@ -1,0 +1,160 @@
+//! Struct-of-arrays storage of spheres in 3-D, and the starts that fill a pipe.
+
+use serde::{Deserialize, Serialize};
+
+use super::geometry::Pipe3;
+use crate::particles::Random;
+use crate::particles::NEVER_COLLIDED;
+
+/// All spheres, one array per component; slot `k` of every array is sphere `k`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Spheres {
+    /// Position across the pipe x \[m\], `0 <= x <= W` (gravity's cross direction).
+    pub x: Vec<f64>,
+    /// Axial position y \[m\], `0 <= y < H`.
+    pub y: Vec<f64>,
+    /// Position across the pipe z \[m\], `0 <= z <= W`.
+    pub z: Vec<f64>,
+    /// Velocity v_x [m/s].
+    pub vx: Vec<f64>,
+    /// Velocity v_y [m/s].
+    pub vy: Vec<f64>,
+    /// Velocity v_z [m/s].
+    pub vz: Vec<f64>,
+    /// Angular velocity omega_x [rad/s].
+    pub wx: Vec<f64>,
+    /// Angular velocity omega_y [rad/s].
+    pub wy: Vec<f64>,
+    /// Angular velocity omega_z [rad/s].
+    pub wz: Vec<f64>,
+    /// Time of the sphere's last collision t_last \[s\] (TC model).
+    pub last_collision: Vec<f64>,
+}
+
+impl Spheres {
+    /// Empty storage with room for `count` spheres.
+    pub fn with_capacity(count: usize) -> Self {
+        let v = || Vec::with_capacity(count);
+        Spheres {
+            x: v(),
+            y: v(),
+            z: v(),
+            vx: v(),
+            vy: v(),
+            vz: v(),
+            wx: v(),
+            wy: v(),
+            wz: v(),
+            last_collision: v(),
+        }
+    }
+
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Adds a sphere at rest, not spinning, at `(x, y, z)`.
+    pub fn push(&mut self, x: f64, y: f64, z: f64) {
+        self.x.push(x);
+        self.y.push(y);
+        self.z.push(z);
+        for v in [
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.vz,
+            &mut self.wx,
+            &mut self.wy,
+            &mut self.wz,
+        ] {
+            v.push(0.0);
+        }
+        self.last_collision.push(NEVER_COLLIDED);
+    }
+
+    /// Position of sphere `k`.
+    #[inline]
+    pub fn position(&self, k: usize) -> [f64; 3] {
+        [self.x[k], self.y[k], self.z[k]]
+    }
+
+    /// Velocity of sphere `k`.
+    #[inline]
+    pub fn velocity(&self, k: usize) -> [f64; 3] {
+        [self.vx[k], self.vy[k], self.vz[k]]
+    }
+
+    /// Angular velocity of sphere `k`.
+    #[inline]
+    pub fn spin(&self, k: usize) -> [f64; 3] {
+        [self.wx[k], self.wy[k], self.wz[k]]
+    }
+
+    /// Total momentum per unit particle mass, `sum v_k` [m/s].
+    pub fn momentum(&self) -> [f64; 3] {
+        let sum = |v: &[f64]| v.iter().sum::<f64>();
+        [sum(&self.vx), sum(&self.vy), sum(&self.vz)]
+    }
+
+    /// Translational and rotational kinetic energy per unit particle mass,
+    /// `sum (|v|^2 + (I/m) |omega|^2) / 2` [m^2/s^2], with `I/m = (2/5) r^2`.
+    pub fn kinetic_energy(&self, radius: f64) -> (f64, f64) {
+        let inertia = crate::particles::INERTIA_FACTOR * radius * radius;
+        let mut translation = 0.0;
+        let mut rotation = 0.0;
+        for k in 0..self.len() {
+            let (v, w) = (self.velocity(k), self.spin(k));
+            translation += 0.5 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            rotation += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        }
+        (translation, rotation)
+    }
+
+    /// Velocity components drawn uniformly in `[-speed, speed]`, in slot order (x, y, z
+    /// for each sphere).
+    pub fn give_uniform_velocities(&mut self, speed: f64, random: &mut Random) {
+        for k in 0..self.len() {
+            self.vx[k] = random.uniform(-speed, speed);
+            self.vy[k] = random.uniform(-speed, speed);
+            self.vz[k] = random.uniform(-speed, speed);
+        }
+    }
+}
+
+/// Spheres on a simple cubic lattice of spacing `a` \[m\], at `((i + 1/2) a, (j + 1/2) a,
+/// (k + 1/2) a)` measured from the lower corner of the cross-section and the bottom,
+/// wherever the centre lies within `reach` \[m\] of the axis (round) or of the duct's
+/// walls by `W/2 - reach` (square), up to `top` \[m\], axial layer by layer (at most
+/// `count` spheres). This is the start of the LIGGGHTS pipe benchmark.
+pub fn lattice(pipe: &Pipe3, spacing: f64, reach: f64, top: f64, count: usize) -> Spheres {
+    let c = 0.5 * pipe.width;
+    let across = (pipe.width / spacing).floor() as usize;
+    let layer = (across * across).min(count);
+    let mut spheres = Spheres::with_capacity(layer);
+    let mut j = 0;
+    while spheres.len() < count {
+        let y = (j as f64 + 0.5) * spacing;
+        if y > top || y >= pipe.height {
+            break;
+        }
+        for k in 0..across {
+            for i in 0..across {
+                let (x, z) = ((i as f64 + 0.5) * spacing, (k as f64 + 0.5) * spacing);
+                let inside = match pipe.shape {
+                    super::Shape::Round => (x - c).powi(2) + (z - c).powi(2) <= reach * reach,
+                    super::Shape::Square => (x - c).abs() <= reach && (z - c).abs() <= reach,
+                };
+                if inside && spheres.len() < count {
+                    spheres.push(x, y, z);
+                }
+            }
+        }
+        j += 1;
+    }
+    spheres
+}

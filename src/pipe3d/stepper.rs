@@ -1,0 +1,656 @@
+//! The collision step of hard spheres in a 3-D pipe: the paper's simplified scheme
+//! (docs/model.md §2.4) with the three-parameter law of §2.3 in its 3-D form.
+//!
+//! One step `dt`: the suspension kick `v += a dt`, then sub-steps of straight flight
+//! (kick-drift). In each sub-step the approaching pairs and sphere-wall pairs that touch
+//! within it are found (pairs from the [`NeighbourList`]), sorted by contact time (ties
+//! by slot), and resolved in that order, a sphere taking at most one pair collision per
+//! sub-step; a sphere deflected by a pair collision is checked against the walls for
+//! the rest of the sub-step. Pairs found overlapping at the start are resolved at once
+//! and then pushed apart to contact along their line of centres, half each (§2.5). The
+//! TC model makes a collision within `t_c` of either partner's previous one elastic
+//! and smooth.
+//!
+//! Positions are kept as a virtual start state: a sphere at `x` with velocity `v` is
+//! at `x + v tau` at time `tau` of the sub-step, so a velocity jump `dv` at `tau` is
+//! `v += dv, x -= dv tau`.
+//!
+//! Everything runs in a fixed order (slots, sorted keys), so a run is reproducible to
+//! the bit.
+
+use super::geometry::{Pipe3, FLOOR, LID};
+use super::neighbours::NeighbourList;
+use super::particles::Spheres;
+use crate::collisions::{frictional_impulse, Partner, Solid};
+use crate::particles::{ContactLaw, ParticleProperties};
+
+/// Settings of the 3-D collision step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings3 {
+    /// TC model's contact duration t_c \[s\] (0: off).
+    pub contact_time: f64,
+    /// Push pairs found overlapping apart to contact (docs/model.md §2.5).
+    pub separate_overlaps: bool,
+    /// Skin of the neighbour list, in particle diameters.
+    pub skin: f64,
+}
+
+impl Default for Settings3 {
+    fn default() -> Self {
+        Settings3 {
+            contact_time: 1.0e-6,
+            separate_overlaps: true,
+            skin: 0.3,
+        }
+    }
+}
+
+/// The accelerations between collisions [m/s^2].
+#[derive(Debug, Clone, Copy)]
+pub enum Forcing3<'a> {
+    /// The same for every sphere (gravity alone).
+    Uniform([f64; 3]),
+    /// One per sphere.
+    PerParticle {
+        ax: &'a [f64],
+        ay: &'a [f64],
+        az: &'a [f64],
+    },
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Stats3 {
+    /// Pair collisions resolved.
+    pub pair_collisions: u64,
+    /// Wall collisions resolved.
+    pub wall_collisions: u64,
+    /// Largest overlap found at the start of a sub-step, / d_p.
+    pub max_overlap: f64,
+    /// Overlapping pairs pushed apart.
+    pub separated_pairs: u64,
+    /// Collision sub-steps.
+    pub substeps: u32,
+    /// Neighbour list builds.
+    pub list_builds: u32,
+    /// Centres found beyond a side wall at the end of a sub-step and put back on it
+    /// (an overlap push against the wall, round-off).
+    pub wall_corrections: u64,
+    /// Axial momentum the side walls gave the spheres, per unit particle mass [m/s].
+    pub side_wall_axial: f64,
+    /// Axial momentum the floor gave the spheres, per unit particle mass [m/s].
+    pub floor_axial: f64,
+}
+
+/// A candidate collision: sorted by time, then by the slots.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    key: u128,
+    time: f64,
+}
+
+/// Partner ids at and above this are walls (`WALL + id`).
+const WALL: u32 = u32::MAX - 8;
+
+impl Candidate {
+    fn new(time: f64, a: u32, b: u32) -> Self {
+        // f64 in total order as an unsigned key (negative times: past contacts).
+        let bits = time.to_bits();
+        let ordered = if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | 1 << 63
+        };
+        Candidate {
+            key: (ordered as u128) << 64 | (a as u128) << 32 | b as u128,
+            time,
+        }
+    }
+    fn a(self) -> usize {
+        (self.key >> 32) as u32 as usize
+    }
+    fn b(self) -> u32 {
+        self.key as u32
+    }
+}
+
+/// Hard spheres' collision step in a 3-D pipe, with its workspaces.
+#[derive(Debug, Clone)]
+pub struct Stepper3 {
+    pipe: Pipe3,
+    properties: ParticleProperties,
+    settings: Settings3,
+    pair_law: ContactLaw,
+    wall_law: ContactLaw,
+    neighbours: NeighbourList,
+    candidates: Vec<Candidate>,
+    overlapping: Vec<(u32, u32)>,
+    /// Pairs of the list that may touch in the sub-step (indices into it).
+    near: Vec<u32>,
+    used: Vec<bool>,
+    /// Mean velocity after the last drift [m/s] (the common motion of the load).
+    mean_velocity: [f64; 3],
+}
+
+impl Stepper3 {
+    /// A stepper for spheres of `properties` in `pipe`.
+    pub fn new(pipe: Pipe3, properties: ParticleProperties, settings: Settings3) -> Self {
+        Stepper3 {
+            pipe,
+            properties,
+            settings,
+            pair_law: properties.pair_law(),
+            wall_law: properties.wall_law(),
+            neighbours: NeighbourList::default(),
+            candidates: Vec::new(),
+            overlapping: Vec::new(),
+            near: Vec::new(),
+            used: Vec::new(),
+            mean_velocity: [0.0; 3],
+        }
+    }
+
+    /// The pipe.
+    pub fn pipe(&self) -> &Pipe3 {
+        &self.pipe
+    }
+
+    /// Bytes of the workspaces per sphere, with the spheres' own 80.
+    pub fn bytes_per_particle(&self, count: usize) -> f64 {
+        let own = 10 * 8;
+        let work = self.neighbours.bytes()
+            + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+            + self.overlapping.capacity() * 8
+            + self.near.capacity() * 4
+            + self.used.capacity();
+        own as f64 + work as f64 / count.max(1) as f64
+    }
+
+    /// Advances the spheres from `time` to `time + dt` under `forcing`.
+    ///
+    /// Panics if a per-particle forcing does not have one entry per sphere (a
+    /// programming error).
+    pub fn step(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, time: f64) -> Stats3 {
+        let n = s.len();
+        self.used.resize(n, false);
+        let (fastest, relative) = kick(s, forcing, dt, &mut self.mean_velocity);
+        let d = self.properties.diameter;
+        // Two spheres close in by at most 2 fastest h per sub-step: keep it under d/4.
+        let substeps = ((8.0 * fastest * dt / d).ceil()).clamp(1.0, 1.0e6) as u32;
+        let h = dt / substeps as f64;
+        // How far two spheres close in within a sub-step: 2 h max|v - u|, any u.
+        let reach = 2.0 * relative * h;
+        let mut stats = Stats3 {
+            substeps,
+            ..Stats3::default()
+        };
+        for sub in 0..substeps {
+            if !self.neighbours.holds(n, reach) {
+                let skin = (self.settings.skin * d).max(2.0 * reach);
+                self.neighbours.build(&self.pipe, s, d, skin);
+                stats.list_builds += 1;
+            }
+            self.substep(s, h, time + sub as f64 * h, &mut stats);
+        }
+        stats
+    }
+
+    fn substep(&mut self, s: &mut Spheres, h: f64, start: f64, stats: &mut Stats3) {
+        let overlap = self.find_candidates(s, h);
+        stats.max_overlap = stats.max_overlap.max(overlap);
+        let mut candidates = std::mem::take(&mut self.candidates);
+        candidates.sort_unstable_by_key(|c| c.key);
+        for &c in &candidates {
+            let (a, partner) = (c.a(), c.b());
+            let tau = c.time.max(0.0);
+            if partner >= WALL {
+                if !self.used[a] && self.resolve_wall(s, a, partner - WALL, tau, start + tau, stats)
+                {
+                    stats.wall_collisions += 1;
+                }
+                continue;
+            }
+            let b = partner as usize;
+            if self.used[a] || self.used[b] {
+                continue;
+            }
+            if self.resolve_pair(s, a, b, tau, start + tau) {
+                self.used[a] = true;
+                self.used[b] = true;
+                stats.pair_collisions += 1;
+                stats.wall_collisions += self.walls_after_pair(s, a, tau, h, start, stats);
+                stats.wall_collisions += self.walls_after_pair(s, b, tau, h, start, stats);
+            }
+        }
+        self.candidates = candidates;
+        if self.settings.separate_overlaps {
+            stats.separated_pairs += self.separate_overlaps(s);
+        }
+        stats.wall_corrections += self.drift(s, h);
+    }
+
+    /// Candidates of the sub-step `h` into `self.candidates`, overlapping pairs into
+    /// `self.overlapping`; returns the largest overlap / d_p.
+    fn find_candidates(&mut self, s: &Spheres, h: f64) -> f64 {
+        self.candidates.clear();
+        self.overlapping.clear();
+        let d = self.properties.diameter;
+        let d2 = d * d;
+        let mut closest2 = f64::INFINITY;
+        let pipe = self.pipe;
+        let separation = |a: usize, b: usize| {
+            let r = [
+                s.x[a] - s.x[b],
+                pipe.nearest_image(s.y[a] - s.y[b]),
+                s.z[a] - s.z[b],
+            ];
+            let w = [s.vx[a] - s.vx[b], s.vy[a] - s.vy[b], s.vz[a] - s.vz[b]];
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            (r2, w, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
+        };
+        // Pass 1, without a branch: the pairs that overlap or may touch by h. Whether a
+        // pair approaches is a coin toss the branch predictor cannot learn; as a branch
+        // it cost a fifth of the step. |r + w t|^2 - d^2 >= c + 2 (r.w) t, so no
+        // contact by h unless c + 2 (r.w) h < 0 and r.w < 0.
+        let pairs = self.neighbours.pairs();
+        self.near.resize(pairs.len(), 0);
+        let mut count = 0;
+        for (i, &(a, b)) in pairs.iter().enumerate() {
+            let (r2, _, rw) = separation(a as usize, b as usize);
+            let c = r2 - d2;
+            let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
+            self.near[count] = i as u32;
+            count += (may_touch | (c < 0.0)) as usize;
+        }
+        // Pass 2: those few.
+        for &i in &self.near[..count] {
+            let (a, b) = pairs[i as usize];
+            let (r2, w, rw) = separation(a as usize, b as usize);
+            let c = r2 - d2;
+            if c < 0.0 {
+                self.overlapping.push((a, b));
+                closest2 = closest2.min(r2);
+            }
+            if rw < 0.0 {
+                let a2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+                if let Some(t) = pair_contact(c, rw, a2, h) {
+                    self.candidates.push(Candidate::new(t, a, b));
+                }
+            }
+        }
+        let r = self.properties.radius();
+        for k in 0..s.len() {
+            let candidates = &mut self.candidates;
+            self.pipe
+                .side_contacts(r, (s.x[k], s.z[k]), (s.vx[k], s.vz[k]), h, |wall, t| {
+                    candidates.push(Candidate::new(t, k as u32, WALL + wall));
+                });
+            if !self.pipe.is_periodic() {
+                for (wall, t) in axial_contacts(&self.pipe, r, s.y[k], s.vy[k], h) {
+                    candidates.push(Candidate::new(t, k as u32, WALL + wall));
+                }
+            }
+        }
+        if closest2.is_finite() {
+            (d - closest2.sqrt()) / d
+        } else {
+            0.0
+        }
+    }
+
+    /// Resolves the pair `(a, b)` at `tau`; false if it no longer approaches.
+    fn resolve_pair(&mut self, s: &mut Spheres, a: usize, b: usize, tau: f64, time: f64) -> bool {
+        let at = |k: usize| {
+            [
+                s.x[k] + s.vx[k] * tau,
+                s.y[k] + s.vy[k] * tau,
+                s.z[k] + s.vz[k] * tau,
+            ]
+        };
+        let (pa, pb) = (at(a), at(b));
+        let k = [
+            pa[0] - pb[0],
+            self.pipe.nearest_image(pa[1] - pb[1]),
+            pa[2] - pb[2],
+        ];
+        let inverse = 1.0 / (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
+        let n = [k[0] * inverse, k[1] * inverse, k[2] * inverse];
+        let (va, vb) = (s.velocity(a), s.velocity(b));
+        let g = [va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]];
+        let law = self.law_at(
+            self.pair_law,
+            time,
+            s.last_collision[a],
+            s.last_collision[b],
+        );
+        if law.is_smooth() {
+            let approach = g[0] * n[0] + g[1] * n[1] + g[2] * n[2];
+            if approach >= 0.0 {
+                return false;
+            }
+            let j = -0.5 * (1.0 + law.restitution) * approach;
+            shift(s, a, [j * n[0], j * n[1], j * n[2]], tau);
+            shift(s, b, [-j * n[0], -j * n[1], -j * n[2]], tau);
+        } else {
+            let (wa, wb) = (s.spin(a), s.spin(b));
+            let spins = [wa[0] + wb[0], wa[1] + wb[1], wa[2] + wb[2]];
+            let radius = self.properties.radius();
+            let Some(j) = frictional_impulse::<Solid>(n, g, spins, radius, Partner::Sphere, &law)
+            else {
+                return false;
+            };
+            let l = j.linear;
+            shift(s, a, l, tau);
+            shift(s, b, [-l[0], -l[1], -l[2]], tau);
+            spin(s, a, j.spin);
+            spin(s, b, j.spin);
+        }
+        s.last_collision[a] = time;
+        s.last_collision[b] = time;
+        true
+    }
+
+    /// Resolves sphere `a` against wall `wall` at `tau`; false if not moving in.
+    fn resolve_wall(
+        &mut self,
+        s: &mut Spheres,
+        a: usize,
+        wall: u32,
+        tau: f64,
+        time: f64,
+        stats: &mut Stats3,
+    ) -> bool {
+        let n = self.wall_normal(s, a, wall, tau);
+        let v = s.velocity(a);
+        let normal_velocity = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+        if normal_velocity >= 0.0 {
+            return false;
+        }
+        let law = self.law_at(self.wall_law, time, s.last_collision[a], f64::MIN);
+        let dv = if law.is_smooth() {
+            let j = -(1.0 + law.restitution) * normal_velocity;
+            [j * n[0], j * n[1], j * n[2]]
+        } else {
+            let radius = self.properties.radius();
+            let Some(j) = frictional_impulse::<Solid>(n, v, s.spin(a), radius, Partner::Wall, &law)
+            else {
+                return false;
+            };
+            spin(s, a, j.spin);
+            j.linear
+        };
+        shift(s, a, dv, tau);
+        if wall == FLOOR || wall == LID {
+            stats.floor_axial += if wall == FLOOR { dv[1] } else { 0.0 };
+        } else {
+            stats.side_wall_axial += dv[1];
+        }
+        s.last_collision[a] = time;
+        true
+    }
+
+    /// After a pair collision at `tau`, the walls `a` now meets before the end of the
+    /// sub-step, in time order (a sphere in a corner can meet two); returns how many.
+    fn walls_after_pair(
+        &mut self,
+        s: &mut Spheres,
+        a: usize,
+        tau: f64,
+        h: f64,
+        start: f64,
+        stats: &mut Stats3,
+    ) -> u64 {
+        let r = self.properties.radius();
+        let mut count = 0;
+        let mut now = tau;
+        for _ in 0..3 {
+            let (x, z) = (s.x[a] + s.vx[a] * now, s.z[a] + s.vz[a] * now);
+            let mut first: Option<(u32, f64)> = None;
+            let mut earliest = |wall: u32, t: f64| {
+                if first.is_none_or(|(_, f)| t < f) {
+                    first = Some((wall, t));
+                }
+            };
+            self.pipe
+                .side_contacts(r, (x, z), (s.vx[a], s.vz[a]), h - now, &mut earliest);
+            if !self.pipe.is_periodic() {
+                let y = s.y[a] + s.vy[a] * now;
+                for (wall, t) in axial_contacts(&self.pipe, r, y, s.vy[a], h - now) {
+                    earliest(wall, t);
+                }
+            }
+            let Some((wall, t)) = first else {
+                break;
+            };
+            now += t;
+            if !self.resolve_wall(s, a, wall, now, start + now, stats) {
+                break;
+            }
+            count += 1;
+        }
+        count
+    }
+
+    /// Inward normal of `wall` at sphere `a`'s position at `tau`.
+    fn wall_normal(&self, s: &Spheres, a: usize, wall: u32, tau: f64) -> [f64; 3] {
+        match wall {
+            FLOOR => [0.0, 1.0, 0.0],
+            LID => [0.0, -1.0, 0.0],
+            _ => {
+                let (x, z) = (s.x[a] + s.vx[a] * tau, s.z[a] + s.vz[a] * tau);
+                let (nx, nz) = self.pipe.side_normal(wall, x, z);
+                [nx, 0.0, nz]
+            }
+        }
+    }
+
+    /// Smooth and elastic within t_c of either partner's last collision (TC model).
+    #[inline]
+    fn law_at(&self, law: ContactLaw, time: f64, last_a: f64, last_b: f64) -> ContactLaw {
+        let t_c = self.settings.contact_time;
+        if time - last_a < t_c || time - last_b < t_c {
+            ContactLaw::smooth(1.0)
+        } else {
+            law
+        }
+    }
+
+    /// Pushes the pairs found overlapping apart to contact along their line of centres,
+    /// half each, bottom layer of the list's cells first (then by slots), and keeps
+    /// the centres inside the walls; positions only. Returns how many were pushed.
+    fn separate_overlaps(&mut self, s: &mut Spheres) -> u64 {
+        if self.overlapping.is_empty() {
+            return 0;
+        }
+        let pipe = self.pipe;
+        let layer = self.properties.diameter;
+        let lower = |&(a, b): &(u32, u32)| {
+            let y = s.y[a as usize].min(s.y[b as usize]);
+            ((y / layer) as u64) << 40 | (a as u64) << 20 ^ b as u64
+        };
+        self.overlapping
+            .sort_unstable_by_key(|p| (lower(p), p.0, p.1));
+        let d = self.properties.diameter;
+        let r = self.properties.radius();
+        let mut pushed = 0;
+        for &(a, b) in &self.overlapping {
+            let (a, b) = (a as usize, b as usize);
+            let k = [
+                s.x[a] - s.x[b],
+                pipe.nearest_image(s.y[a] - s.y[b]),
+                s.z[a] - s.z[b],
+            ];
+            let distance = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
+            if distance >= d || distance == 0.0 {
+                continue;
+            }
+            let half = 0.5 * (d - distance) / distance;
+            let push = [k[0] * half, k[1] * half, k[2] * half];
+            for (slot, sign) in [(a, 1.0), (b, -1.0)] {
+                let (x, z) =
+                    pipe.keep_inside(r, s.x[slot] + sign * push[0], s.z[slot] + sign * push[2]);
+                s.x[slot] = x;
+                s.z[slot] = z;
+                s.y[slot] += sign * push[1];
+                if !pipe.is_periodic() {
+                    s.y[slot] = s.y[slot].clamp(r, pipe.height - r);
+                }
+            }
+            pushed += 1;
+        }
+        pushed
+    }
+
+    /// Virtual start state -> the state at the end of the sub-step; `y` wraps; the
+    /// used marks are cleared. In the same pass: each sphere's displacement since the
+    /// neighbour list's build (for [`NeighbourList::holds`]) and the mean velocity. A
+    /// centre that a push put on a wall while it still moved in ends beyond it by its
+    /// flight: it is put back on the wall (its velocity is left for the next
+    /// sub-step's wall contact at time 0). Returns how many.
+    fn drift(&mut self, s: &mut Spheres, h: f64) -> u64 {
+        let n = s.len();
+        let r = self.properties.radius();
+        let pipe = self.pipe;
+        let (low, high) = (r, pipe.height - r);
+        let ([x0, y0, z0], u) = self.neighbours.reference();
+        let (x0, y0, z0) = (&x0[..n], &y0[..n], &z0[..n]);
+        let (x, y, z) = (&mut s.x[..n], &mut s.y[..n], &mut s.z[..n]);
+        let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
+        let mut corrected = 0;
+        let mut largest = 0.0f64;
+        let mut sum = [0.0; 3];
+        for k in 0..n {
+            x[k] += vx[k] * h;
+            z[k] += vz[k] * h;
+            let moved = y[k] + vy[k] * h;
+            y[k] = if pipe.is_periodic() {
+                pipe.wrap_y(moved)
+            } else if (low..=high).contains(&moved) {
+                moved
+            } else {
+                corrected += 1;
+                moved.clamp(low, high)
+            };
+            if !pipe.holds(r, x[k], z[k], 0.0) {
+                (x[k], z[k]) = pipe.keep_inside(r, x[k], z[k]);
+                corrected += 1;
+            }
+            let dx = x[k] - x0[k] - u[0];
+            let dy = pipe.nearest_image(y[k] - y0[k] - u[1]);
+            let dz = z[k] - z0[k] - u[2];
+            largest = largest.max(dx * dx + dy * dy + dz * dz);
+            sum[0] += vx[k];
+            sum[1] += vy[k];
+            sum[2] += vz[k];
+        }
+        let mean = sum.map(|v| v / n.max(1) as f64);
+        self.mean_velocity = mean;
+        self.neighbours.track(largest.sqrt(), mean, h);
+        self.used.iter_mut().for_each(|u| *u = false);
+        corrected
+    }
+}
+
+/// Contact time of an approaching pair (`r.w = rw < 0`) with `c = |r|^2 - d^2` and
+/// `a = |w|^2`, if before `h`: the smaller root of `a t^2 + 2 rw t + c = 0`, taken as
+/// `c / (-rw + sqrt(rw^2 - a c))` (no cancellation); negative for an overlapping pair
+/// (its past contact).
+#[inline]
+fn pair_contact(c: f64, rw: f64, a: f64, h: f64) -> Option<f64> {
+    if c > 0.0 && c + h * (2.0 * rw + a * h) > 0.0 && -rw >= a * h {
+        // Still apart at the end of the sub-step, and the closest approach is later.
+        return None;
+    }
+    let discriminant = rw * rw - a * c;
+    if discriminant < 0.0 {
+        return None;
+    }
+    let t = c / (-rw + discriminant.sqrt());
+    (t <= h).then_some(t)
+}
+
+/// Contacts with the floor (`y = r`) and the lid (`y = H - r`) of a closed pipe within
+/// `horizon`.
+fn axial_contacts(
+    pipe: &Pipe3,
+    r: f64,
+    y: f64,
+    vy: f64,
+    horizon: f64,
+) -> impl Iterator<Item = (u32, f64)> {
+    let floor = plane(y - r, -vy, horizon).map(|t| (FLOOR, t));
+    let lid = plane(pipe.height - r - y, vy, horizon).map(|t| (LID, t));
+    floor.into_iter().chain(lid)
+}
+
+#[inline]
+fn plane(gap: f64, closing: f64, horizon: f64) -> Option<f64> {
+    if closing <= 0.0 {
+        None
+    } else if gap <= 0.0 {
+        Some(0.0)
+    } else {
+        (gap <= closing * horizon).then(|| gap / closing)
+    }
+}
+
+/// Velocity jump `dv` at `tau` in the virtual start state.
+#[inline]
+fn shift(s: &mut Spheres, k: usize, dv: [f64; 3], tau: f64) {
+    s.vx[k] += dv[0];
+    s.vy[k] += dv[1];
+    s.vz[k] += dv[2];
+    s.x[k] -= dv[0] * tau;
+    s.y[k] -= dv[1] * tau;
+    s.z[k] -= dv[2] * tau;
+}
+
+#[inline]
+fn spin(s: &mut Spheres, k: usize, dw: [f64; 3]) {
+    s.wx[k] += dw[0];
+    s.wy[k] += dw[1];
+    s.wz[k] += dw[2];
+}
+
+/// `v += a dt`; returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
+/// `|v - u|` (1-norm) [m/s], with `u` the mean velocity of the last drift plus the mean
+/// kick: the spheres' common motion (a fall of the whole load) is not counted.
+fn kick(s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, mean: &mut [f64; 3]) -> (f64, f64) {
+    let n = s.len();
+    let mut u = *mean;
+    match forcing {
+        Forcing3::Uniform(a) => {
+            let dv = [a[0] * dt, a[1] * dt, a[2] * dt];
+            for ((v, dv), u) in [&mut s.vx, &mut s.vy, &mut s.vz]
+                .into_iter()
+                .zip(dv)
+                .zip(&mut u)
+            {
+                v.iter_mut().for_each(|v| *v += dv);
+                *u += dv;
+            }
+        }
+        Forcing3::PerParticle { ax, ay, az } => {
+            assert!(
+                ax.len() == n && ay.len() == n && az.len() == n,
+                "one acceleration per sphere"
+            );
+            for ((v, a), u) in [&mut s.vx, &mut s.vy, &mut s.vz]
+                .into_iter()
+                .zip([ax, ay, az])
+                .zip(&mut u)
+            {
+                v.iter_mut().zip(a).for_each(|(v, a)| *v += a * dt);
+                *u += a.iter().sum::<f64>() / n.max(1) as f64 * dt;
+            }
+        }
+    }
+    *mean = u;
+    let (mut fastest, mut relative) = (0.0f64, 0.0f64);
+    for k in 0..n {
+        let v = [s.vx[k], s.vy[k], s.vz[k]];
+        fastest = fastest.max(v[0].abs() + v[1].abs() + v[2].abs());
+        relative = relative.max((v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs());
+    }
+    (fastest, relative)
+}

@@ -1,0 +1,299 @@
+//! Hard spheres in the 3-D pipes (issue 16, item 1): binary collisions with friction,
+//! elastic gases, free fall, a sphere's billiard inside the round pipe, and that no
+//! sphere ever leaves a pipe.
+
+use plugflow::particles::{Axial, ParticleProperties, Random, INERTIA_FACTOR};
+use plugflow::pipe3d::{lattice, Forcing3, Pipe3, Settings3, Shape, Spheres, Stepper3};
+
+const DT: f64 = 1e-5;
+
+fn pipe(shape: Shape, height: f64) -> Pipe3 {
+    Pipe3 {
+        shape,
+        width: 0.06,
+        height,
+        axial: Axial::Periodic,
+    }
+}
+
+fn material(e: f64, e_wall: f64, mu: f64, mu_wall: f64, beta: f64) -> ParticleProperties {
+    ParticleProperties {
+        restitution: e,
+        wall_restitution: e_wall,
+        friction: mu,
+        wall_friction: mu_wall,
+        tangential_restitution: beta,
+        wall_tangential_restitution: beta,
+        ..ParticleProperties::paper()
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Every sphere within the side walls (and the floor and lid when closed).
+fn assert_inside(pipe: &Pipe3, s: &Spheres, r: f64, when: &str) {
+    for k in 0..s.len() {
+        assert!(
+            pipe.holds(r, s.x[k], s.z[k], 1e-12),
+            "{when}: sphere {k} left the pipe at ({}, {})",
+            s.x[k],
+            s.z[k]
+        );
+        assert!(
+            (0.0..pipe.height).contains(&s.y[k]),
+            "{when}: y = {}",
+            s.y[k]
+        );
+    }
+}
+
+/// A lattice gas with velocity components uniform in +-`speed`.
+fn gas(pipe: &Pipe3, spacing: f64, count: usize, speed: f64, seed: u64) -> Spheres {
+    let reach = 0.5 * pipe.width - 0.5 * spacing;
+    let mut s = lattice(pipe, spacing, reach, pipe.height, count);
+    s.give_uniform_velocities(speed, &mut Random::new(seed));
+    s
+}
+
+#[test]
+fn an_oblique_frictional_collision_keeps_momentum_and_each_spheres_angular_momentum_about_the_contact(
+) {
+    // Spheres 3 mm, one step of 1e-5 s: a at rest and spinning, b coming in off-centre.
+    let p = material(0.9, 0.9, 0.3, 0.0, 0.33);
+    let (d, r) = (p.diameter, p.radius());
+    let big = pipe(Shape::Round, 0.9);
+    for (offset, speed, spin_a) in [
+        (0.3, 2.0, [50.0, -20.0, 80.0]),
+        (0.8, 1.0, [0.0, 0.0, 0.0]),
+        (0.05, 3.0, [-400.0, 0.0, 300.0]),
+    ] {
+        let mut s = Spheres::with_capacity(2);
+        let c = 0.03;
+        s.push(c, 0.4, c);
+        // b below a, shifted across by offset d, moving up: meets a within the step.
+        let gap = 1e-6;
+        let (bx, bz) = (c + offset * d * 0.6, c + offset * d * 0.8);
+        let lateral2 = (bx - c).powi(2) + (bz - c).powi(2);
+        let by = 0.4 - (d * d - lateral2).sqrt() - gap;
+        s.push(bx, by, bz);
+        s.vy[1] = speed;
+        s.vx[1] = -0.1;
+        (s.wx[0], s.wy[0], s.wz[0]) = (spin_a[0], spin_a[1], spin_a[2]);
+        s.wx[1] = -100.0;
+        // Contact point of the straight flights: |r + w t| = d.
+        let (ra, rb) = (s.position(0), s.position(1));
+        let w = [0.0 - s.vx[1], 0.0 - s.vy[1], 0.0 - s.vz[1]];
+        let rr = [ra[0] - rb[0], ra[1] - rb[1], ra[2] - rb[2]];
+        let (aa, bb, cc) = (
+            w.iter().map(|x| x * x).sum::<f64>(),
+            rr.iter().zip(&w).map(|(x, y)| x * y).sum::<f64>(),
+            rr.iter().map(|x| x * x).sum::<f64>() - d * d,
+        );
+        let t = (-bb - (bb * bb - aa * cc).sqrt()) / aa;
+        assert!(t > 0.0 && t < DT);
+        let pb = [
+            rb[0] + s.vx[1] * t,
+            rb[1] + s.vy[1] * t,
+            rb[2] + s.vz[1] * t,
+        ];
+        let contact = [
+            0.5 * (ra[0] + pb[0]),
+            0.5 * (ra[1] + pb[1]),
+            0.5 * (ra[2] + pb[2]),
+        ];
+        let inertia = INERTIA_FACTOR * r * r; // per unit mass
+        let angular = |s: &Spheres, k: usize| {
+            let (x, v, w) = (s.position(k), s.velocity(k), s.spin(k));
+            let arm = [x[0] - contact[0], x[1] - contact[1], x[2] - contact[2]];
+            let orbit = cross(arm, v);
+            [
+                orbit[0] + inertia * w[0],
+                orbit[1] + inertia * w[1],
+                orbit[2] + inertia * w[2],
+            ]
+        };
+        let (before, l0, l1) = (s.momentum(), angular(&s, 0), angular(&s, 1));
+        let mut stepper = Stepper3::new(big, p, Settings3::default());
+        let stats = stepper.step(&mut s, Forcing3::Uniform([0.0; 3]), DT, 0.0);
+        assert_eq!(stats.pair_collisions, 1);
+        let after = s.momentum();
+        for i in 0..3 {
+            assert!((after[i] - before[i]).abs() < 1e-12, "momentum {i}");
+            let (m0, m1) = (angular(&s, 0), angular(&s, 1));
+            assert!(
+                (m0[i] - l0[i]).abs() < 1e-12 * inertia * 400.0,
+                "L_a {i}: {} {}",
+                m0[i],
+                l0[i]
+            );
+            assert!((m1[i] - l1[i]).abs() < 1e-12 * inertia * 400.0, "L_b {i}");
+        }
+        // It did exchange spin and momentum (the test can fail): b was slowed.
+        assert!(s.vy[1] < speed && s.vy[0] > 0.0);
+    }
+}
+
+#[test]
+fn an_elastic_gas_keeps_its_energy_and_axial_momentum_in_each_shape() {
+    for shape in [Shape::Square, Shape::Round] {
+        // Smooth and elastic: translational energy; perfectly rough and elastic
+        // (beta = 1): translational plus rotational energy.
+        for (mu, beta) in [(0.0, 0.33), (1e6, 1.0)] {
+            let p = material(1.0, 1.0, mu, 0.0, beta);
+            let tube = pipe(shape, 0.1);
+            let mut s = gas(&tube, 0.006, 600, 1.0, 7);
+            let r = p.radius();
+            let total = |s: &Spheres| {
+                let (t, w) = s.kinetic_energy(r);
+                t + w
+            };
+            let (e0, p0) = (total(&s), s.momentum()[1]);
+            let mut stepper = Stepper3::new(tube, p, Settings3::default());
+            let mut collisions = (0, 0);
+            for step in 0..10_000 {
+                let stats = stepper.step(&mut s, Forcing3::Uniform([0.0; 3]), DT, step as f64 * DT);
+                collisions.0 += stats.pair_collisions;
+                collisions.1 += stats.wall_collisions;
+                if step % 1000 == 0 {
+                    assert_inside(&tube, &s, r, "elastic gas");
+                }
+            }
+            assert_inside(&tube, &s, r, "elastic gas");
+            let scale = s.len() as f64;
+            assert!(
+                collisions.0 > 2 * s.len() as u64 && collisions.1 > s.len() as u64,
+                "{collisions:?}"
+            );
+            let (e1, p1) = (total(&s), s.momentum()[1]);
+            assert!(
+                ((e1 - e0) / e0).abs() < 1e-9,
+                "{shape:?} mu {mu}: energy {e0} -> {e1}"
+            );
+            assert!(
+                (p1 - p0).abs() / scale < 1e-9,
+                "{shape:?} mu {mu}: momentum {p0} -> {p1}"
+            );
+        }
+    }
+}
+
+#[test]
+fn spheres_falling_through_the_periodic_pipe_follow_minus_g_t() {
+    // The LIGGGHTS benchmark's start in a 1 m pipe: 6900 spheres, frictional pairs,
+    // inelastic; smooth walls exert no axial force, so sum v_y = sum v_y(0) - N g t.
+    let p = material(0.9, 0.9, 0.3, 0.0, 0.33);
+    let tube = pipe(Shape::Round, 1.0);
+    let spacing = 0.06 / 18.0;
+    let mut s = lattice(&tube, spacing, 0.0285, 0.1, usize::MAX);
+    s.give_uniform_velocities(0.5, &mut Random::new(11));
+    let n = s.len() as f64;
+    let v0 = s.momentum()[1] / n;
+    let mut stepper = Stepper3::new(tube, p, Settings3::default());
+    let (g, steps) = (9.81, 3000);
+    let mut pairs = 0;
+    for step in 0..steps {
+        let stats = stepper.step(
+            &mut s,
+            Forcing3::Uniform([0.0, -g, 0.0]),
+            DT,
+            step as f64 * DT,
+        );
+        pairs += stats.pair_collisions;
+    }
+    assert_inside(&tube, &s, p.radius(), "free fall");
+    let t = steps as f64 * DT;
+    let mean = s.momentum()[1] / n;
+    assert!(
+        (mean - (v0 - g * t)).abs() < 1e-9,
+        "{mean} against {}",
+        v0 - g * t
+    );
+    assert!(pairs as f64 > 2.0 * n, "{pairs} pair collisions");
+}
+
+#[test]
+fn a_sphere_in_the_round_pipe_meets_the_cylinder_at_the_exact_times() {
+    // A billiard in a circle of radius R = W/2 - r: a straight line at distance b from
+    // the axis meets it at intervals L / |v|, L = 2 sqrt(R^2 - b^2), each hit point a
+    // central angle 2 acos(b / R) on from the last.
+    let p = material(0.9, 1.0, 0.0, 0.0, 0.33);
+    let tube = pipe(Shape::Round, 0.9);
+    let (c, reach) = (0.03, 0.03 - p.radius());
+    let (b, speed) = (0.011, 5.0);
+    let mut s = Spheres::with_capacity(1);
+    s.push(c + b, 0.2, c); // on the line z' = t speed at distance b from the axis
+    s.vz[0] = speed;
+    s.vy[0] = 0.3;
+    let half = (reach * reach - b * b).sqrt();
+    let (chord, turn) = (2.0 * half, 2.0 * (b / reach).acos());
+    let first = half / speed;
+    let interval = chord / speed;
+    let mut stepper = Stepper3::new(tube, p, Settings3::default());
+    let steps = 20_000;
+    let mut hits = Vec::new();
+    for step in 0..steps {
+        let stats = stepper.step(&mut s, Forcing3::Uniform([0.0; 3]), DT, step as f64 * DT);
+        for _ in 0..stats.wall_collisions {
+            hits.push(step);
+        }
+    }
+    let expected: Vec<usize> = (0..)
+        .map(|k| first + k as f64 * interval)
+        .take_while(|&t| t < steps as f64 * DT)
+        .map(|t| (t / DT).floor() as usize)
+        .collect();
+    assert!(expected.len() > 15);
+    assert_eq!(hits, expected);
+    // Where the sphere is at the end: on the chord after the last hit.
+    let end = steps as f64 * DT;
+    let last = expected.len() - 1;
+    let since = end - (first + last as f64 * interval);
+    let angle0 = (half / reach).atan2(b / reach); // the first hit point, from the x axis
+    let angle = |k: usize| angle0 + k as f64 * turn;
+    let hit = |k: usize| (reach * angle(k).cos(), reach * angle(k).sin());
+    let (from, to) = (hit(last), hit(last + 1));
+    let along = since / interval;
+    let x = c + from.0 + (to.0 - from.0) * along;
+    let z = c + from.1 + (to.1 - from.1) * along;
+    assert!(
+        (s.x[0] - x).abs() < 1e-12 && (s.z[0] - z).abs() < 1e-12,
+        "({}, {}) against ({x}, {z})",
+        s.x[0],
+        s.z[0]
+    );
+    let speed_now = (s.vx[0].powi(2) + s.vz[0].powi(2)).sqrt();
+    assert!((speed_now - speed).abs() < 1e-13);
+}
+
+#[test]
+fn spheres_in_a_horizontal_pipe_settle_on_its_lower_wall_and_none_leaves() {
+    // Gravity across the pipe (along -x), inelastic and frictional: a bed on x = 0.
+    for shape in [Shape::Square, Shape::Round] {
+        let p = material(0.5, 0.5, 0.3, 0.3, 0.33);
+        let tube = pipe(shape, 0.1);
+        let mut s = gas(&tube, 0.006, 500, 0.5, 3);
+        let mut stepper = Stepper3::new(tube, p, Settings3::default());
+        for step in 0..30_000 {
+            stepper.step(
+                &mut s,
+                Forcing3::Uniform([-9.81, 0.0, 0.0]),
+                DT,
+                step as f64 * DT,
+            );
+            if step % 500 == 0 {
+                assert_inside(&tube, &s, p.radius(), "settling");
+            }
+        }
+        assert_inside(&tube, &s, p.radius(), "settled");
+        let n = s.len() as f64;
+        let mean_x = s.x.iter().sum::<f64>() / n;
+        // 500 spheres of 3 mm fill a bed ~ 1.5 cm deep; its centre of mass low.
+        assert!(mean_x < 0.015, "{shape:?}: mean x {mean_x}");
+    }
+}
