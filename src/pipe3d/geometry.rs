@@ -26,7 +26,7 @@ pub enum Shape {
     Round,
 }
 
-/// The side walls' ids in [`Pipe3::earliest_side_contact`]: the duct's planes
+/// The side walls' ids in [`Pipe3::side_contacts`]: the duct's planes
 /// `x = 0, W, z = 0, W` are 0-3, the round pipe's cylinder is 0; the floor and the lid
 /// of a closed pipe are [`FLOOR`] and [`LID`].
 pub const FLOOR: u32 = 4;
