@@ -198,9 +198,9 @@ impl Load for (Spheres, Stepper3) {
         (own, self.1.bytes_per_particle(n) - own)
     }
     fn checksum(&self) -> u64 {
+        // In id order: the stepper puts the slots in spatial order.
         let s = &self.0;
-        let slots: Vec<usize> = (0..s.len()).collect();
-        fold_bits([&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz], &slots)
+        fold_bits([&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz], &s.slots_by_id())
     }
 }
 

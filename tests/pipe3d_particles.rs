@@ -123,9 +123,12 @@ fn an_oblique_frictional_collision_keeps_momentum_and_each_spheres_angular_momen
         let stats = stepper.step(&mut s, Forcing3::Uniform([0.0; 3]), DT, 0.0);
         assert_eq!(stats.pair_collisions, 1);
         let after = s.momentum();
+        // The slots may have been put in spatial order: find the spheres by id.
+        let slot = s.slots_by_id();
+        let (a, b) = (slot[0], slot[1]);
         for i in 0..3 {
             assert!((after[i] - before[i]).abs() < 1e-12, "momentum {i}");
-            let (m0, m1) = (angular(&s, 0), angular(&s, 1));
+            let (m0, m1) = (angular(&s, a), angular(&s, b));
             assert!(
                 (m0[i] - l0[i]).abs() < 1e-12 * inertia * 400.0,
                 "L_a {i}: {} {}",
@@ -135,7 +138,7 @@ fn an_oblique_frictional_collision_keeps_momentum_and_each_spheres_angular_momen
             assert!((m1[i] - l1[i]).abs() < 1e-12 * inertia * 400.0, "L_b {i}");
         }
         // It did exchange spin and momentum (the test can fail): b was slowed.
-        assert!(s.vy[1] < speed && s.vy[0] > 0.0);
+        assert!(s.vy[b] < speed && s.vy[a] > 0.0);
     }
 }
 
@@ -296,4 +299,43 @@ fn spheres_in_a_horizontal_pipe_settle_on_its_lower_wall_and_none_leaves() {
         // 500 spheres of 3 mm fill a bed ~ 1.5 cm deep; its centre of mass low.
         assert!(mean_x < 0.015, "{shape:?}: mean x {mean_x}");
     }
+}
+
+#[test]
+fn where_the_spheres_are_stored_changes_no_result() {
+    // The slots put in spatial order at every list build, or never: the same state of
+    // every sphere (by id) to the bit, in a frictional, inelastic, dense gas.
+    let p = material(0.8, 0.9, 0.3, 0.4, 0.33);
+    let tube = pipe(Shape::Round, 0.1);
+    let run = |spatial_order: bool| {
+        let mut s = gas(&tube, 0.0035, 2000, 1.0, 9);
+        let settings = Settings3 {
+            spatial_order,
+            ..Settings3::default()
+        };
+        let mut stepper = Stepper3::new(tube, p, settings);
+        let mut reordered = 0;
+        for step in 0..2000 {
+            let stats = stepper.step(
+                &mut s,
+                Forcing3::Uniform([-3.0, -9.81, 0.0]),
+                DT,
+                step as f64 * DT,
+            );
+            reordered += stats.reordered as u32;
+        }
+        let slot = s.slots_by_id();
+        let state: Vec<[u64; 9]> = slot
+            .iter()
+            .map(|&k| {
+                let (x, v, w) = (s.position(k), s.velocity(k), s.spin(k));
+                [x[0], x[1], x[2], v[0], v[1], v[2], w[0], w[1], w[2]].map(f64::to_bits)
+            })
+            .collect();
+        (state, reordered)
+    };
+    let (ordered, reorders) = run(true);
+    let (unordered, none) = run(false);
+    assert!(reorders > 10 && none == 0, "{reorders} reorders");
+    assert!(ordered == unordered);
 }

@@ -67,14 +67,14 @@ impl Pipe3 {
     }
 
     /// Nearest periodic image of an axial separation `dy` \[m\].
+    /// Without branches: pairs across the seam are a random few.
     #[inline]
     pub fn nearest_image(&self, dy: f64) -> f64 {
-        if !self.is_periodic() {
-            dy
-        } else if dy > 0.5 * self.height {
-            dy - self.height
-        } else if dy < -0.5 * self.height {
-            dy + self.height
+        let half = 0.5 * self.height;
+        let up = if dy < -half { self.height } else { 0.0 };
+        let down = if dy > half { self.height } else { 0.0 };
+        if self.is_periodic() {
+            dy + up - down
         } else {
             dy
         }
@@ -106,6 +106,22 @@ impl Pipe3 {
                 let (px, pz) = (x - 0.5 * self.width, z - 0.5 * self.width);
                 let reach = 0.5 * self.width - r + slack;
                 px * px + pz * pz <= reach * reach
+            }
+        }
+    }
+
+    /// Distance \[m\] from a centre at `(x, z)` to the surface where a sphere of radius
+    /// `r` touches a side wall (negative beyond it).
+    #[inline]
+    pub fn side_gap(&self, r: f64, x: f64, z: f64) -> f64 {
+        match self.shape {
+            Shape::Square => {
+                let far = self.width - r;
+                (x - r).min(far - x).min(z - r).min(far - z)
+            }
+            Shape::Round => {
+                let c = 0.5 * self.width;
+                (c - r) - (x - c).hypot(z - c)
             }
         }
     }

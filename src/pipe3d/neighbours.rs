@@ -27,12 +27,16 @@ pub struct NeighbourList {
     start: Vec<u32>,
     members: Vec<u32>,
     cell_of: Vec<u32>,
+    /// Positions in the order of `members`.
+    sorted: Vec<[f64; 3]>,
     skin: f64,
     valid: bool,
     /// Largest `|displacement - common_shift|` since the build \[m\].
     largest_displacement: f64,
     /// The common displacement `u` since the build \[m\].
     common_shift: [f64; 3],
+    /// Spheres within `skin` of a wall at the build.
+    near_walls: Vec<u32>,
 }
 
 impl NeighbourList {
@@ -53,12 +57,29 @@ impl NeighbourList {
     }
 
     /// Whether the list still holds every pair that can touch within `reach` \[m\] of
-    /// relative closing: `2 max|displacement - u| + reach <= skin`, the displacements
-    /// since the build as last reported by [`Self::track`].
-    pub fn holds(&self, count: usize, reach: f64) -> bool {
+    /// relative closing, `2 max|displacement - u| + reach <= skin` (the displacements
+    /// since the build as last reported by [`Self::track`]), and its spheres near the
+    /// walls every sphere that can reach a wall within `wall_reach` \[m\]: one that was
+    /// `skin` or more from every wall has moved at most `max|displacement - u| + |u|`
+    /// (`u` across the pipe only when it is periodic).
+    pub fn holds(&self, pipe: &Pipe3, count: usize, reach: f64, wall_reach: f64) -> bool {
+        let u = self.common_shift;
+        let common = if pipe.is_periodic() {
+            u[0].hypot(u[2])
+        } else {
+            (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+        };
+        let largest = self.largest_displacement;
         self.valid
             && self.built_at[0].len() == count
-            && 2.0 * self.largest_displacement + reach <= self.skin
+            && 2.0 * largest + reach <= self.skin
+            && largest + common + wall_reach <= self.skin
+    }
+
+    /// The spheres that were within `skin` of a wall at the build, in slot order.
+    #[inline]
+    pub fn near_walls(&self) -> &[u32] {
+        &self.near_walls
     }
 
     /// The positions of the build, and the common displacement `u` since then \[m\].
@@ -81,6 +102,84 @@ impl NeighbourList {
 
     /// Rebuilds the list of pairs closer than `diameter + skin` \[m\].
     pub fn build(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
+        self.sort(pipe, s, diameter, skin);
+        let range = diameter + skin;
+        self.pairs.clear();
+        let reach2 = range * range;
+        // The positions in cell order: each cell's members are then contiguous.
+        let members = &self.members;
+        self.sorted.clear();
+        self.sorted.extend(members.iter().map(|&k| {
+            let k = k as usize;
+            [s.x[k], s.y[k], s.z[k]]
+        }));
+        let sorted = &self.sorted;
+        let close = |ma: usize, mb: usize| {
+            let (a, b) = (&sorted[ma], &sorted[mb]);
+            let dx = a[0] - b[0];
+            let dy = pipe.nearest_image(a[1] - b[1]);
+            let dz = a[2] - b[2];
+            dx * dx + dy * dy + dz * dz < reach2
+        };
+        let mut ranges: [std::ops::Range<usize>; 27] = std::array::from_fn(|_| 0..0);
+        for c in 0..self.cell_count() {
+            let own = self.span(c);
+            if own.is_empty() {
+                continue; // most of a long pipe's cells
+            }
+            // Member ranges of the forward neighbours; the first continues the cell's own.
+            let (tail_end, count) = self.forward_ranges(pipe, c, &mut ranges);
+            // Written without a branch (one pair in seven is close: a coin the branch
+            // predictor cannot learn), into room made for every pair tested.
+            let tested: usize =
+                ranges[..count].iter().map(|r| r.len()).sum::<usize>() + tail_end - own.start;
+            let mut found = self.pairs.len();
+            self.pairs.resize(found + own.len() * tested, (0, 0));
+            for ma in own.clone() {
+                let a = members[ma];
+                for mb in (ma + 1..tail_end).chain(ranges[..count].iter().flat_map(|r| r.clone())) {
+                    self.pairs[found] = (a, members[mb]);
+                    found += close(ma, mb) as usize;
+                }
+            }
+            self.pairs.truncate(found);
+        }
+        for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
+            axis.clear();
+            axis.extend_from_slice(v);
+        }
+        self.find_near_walls(pipe, s, 0.5 * diameter);
+        self.valid = true;
+        self.largest_displacement = 0.0;
+        self.common_shift = [0.0; 3];
+    }
+
+    /// The spheres whose centre is within `skin` of its contact surface with a wall
+    /// (the side walls; the floor and the lid of a closed pipe).
+    fn find_near_walls(&mut self, pipe: &Pipe3, s: &Spheres, r: f64) {
+        self.near_walls.clear();
+        for k in 0..s.len() {
+            let mut gap = pipe.side_gap(r, s.x[k], s.z[k]);
+            if !pipe.is_periodic() {
+                gap = gap.min(s.y[k] - r).min(pipe.height - r - s.y[k]);
+            }
+            if gap < self.skin {
+                self.near_walls.push(k as u32);
+            }
+        }
+    }
+
+    /// The slots in the order of the cells a build with `diameter` and `skin` \[m\]
+    /// would use (axial layer by layer, ascending slots within a cell): storing the
+    /// spheres in this order keeps neighbours close in memory.
+    pub fn spatial_order(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) -> &[u32] {
+        self.sort(pipe, s, diameter, skin);
+        self.valid = false;
+        &self.members
+    }
+
+    /// Cells of at least `diameter + skin`, and the slots sorted into them.
+    fn sort(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         let range = diameter + skin;
         let across = ((pipe.width / range).floor() as usize).max(1);
         let along = ((pipe.height / range).floor() as usize).max(1);
@@ -92,44 +191,6 @@ impl NeighbourList {
         ];
         self.skin = skin;
         self.sort_into_cells(s);
-        self.pairs.clear();
-        let reach2 = range * range;
-        let mut neighbours = [0usize; 27];
-        for c in 0..self.cell_count() {
-            let own = self.span(c);
-            if own.is_empty() {
-                continue; // most of a long pipe's cells
-            }
-            let count = self.forward_neighbours(pipe, c, &mut neighbours);
-            for (slot, &a) in self.members[own.clone()].iter().enumerate() {
-                let a = a as usize;
-                let close = |b: usize| {
-                    let dx = s.x[a] - s.x[b];
-                    let dy = pipe.nearest_image(s.y[a] - s.y[b]);
-                    let dz = s.z[a] - s.z[b];
-                    dx * dx + dy * dy + dz * dz < reach2
-                };
-                for &b in &self.members[own.start + slot + 1..own.end] {
-                    if close(b as usize) {
-                        self.pairs.push((a as u32, b));
-                    }
-                }
-                for &other in &neighbours[..count] {
-                    for &b in &self.members[self.span(other)] {
-                        if close(b as usize) {
-                            self.pairs.push((a as u32, b));
-                        }
-                    }
-                }
-            }
-        }
-        for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
-            axis.clear();
-            axis.extend_from_slice(v);
-        }
-        self.valid = true;
-        self.largest_displacement = 0.0;
-        self.common_shift = [0.0; 3];
     }
 
     /// Bytes held (capacity).
@@ -141,6 +202,8 @@ impl NeighbourList {
                 .map(|v| v.capacity() * 8)
                 .sum::<usize>()
             + (self.start.capacity() + self.members.capacity() + self.cell_of.capacity()) * 4
+            + self.sorted.capacity() * 24
+            + self.near_walls.capacity() * 4
     }
 
     fn cell_count(&self) -> usize {
@@ -192,11 +255,108 @@ impl NeighbourList {
         self.start[cells] = n as u32;
     }
 
+    /// The members of cell `c`'s forward neighbours ([`Self::forward_neighbours`]) as
+    /// ranges of `members`: cells next to each other in a row of the cross-section are
+    /// contiguous there, so the 13 cells are at most 7 ranges and the first, the next
+    /// cell of the row, continues the cell's own members. Returns the end of that
+    /// continued range and the number of other ranges written to `out`.
+    fn forward_ranges(
+        &self,
+        pipe: &Pipe3,
+        c: usize,
+        out: &mut [std::ops::Range<usize>; 27],
+    ) -> (usize, usize) {
+        let [nx, ny, nz] = self.cells;
+        if ny < 3 {
+            let mut cells = [0usize; 27];
+            let count = self.forward_neighbours(pipe, c, &mut cells);
+            for (range, &other) in out.iter_mut().zip(&cells[..count]) {
+                *range = self.span(other);
+            }
+            return (self.span(c).end, count);
+        }
+        let (i, k, j) = (c % nx, (c / nx) % nz, c / (nx * nz));
+        let start = |cell: usize| self.start[cell] as usize;
+        // Columns i-1..=i+1 of row (layer, k') clipped to the section, as one range.
+        let row = |layer: usize, row_k: usize| {
+            let base = (layer * nz + row_k) * nx;
+            start(base + i.saturating_sub(1))..start(base + (i + 1).min(nx - 1) + 1)
+        };
+        let tail_end = start(c + if i + 1 < nx { 2 } else { 1 });
+        let mut count = 0;
+        if k + 1 < nz {
+            out[count] = row(j, k + 1);
+            count += 1;
+        }
+        let above = (j + 1 < ny).then_some(j + 1);
+        let below = (j == 0 && pipe.is_periodic()).then_some(ny - 1);
+        for layer in above.into_iter().chain(below) {
+            for row_k in k.saturating_sub(1)..=(k + 1).min(nz - 1) {
+                out[count] = row(layer, row_k);
+                count += 1;
+            }
+        }
+        (tail_end, count)
+    }
+
     /// The distinct cells adjacent to `c` (26-neighbourhood, the axis periodic) with a
-    /// larger index, so each pair of cells is visited once.
+    /// larger index, so each pair of cells is visited once: of the 13 forward offsets
+    /// (the layer above, the row ahead in this layer, the next cell in this row), those
+    /// inside the cross-section; across the periodic seam the layer above layer
+    /// `ny - 1` is layer 0, whose index is smaller, and that pair is visited from
+    /// layer 0 through its layer below. With fewer than three layers the general rule
+    /// (every neighbour with a larger index, once) is used.
     fn forward_neighbours(&self, pipe: &Pipe3, c: usize, out: &mut [usize; 27]) -> usize {
         let [nx, ny, nz] = self.cells;
         let (i, k, j) = (c % nx, (c / nx) % nz, c / (nx * nz));
+        if ny < 3 {
+            return self.forward_neighbours_of_a_short_pipe(pipe, (i, k, j), out);
+        }
+        let column = |di: isize| (i as isize + di) as usize;
+        let in_section = |di: isize, dk: isize| {
+            (0..nx as isize).contains(&(i as isize + di))
+                && (0..nz as isize).contains(&(k as isize + dk))
+        };
+        let index = |row: usize, dk: isize, di: isize| {
+            (row * nz + (k as isize + dk) as usize) * nx + column(di)
+        };
+        let mut count = 0;
+        let mut add = |other: usize| {
+            out[count] = other;
+            count += 1;
+        };
+        if in_section(1, 0) {
+            add(c + 1);
+        }
+        for di in [-1, 0, 1] {
+            if in_section(di, 1) {
+                add(index(j, 1, di));
+            }
+        }
+        let above = (j + 1 < ny).then_some(j + 1);
+        let below = (j == 0 && pipe.is_periodic()).then_some(ny - 1);
+        for row in above.into_iter().chain(below) {
+            for dk in [-1, 0, 1] {
+                for di in [-1, 0, 1] {
+                    if in_section(di, dk) {
+                        add(index(row, dk, di));
+                    }
+                }
+            }
+        }
+        count
+    }
+
+    /// [`Self::forward_neighbours`] for a pipe of one or two layers, where the layers
+    /// above and below can be one.
+    fn forward_neighbours_of_a_short_pipe(
+        &self,
+        pipe: &Pipe3,
+        (i, k, j): (usize, usize, usize),
+        out: &mut [usize; 27],
+    ) -> usize {
+        let [nx, ny, nz] = self.cells;
+        let c = (j * nz + k) * nx + i;
         let mut count = 0;
         for dj in [-1isize, 0, 1] {
             let row = j as isize + dj;
@@ -226,5 +386,72 @@ impl NeighbourList {
             }
         }
         count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Axial, Random};
+    use crate::pipe3d::Shape;
+
+    /// Random centres inside `pipe` (overlaps allowed: the list does not care).
+    fn scattered(pipe: &Pipe3, count: usize, r: f64, seed: u64) -> Spheres {
+        let mut random = Random::new(seed);
+        let mut s = Spheres::with_capacity(count);
+        while s.len() < count {
+            let (x, z) = (
+                random.uniform(r, pipe.width - r),
+                random.uniform(r, pipe.width - r),
+            );
+            if pipe.holds(r, x, z, 0.0) {
+                s.push(x, random.uniform(0.0, pipe.height), z);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn the_list_holds_exactly_the_pairs_a_search_over_all_pairs_finds() {
+        let (d, skin) = (0.003, 0.0009);
+        // Tall and short (one, two, three layers of cells), periodic and closed.
+        for (height, axial) in [
+            (0.1, Axial::Periodic),
+            (0.1, Axial::Closed),
+            (0.004, Axial::Periodic),
+            (0.008, Axial::Periodic),
+            (0.012, Axial::Periodic),
+        ] {
+            for shape in [Shape::Square, Shape::Round] {
+                let pipe = Pipe3 {
+                    shape,
+                    width: 0.03,
+                    height,
+                    axial,
+                };
+                let s = scattered(&pipe, 1500.min((height * 20_000.0) as usize), 0.5 * d, 5);
+                let mut list = NeighbourList::default();
+                list.build(&pipe, &s, d, skin);
+                let mut found: Vec<(u32, u32)> = list
+                    .pairs()
+                    .iter()
+                    .map(|&(a, b)| (a.min(b), a.max(b)))
+                    .collect();
+                found.sort_unstable();
+                let mut expected = Vec::new();
+                for a in 0..s.len() {
+                    for b in a + 1..s.len() {
+                        let dx = s.x[a] - s.x[b];
+                        let dy = pipe.nearest_image(s.y[a] - s.y[b]);
+                        let dz = s.z[a] - s.z[b];
+                        if dx * dx + dy * dy + dz * dz < (d + skin).powi(2) {
+                            expected.push((a as u32, b as u32));
+                        }
+                    }
+                }
+                assert!(!expected.is_empty());
+                assert_eq!(found, expected, "{shape:?}, H = {height}, {axial:?}");
+            }
+        }
     }
 }

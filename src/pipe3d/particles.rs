@@ -29,6 +29,8 @@ pub struct Spheres {
     pub wz: Vec<f64>,
     /// Time of the sphere's last collision t_last \[s\] (TC model).
     pub last_collision: Vec<f64>,
+    /// Permanent id (the order of creation); slots are reordered in space.
+    pub id: Vec<u32>,
 }
 
 impl Spheres {
@@ -46,6 +48,7 @@ impl Spheres {
             wy: v(),
             wz: v(),
             last_collision: v(),
+            id: Vec::with_capacity(count),
         }
     }
 
@@ -75,6 +78,43 @@ impl Spheres {
             v.push(0.0);
         }
         self.last_collision.push(NEVER_COLLIDED);
+        self.id.push(self.id.len() as u32);
+    }
+
+    /// Reorders the slots: new slot `m` takes old slot `order[m]` (a permutation of
+    /// `0..len`), through the workspace `scratch`.
+    pub fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
+        assert_eq!(order.len(), self.len(), "one entry per sphere");
+        let mut apply = |v: &mut Vec<f64>| {
+            scratch.clear();
+            scratch.extend(order.iter().map(|&k| v[k as usize]));
+            std::mem::swap(v, scratch);
+        };
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.vz,
+            &mut self.wx,
+            &mut self.wy,
+            &mut self.wz,
+            &mut self.last_collision,
+        ] {
+            apply(v);
+        }
+        let id: Vec<u32> = order.iter().map(|&k| self.id[k as usize]).collect();
+        self.id = id;
+    }
+
+    /// Slot of each id: `slots[id] = k` (ids are `0..len`).
+    pub fn slots_by_id(&self) -> Vec<usize> {
+        let mut slots = vec![0; self.len()];
+        for (k, &id) in self.id.iter().enumerate() {
+            slots[id as usize] = k;
+        }
+        slots
     }
 
     /// Position of sphere `k`.

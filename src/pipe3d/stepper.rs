@@ -33,6 +33,9 @@ pub struct Settings3 {
     pub separate_overlaps: bool,
     /// Skin of the neighbour list, in particle diameters.
     pub skin: f64,
+    /// Put the storage in the order of the list's cells at each build (neighbours
+    /// close in memory). Results do not depend on it: collisions are ordered by id.
+    pub spatial_order: bool,
 }
 
 impl Default for Settings3 {
@@ -40,7 +43,8 @@ impl Default for Settings3 {
         Settings3 {
             contact_time: 1.0e-6,
             separate_overlaps: true,
-            skin: 0.3,
+            skin: 0.2,
+            spatial_order: true,
         }
     }
 }
@@ -73,6 +77,9 @@ pub struct Stats3 {
     pub substeps: u32,
     /// Neighbour list builds.
     pub list_builds: u32,
+    /// Whether the slots were reordered ([`Stepper3::permutation`]): a caller holding
+    /// data per slot across steps must reorder it the same way.
+    pub reordered: bool,
     /// Centres found beyond a side wall at the end of a sub-step and put back on it
     /// (an overlap push against the wall, round-off).
     pub wall_corrections: u64,
@@ -82,19 +89,41 @@ pub struct Stats3 {
     pub floor_axial: f64,
 }
 
-/// A candidate collision: sorted by time, then by the slots.
+/// A candidate collision: sorted by time, then by the spheres' ids (not their slots,
+/// which move when the storage is put in spatial order), so that which collisions a
+/// step resolves never depends on where the spheres are stored.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     key: u128,
     time: f64,
+    /// Slots of the sphere and its partner (or `WALL + wall`).
+    a: u32,
+    b: u32,
 }
 
 /// Partner ids at and above this are walls (`WALL + id`).
 const WALL: u32 = u32::MAX - 8;
 
 impl Candidate {
-    fn new(time: f64, a: u32, b: u32) -> Self {
-        // f64 in total order as an unsigned key (negative times: past contacts).
+    /// Sphere in slot `a` (id `id_a`) with slot `b` (id `id_b`) or wall `WALL + w`.
+    fn new(time: f64, (a, id_a): (u32, u32), (b, id_b): (u32, u32)) -> Self {
+        // f64 in total order as an unsigned key (negative times: past contacts); a pair
+        // by its smaller id first, so that its orientation in the list does not matter.
+        let bits = time.to_bits();
+        let ordered = if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | 1 << 63
+        };
+        let (first, second) = (id_a.min(id_b), id_a.max(id_b));
+        Candidate {
+            key: (ordered as u128) << 64 | (first as u128) << 32 | second as u128,
+            time,
+            a,
+            b,
+        }
+    }
+    fn wall(time: f64, (a, id_a): (u32, u32), wall: u32) -> Self {
         let bits = time.to_bits();
         let ordered = if bits >> 63 == 1 {
             !bits
@@ -102,15 +131,17 @@ impl Candidate {
             bits | 1 << 63
         };
         Candidate {
-            key: (ordered as u128) << 64 | (a as u128) << 32 | b as u128,
+            key: (ordered as u128) << 64 | (id_a as u128) << 32 | (WALL + wall) as u128,
             time,
+            a,
+            b: WALL + wall,
         }
     }
     fn a(self) -> usize {
-        (self.key >> 32) as u32 as usize
+        self.a as usize
     }
     fn b(self) -> u32 {
-        self.key as u32
+        self.b
     }
 }
 
@@ -127,9 +158,14 @@ pub struct Stepper3 {
     overlapping: Vec<(u32, u32)>,
     /// Pairs of the list that may touch in the sub-step (indices into it).
     near: Vec<u32>,
+    /// Positions and velocities packed per sphere for the pair pass.
+    packed: Vec<Packed>,
     used: Vec<bool>,
     /// Mean velocity after the last drift [m/s] (the common motion of the load).
     mean_velocity: [f64; 3],
+    /// The last reordering: new slot `m` took old slot `permutation[m]`.
+    permutation: Vec<u32>,
+    scratch: Vec<f64>,
 }
 
 impl Stepper3 {
@@ -145,9 +181,23 @@ impl Stepper3 {
             candidates: Vec::new(),
             overlapping: Vec::new(),
             near: Vec::new(),
+            packed: Vec::new(),
             used: Vec::new(),
             mean_velocity: [0.0; 3],
+            permutation: Vec::new(),
+            scratch: Vec::new(),
         }
+    }
+
+    /// The last reordering of the slots (when [`Stats3::reordered`]): new slot `m`
+    /// holds what old slot `permutation()[m]` held.
+    pub fn permutation(&self) -> &[u32] {
+        &self.permutation
+    }
+
+    /// Pairs in the neighbour list.
+    pub fn list_len(&self) -> usize {
+        self.neighbours.pairs().len()
     }
 
     /// The pipe.
@@ -162,7 +212,10 @@ impl Stepper3 {
             + self.candidates.capacity() * std::mem::size_of::<Candidate>()
             + self.overlapping.capacity() * 8
             + self.near.capacity() * 4
-            + self.used.capacity();
+            + self.packed.capacity() * std::mem::size_of::<Packed>()
+            + self.used.capacity()
+            + self.permutation.capacity() * 4
+            + self.scratch.capacity() * 8;
         own as f64 + work as f64 / count.max(1) as f64
     }
 
@@ -185,8 +238,15 @@ impl Stepper3 {
             ..Stats3::default()
         };
         for sub in 0..substeps {
-            if !self.neighbours.holds(n, reach) {
+            if !self.neighbours.holds(&self.pipe, n, reach, fastest * h) {
                 let skin = (self.settings.skin * d).max(2.0 * reach);
+                if self.settings.spatial_order {
+                    let order = self.neighbours.spatial_order(&self.pipe, s, d, skin);
+                    s.permute(order, &mut self.scratch);
+                    self.permutation.clear();
+                    self.permutation.extend_from_slice(order);
+                    stats.reordered = true;
+                }
                 self.neighbours.build(&self.pipe, s, d, skin);
                 stats.list_builds += 1;
             }
@@ -238,25 +298,20 @@ impl Stepper3 {
         let d2 = d * d;
         let mut closest2 = f64::INFINITY;
         let pipe = self.pipe;
-        let separation = |a: usize, b: usize| {
-            let r = [
-                s.x[a] - s.x[b],
-                pipe.nearest_image(s.y[a] - s.y[b]),
-                s.z[a] - s.z[b],
-            ];
-            let w = [s.vx[a] - s.vx[b], s.vy[a] - s.vy[b], s.vz[a] - s.vz[b]];
-            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-            (r2, w, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
-        };
         // Pass 1, without a branch: the pairs that overlap or may touch by h. Whether a
         // pair approaches is a coin toss the branch predictor cannot learn; as a branch
         // it cost a fifth of the step. |r + w t|^2 - d^2 >= c + 2 (r.w) t, so no
-        // contact by h unless c + 2 (r.w) h < 0 and r.w < 0.
+        // contact by h unless c + 2 (r.w) h < 0 and r.w < 0. Each sphere's position and
+        // velocity are first packed into one cache line: a pair then reads two lines,
+        // not twelve scattered numbers.
+        pack(s, &mut self.packed);
+        let packed = &self.packed;
         let pairs = self.neighbours.pairs();
         self.near.resize(pairs.len(), 0);
         let mut count = 0;
         for (i, &(a, b)) in pairs.iter().enumerate() {
-            let (r2, _, rw) = separation(a as usize, b as usize);
+            let (pa, pb) = (&packed[a as usize].0, &packed[b as usize].0);
+            let (r2, _, rw) = separation(&pipe, pa, pb);
             let c = r2 - d2;
             let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
             self.near[count] = i as u32;
@@ -265,7 +320,7 @@ impl Stepper3 {
         // Pass 2: those few.
         for &i in &self.near[..count] {
             let (a, b) = pairs[i as usize];
-            let (r2, w, rw) = separation(a as usize, b as usize);
+            let (r2, w, rw) = separation(&pipe, &packed[a as usize].0, &packed[b as usize].0);
             let c = r2 - d2;
             if c < 0.0 {
                 self.overlapping.push((a, b));
@@ -274,20 +329,24 @@ impl Stepper3 {
             if rw < 0.0 {
                 let a2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
                 if let Some(t) = pair_contact(c, rw, a2, h) {
-                    self.candidates.push(Candidate::new(t, a, b));
+                    let (id_a, id_b) = (s.id[a as usize], s.id[b as usize]);
+                    self.candidates
+                        .push(Candidate::new(t, (a, id_a), (b, id_b)));
                 }
             }
         }
+        // Walls: only the spheres that were near one at the list's build can reach one.
         let r = self.properties.radius();
-        for k in 0..s.len() {
+        for &k in self.neighbours.near_walls() {
+            let k = k as usize;
             let candidates = &mut self.candidates;
             self.pipe
                 .side_contacts(r, (s.x[k], s.z[k]), (s.vx[k], s.vz[k]), h, |wall, t| {
-                    candidates.push(Candidate::new(t, k as u32, WALL + wall));
+                    candidates.push(Candidate::wall(t, (k as u32, s.id[k]), wall));
                 });
             if !self.pipe.is_periodic() {
                 for (wall, t) in axial_contacts(&self.pipe, r, s.y[k], s.vy[k], h) {
-                    candidates.push(Candidate::new(t, k as u32, WALL + wall));
+                    candidates.push(Candidate::wall(t, (k as u32, s.id[k]), wall));
                 }
             }
         }
@@ -464,12 +523,13 @@ impl Stepper3 {
         }
         let pipe = self.pipe;
         let layer = self.properties.diameter;
-        let lower = |&(a, b): &(u32, u32)| {
-            let y = s.y[a as usize].min(s.y[b as usize]);
-            ((y / layer) as u64) << 40 | (a as u64) << 20 ^ b as u64
+        // By the layer of the lower sphere, then by ids (the slots move).
+        let order = |&(a, b): &(u32, u32)| {
+            let (a, b) = (a as usize, b as usize);
+            let layer = (s.y[a].min(s.y[b]) / layer) as u64;
+            (layer, s.id[a].min(s.id[b]), s.id[a].max(s.id[b]))
         };
-        self.overlapping
-            .sort_unstable_by_key(|p| (lower(p), p.0, p.1));
+        self.overlapping.sort_unstable_by_key(order);
         let d = self.properties.diameter;
         let r = self.properties.radius();
         let mut pushed = 0;
@@ -538,7 +598,7 @@ impl Stepper3 {
             let dx = x[k] - x0[k] - u[0];
             let dy = pipe.nearest_image(y[k] - y0[k] - u[1]);
             let dz = z[k] - z0[k] - u[2];
-            largest = largest.max(dx * dx + dy * dy + dz * dz);
+            largest = larger(largest, dx * dx + dy * dy + dz * dz);
             sum[0] += vx[k];
             sum[1] += vy[k];
             sum[2] += vz[k];
@@ -549,6 +609,32 @@ impl Stepper3 {
         self.used.iter_mut().for_each(|u| *u = false);
         corrected
     }
+}
+
+/// A sphere's position and velocity `[x, y, z, v_x, v_y, v_z]`, one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Packed([f64; 6]);
+
+/// The spheres' positions and velocities into `packed`, slot by slot.
+fn pack(s: &Spheres, packed: &mut Vec<Packed>) {
+    let n = s.len();
+    packed.resize(n, Packed::default());
+    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
+    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
+    for (k, p) in packed.iter_mut().enumerate() {
+        p.0 = [x[k], y[k], z[k], vx[k], vy[k], vz[k]];
+    }
+}
+
+/// `(|r|^2, w, r.w)` of a pair from its packed states, `r = r_a - r_b` (nearest image
+/// along the axis), `w = v_a - v_b`.
+#[inline(always)]
+fn separation(pipe: &Pipe3, a: &[f64; 6], b: &[f64; 6]) -> (f64, [f64; 3], f64) {
+    let r = [a[0] - b[0], pipe.nearest_image(a[1] - b[1]), a[2] - b[2]];
+    let w = [a[3] - b[3], a[4] - b[4], a[5] - b[5]];
+    let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    (r2, w, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
 }
 
 /// Contact time of an approaching pair (`r.w = rw < 0`) with `c = |r|^2 - d^2` and
@@ -646,11 +732,26 @@ fn kick(s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, mean: &mut [f64; 3]) ->
         }
     }
     *mean = u;
+    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
     let (mut fastest, mut relative) = (0.0f64, 0.0f64);
     for k in 0..n {
-        let v = [s.vx[k], s.vy[k], s.vz[k]];
-        fastest = fastest.max(v[0].abs() + v[1].abs() + v[2].abs());
-        relative = relative.max((v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs());
+        let v = [vx[k], vy[k], vz[k]];
+        fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
+        relative = larger(
+            relative,
+            (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
+        );
     }
     (fastest, relative)
+}
+
+/// The larger of two numbers that are not NaN, in one instruction (`f64::max` spends
+/// several on NaN).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
 }
