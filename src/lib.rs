@@ -11,6 +11,7 @@ pub mod collisions;
 pub mod coupling;
 pub mod gas;
 pub mod grid;
+pub mod grid3d;
 pub mod output;
 pub mod paper;
 pub mod particles;

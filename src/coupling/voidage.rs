@@ -219,7 +219,7 @@ fn chord_primitive_at_start(radius: f64) -> f64 {
 
 /// `sqrt(r^2 - x^2)` as `sqrt((r - x)(r + x))`, 0 outside `[-r, r]`.
 #[inline]
-fn half_chord(radius: f64, x: f64) -> f64 {
+pub(crate) fn half_chord(radius: f64, x: f64) -> f64 {
     ((radius - x) * (radius + x)).max(0.0).sqrt()
 }
 
