@@ -18,6 +18,7 @@ pub mod drag;
 pub mod exchange;
 pub mod interpolation;
 pub mod voidage;
+pub mod voidage3d;
 
 use thiserror::Error;
 
@@ -75,6 +76,17 @@ pub enum CouplingError {
          the area-split voidage needs cells at least one diameter wide and high"
     )]
     ParticleLargerThanCell { diameter: f64, dx: f64, dy: f64 },
+    /// The 3-D volume split assumes a sphere touches at most 2 x 2 x 2 cells.
+    #[error(
+        "particle diameter {diameter} m is larger than a cell ({dx} m x {dz} m x {dy} m); \
+         the 3-D volume-split voidage needs cells at least one diameter in each direction"
+    )]
+    SphereLargerThanCell {
+        diameter: f64,
+        dx: f64,
+        dz: f64,
+        dy: f64,
+    },
     /// A physical parameter outside its valid range.
     #[error("{name} = {value} is out of range: expected {expected}")]
     OutOfRange {
