@@ -501,15 +501,16 @@ fn lattice_in_the_round_pipe_gives_its_mean_solids_fraction_over_the_open_volume
             .sum();
         let fraction = average / grid.total_open_volume();
         let expected = (solids - lost) / grid.total_open_volume();
+        let error = (fraction - expected).abs() / expected;
         println!(
-            "lattice in the round pipe ({} x {}): solids fraction {fraction:.6}, \
-             N = {}, lost to blocked cells {:.1e} of the solids",
+            "lattice in the round pipe ({} x {}): N = {}, solids fraction {fraction:.6}, \
+             error {error:.1e}, lost to blocked cells {:.1e} of the solids",
             grid.nx,
             grid.nz,
             x.len(),
-            lost / solids
+            (lost / solids).abs()
         );
-        assert!((fraction - expected).abs() < 1e-12 * expected);
+        assert!(error < 1e-12, "{error:e}");
     }
 }
 
