@@ -306,6 +306,10 @@ fn confine(grid: &Grid3, [x, y, z]: [f64; 3], radius: f64) -> [f64; 3] {
 /// they add up to `4 pi r^3 / 3` to round-off.
 #[inline]
 pub fn split_sphere_volume(grid: &Grid3, centre: [f64; 3], radius: f64) -> SphereShares {
+    debug_assert!(
+        2.0 * radius <= grid.dx.min(grid.dz).min(grid.dy),
+        "a sphere larger than a cell"
+    );
     let [x, y, z] = confine(grid, centre, radius);
     let ax = AxisCut::walled(x, radius, grid.dx, grid.nx);
     let az = AxisCut::walled(z, radius, grid.dz, grid.nz);
