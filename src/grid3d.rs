@@ -4,7 +4,7 @@
 //! The cross-section is the square `0 <= x <= W`, `0 <= z <= W`; the pipe axis is
 //! `0 <= y < H` (periodic), as in the 2-D slice ([`crate::grid`]); `x` is the direction
 //! gravity turns in when the pipe is inclined. It is cut into `nx x nz x ny` cells of
-//! `dx x dz x dy`. A [`CrossSection::Round`] pipe is the circle of diameter `W` centred
+//! `dx x dz x dy`. A [`Shape::Round`] pipe is the circle of diameter `W` centred
 //! at `(W/2, W/2)`, represented by cut cells: each cell keeps the fraction of its
 //! cross-section inside the circle, each x- and z-face the fraction of its length
 //! inside it. The pipe is axially uniform, so these fractions depend on `(i, k)` only.
@@ -40,15 +40,10 @@ use thiserror::Error;
 
 use crate::coupling::voidage::{disk_area_quadrant, half_chord};
 
-/// Shape of the pipe's cross-section, inside the square `[0, W] x [0, W]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum CrossSection {
-    /// A square duct of side `W`: every cell and face fully open.
-    #[default]
-    Square,
-    /// A round pipe of diameter `W` centred at `(W/2, W/2)`, with cut cells.
-    Round,
-}
+/// Shape of the pipe's cross-section, inside the square `[0, W] x [0, W]`: a square
+/// duct (every cell and face open) or a round pipe of diameter `W` centred at
+/// `(W/2, W/2)`, with cut cells. The particles' pipe uses the same.
+pub use crate::pipe3d::Shape;
 
 /// Errors raised when a 3-D grid is set up with values it cannot handle.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -88,7 +83,7 @@ pub struct Grid3 {
     /// Cell size along y, dy = H / ny \[m\].
     pub dy: f64,
     /// Shape of the cross-section.
-    pub shape: CrossSection,
+    pub shape: Shape,
     /// Cells whose open area fraction is below this are blocked ([`Grid3::is_blocked`]);
     /// [`Grid3::DEFAULT_BLOCKED_FRACTION`] unless set by
     /// [`Grid3::with_blocked_fraction`] \[-\].
@@ -115,7 +110,7 @@ impl Grid3 {
         ny: usize,
         width: f64,
         height: f64,
-        shape: CrossSection,
+        shape: Shape,
     ) -> Result<Self, Grid3Error> {
         for (name, count, minimum) in [("nx", nx, 1), ("nz", nz, 1), ("ny", ny, 3)] {
             if count < minimum {
@@ -146,7 +141,7 @@ impl Grid3 {
             x_face_open: vec![1.0; (nx + 1) * nz],
             z_face_open: vec![1.0; nx * (nz + 1)],
         };
-        if shape == CrossSection::Round {
+        if shape == Shape::Round {
             grid.cut_round_cells();
         }
         Ok(grid)
@@ -359,8 +354,8 @@ impl Grid3 {
     /// Exact area of the cross-section, `W^2` or `pi W^2 / 4` [m^2].
     pub fn section_area(&self) -> f64 {
         match self.shape {
-            CrossSection::Square => self.width * self.width,
-            CrossSection::Round => 0.25 * PI * self.width * self.width,
+            Shape::Square => self.width * self.width,
+            Shape::Round => 0.25 * PI * self.width * self.width,
         }
     }
 
@@ -397,12 +392,12 @@ mod tests {
     use super::*;
 
     fn round(nx: usize, nz: usize) -> Grid3 {
-        Grid3::new(nx, nz, 5, 0.06, 0.9, CrossSection::Round).unwrap()
+        Grid3::new(nx, nz, 5, 0.06, 0.9, Shape::Round).unwrap()
     }
 
     #[test]
     fn indices_follow_the_stated_layout() {
-        let g = Grid3::new(4, 3, 5, 0.06, 0.9, CrossSection::Square).unwrap();
+        let g = Grid3::new(4, 3, 5, 0.06, 0.9, Shape::Square).unwrap();
         assert_eq!(g.cell(1, 2, 3), (3 * 3 + 2) * 4 + 1);
         assert_eq!(g.x_face(4, 2, 4), g.x_face_count() - 1);
         assert_eq!(g.z_face(3, 3, 4), g.z_face_count() - 1);
@@ -418,7 +413,7 @@ mod tests {
 
     #[test]
     fn bad_sizes_name_what_is_wrong() {
-        let sq = CrossSection::Square;
+        let sq = Shape::Square;
         assert_eq!(
             Grid3::new(0, 1, 3, 1.0, 1.0, sq),
             Err(Grid3Error::TooFewCells {

@@ -8,7 +8,7 @@ use plugflow::coupling::voidage3d::{
     sphere_box_volume, sphere_octant_volume, split_sphere_volume, SphereShares, Voidage3dCalculator,
 };
 use plugflow::coupling::CouplingError;
-use plugflow::grid3d::{CrossSection, Grid3};
+use plugflow::grid3d::{Grid3, Shape};
 use proptest::prelude::*;
 
 const D: f64 = 0.003;
@@ -20,7 +20,7 @@ fn sphere_volume(r: f64) -> f64 {
 }
 
 /// The paper's pipe in 3-D: W = 6 cm, H = 0.9 m, 6 x 6 x 45 cells of 1 x 1 x 2 cm.
-fn paper_grid(shape: CrossSection) -> Grid3 {
+fn paper_grid(shape: Shape) -> Grid3 {
     Grid3::new(6, 6, 45, 0.06, 0.9, shape).unwrap()
 }
 
@@ -282,7 +282,7 @@ fn check_shares(grid: &Grid3, centre: [f64; 3], r: f64) -> f64 {
 
 #[test]
 fn sphere_inside_one_cell_gives_it_exactly_its_volume() {
-    for shape in [CrossSection::Square, CrossSection::Round] {
+    for shape in [Shape::Square, Shape::Round] {
         let grid = paper_grid(shape);
         let shares = split_sphere_volume(&grid, [0.025, 0.43, 0.035], R);
         assert_eq!(shares.cells[0], grid.cell(2, 3, 21));
@@ -293,7 +293,7 @@ fn sphere_inside_one_cell_gives_it_exactly_its_volume() {
 
 #[test]
 fn sphere_across_the_periodic_seam_gives_volume_to_the_top_and_bottom_rows() {
-    let grid = paper_grid(CrossSection::Square);
+    let grid = paper_grid(Shape::Square);
     let v = sphere_volume(R);
     for y in [0.0, 0.2 * R, 0.9 - 0.5 * R, -0.3 * R, 0.9 + 0.1 * R] {
         let centre = [0.025, y, 0.035];
@@ -326,7 +326,7 @@ fn sphere_across_the_periodic_seam_gives_volume_to_the_top_and_bottom_rows() {
 
 #[test]
 fn spheres_at_the_duct_walls_edges_and_corners() {
-    let grid = paper_grid(CrossSection::Square);
+    let grid = paper_grid(Shape::Square);
     let w = grid.width;
     let mut worst = 0.0f64;
     // Touching one wall, two walls (an edge of the duct), at a cell corner by a wall,
@@ -355,8 +355,8 @@ fn spheres_touching_the_round_wall_stay_in_the_open_part_of_the_cut_cells() {
     // it is at most its cell's open volume (checked in `check_shares`).
     let mut worst = 0.0f64;
     for grid in [
-        paper_grid(CrossSection::Round),
-        Grid3::new(20, 20, 300, 0.06, 0.9, CrossSection::Round).unwrap(),
+        paper_grid(Shape::Round),
+        Grid3::new(20, 20, 300, 0.06, 0.9, Shape::Round).unwrap(),
     ] {
         let half = 0.5 * grid.width;
         for n in 0..3600 {
@@ -391,7 +391,7 @@ proptest! {
         u in 0.0f64..1.0, v in 0.0f64..1.0, s in 0.0f64..1.0, snap in 0u8..16, round in any::<bool>(),
         fine in any::<bool>(),
     ) {
-        let shape = if round { CrossSection::Round } else { CrossSection::Square };
+        let shape = if round { Shape::Round } else { Shape::Square };
         let grid = if fine {
             Grid3::new(20, 20, 300, 0.06, 0.9, shape).unwrap()
         } else {
@@ -429,7 +429,7 @@ fn simple_cubic_lattice_gives_a_uniform_voidage_in_the_duct() {
     // Spheres of diameter d = 2 mm on a simple cubic lattice of spacing s = 2.5 mm
     // (4 x 4 x 8 per 1 x 1 x 2 cm cell), shifted by an arbitrary offset: every cell
     // holds the same solid volume, eps = 1 - (pi / 6) (d / s)^3.
-    let grid = paper_grid(CrossSection::Square);
+    let grid = paper_grid(Shape::Square);
     let spacing = 0.0025;
     let d = 0.002;
     let offset = [0.0011, 0.00037, 0.0013];
@@ -458,8 +458,8 @@ fn lattice_in_the_round_pipe_gives_its_mean_solids_fraction_over_the_open_volume
     // (centre within W/2 - r of the axis): the solid volume given to the cells is the
     // spheres' volume, and its open-volume average is N V_p / V_open.
     for grid in [
-        paper_grid(CrossSection::Round),
-        Grid3::new(20, 20, 300, 0.06, 0.9, CrossSection::Round).unwrap(),
+        paper_grid(Shape::Round),
+        Grid3::new(20, 20, 300, 0.06, 0.9, Shape::Round).unwrap(),
     ] {
         let spacing = 0.0025;
         let d = 0.002;
@@ -520,7 +520,7 @@ fn blocked_cells_have_voidage_one_and_dense_cells_are_floored() {
     // circle (blocked). One sphere at a cell's centre gives it 1 - pi/6; two
     // (overlapping, as round-off might crowd them) would give 1 - pi/3, floored at
     // eps_m = 0.4.
-    let grid = Grid3::new(20, 20, 300, 0.06, 0.9, CrossSection::Round).unwrap();
+    let grid = Grid3::new(20, 20, 300, 0.06, 0.9, Shape::Round).unwrap();
     let mut calculator = Voidage3dCalculator::new(&grid, D, 0.4).unwrap();
     let x = vec![0.0315, 0.0315, 0.0285];
     let y = vec![0.0045, 0.0045, 0.0105];
@@ -536,7 +536,7 @@ fn blocked_cells_have_voidage_one_and_dense_cells_are_floored() {
 
 #[test]
 fn spheres_larger_than_a_cell_are_refused() {
-    let grid = paper_grid(CrossSection::Round);
+    let grid = paper_grid(Shape::Round);
     assert!(matches!(
         Voidage3dCalculator::new(&grid, 0.011, 0.4),
         Err(CouplingError::SphereLargerThanCell { .. })

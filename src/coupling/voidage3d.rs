@@ -55,7 +55,8 @@
 use std::f64::consts::PI;
 
 use super::{floor_index, index_to_f64, periodic_index, CouplingError};
-use crate::grid3d::{CrossSection, Grid3};
+use crate::grid3d::Grid3;
+use crate::pipe3d::geometry::keep_inside;
 
 /// `4 pi / 3`, the volume of the unit ball.
 const UNIT_BALL: f64 = 4.0 / 3.0 * PI;
@@ -275,24 +276,8 @@ impl AxisCut {
 #[inline]
 fn confine(grid: &Grid3, [x, y, z]: [f64; 3], radius: f64) -> [f64; 3] {
     let y = grid.wrap_y(y);
-    match grid.shape {
-        CrossSection::Square => {
-            let top = (grid.width - radius).max(radius);
-            [x.clamp(radius, top), y, z.clamp(radius, top)]
-        }
-        CrossSection::Round => {
-            let half = 0.5 * grid.width;
-            let (u, w) = (x - half, z - half);
-            let limit = (half - radius).max(0.0);
-            let rho2 = u * u + w * w;
-            if rho2 <= limit * limit {
-                [x, y, z]
-            } else {
-                let scale = limit / rho2.sqrt();
-                [half + u * scale, y, half + w * scale]
-            }
-        }
-    }
+    let (x, z) = keep_inside(grid.shape, grid.width, radius, x, z);
+    [x, y, z]
 }
 
 /// Exact split of one sphere's volume over the cells it overlaps.

@@ -130,24 +130,7 @@ impl Pipe3 {
     /// beyond them (round-off, an overlap push); unchanged otherwise.
     #[inline]
     pub fn keep_inside(&self, r: f64, x: f64, z: f64) -> (f64, f64) {
-        match self.shape {
-            Shape::Square => {
-                let keep = |s: f64| s.max(r).min(self.width - r);
-                (keep(x), keep(z))
-            }
-            Shape::Round => {
-                let c = 0.5 * self.width;
-                let (px, pz) = (x - c, z - c);
-                let reach = c - r;
-                let d2 = px * px + pz * pz;
-                if d2 <= reach * reach {
-                    (x, z)
-                } else {
-                    let scale = reach / d2.sqrt();
-                    (c + px * scale, c + pz * scale)
-                }
-            }
-        }
+        keep_inside(self.shape, self.width, r, x, z)
     }
 
     /// Earliest contact of a sphere of radius `r` at `(x, z)` moving at `(vx, vz)` with
@@ -208,6 +191,30 @@ impl Pipe3 {
                 } else {
                     (1.0, 0.0)
                 }
+            }
+        }
+    }
+}
+
+/// The centre `(x, z)` of a sphere of radius `r` in a pipe of `shape` and width `W`
+/// moved onto the side walls if it lies beyond them; unchanged otherwise.
+#[inline]
+pub fn keep_inside(shape: Shape, width: f64, r: f64, x: f64, z: f64) -> (f64, f64) {
+    match shape {
+        Shape::Square => {
+            let far = (width - r).max(r);
+            (x.clamp(r, far), z.clamp(r, far))
+        }
+        Shape::Round => {
+            let c = 0.5 * width;
+            let (px, pz) = (x - c, z - c);
+            let reach = (c - r).max(0.0);
+            let d2 = px * px + pz * pz;
+            if d2 <= reach * reach {
+                (x, z)
+            } else {
+                let scale = reach / d2.sqrt();
+                (c + px * scale, c + pz * scale)
             }
         }
     }
