@@ -67,10 +67,10 @@ impl Stencil {
 
 /// Two neighbouring nodes along one axis and the fraction `f` towards the second.
 #[derive(Debug, Clone, Copy)]
-struct Pair {
-    first: usize,
-    second: usize,
-    fraction: f64,
+pub(crate) struct Pair {
+    pub(crate) first: usize,
+    pub(crate) second: usize,
+    pub(crate) fraction: f64,
 }
 
 // The pairs take the position in units of the spacing, `scaled = position / h`, which
@@ -78,7 +78,7 @@ struct Pair {
 
 /// Nodes at `(n + offset) h`, `n = 0..count`, periodic with period `count h`.
 #[inline]
-fn periodic_pair(scaled: f64, offset: f64, count: usize) -> Pair {
+pub(crate) fn periodic_pair(scaled: f64, offset: f64, count: usize) -> Pair {
     let s = scaled - offset;
     let n = floor_index(s);
     let fraction = s - n as f64;
@@ -92,7 +92,7 @@ fn periodic_pair(scaled: f64, offset: f64, count: usize) -> Pair {
 /// Nodes at `(n + 1/2) h`, `n = 0..count`, bounded by walls at `0` and `count h`:
 /// constant extrapolation in the half cells next to the walls.
 #[inline]
-fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
+pub(crate) fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
     let s = scaled - 0.5;
     let last = index_to_f64(count - 1);
     if s <= 0.0 {
@@ -120,7 +120,7 @@ fn centred_bounded_pair(scaled: f64, count: usize) -> Pair {
 
 /// Nodes at `n h`, `n = 0..=count` (the x-faces, walls included).
 #[inline]
-fn face_bounded_pair(scaled: f64, count: usize, wall: WallTreatment) -> Pair {
+pub(crate) fn face_bounded_pair(scaled: f64, count: usize, wall: WallTreatment) -> Pair {
     let s = scaled.clamp(0.0, index_to_f64(count));
     // 0 <= s here, so the truncating cast is the floor (signed: cheaper).
     let n = (s as isize).min(count as isize - 1);

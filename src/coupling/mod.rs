@@ -16,7 +16,9 @@
 
 pub mod drag;
 pub mod exchange;
+pub mod exchange3d;
 pub mod interpolation;
+pub mod interpolation3d;
 pub mod voidage;
 pub mod voidage3d;
 
@@ -28,6 +30,16 @@ use crate::grid::Grid;
 /// division) for the positions already inside, which is nearly all of them.
 #[inline]
 pub(crate) fn wrap_axial(grid: &Grid, y: f64) -> f64 {
+    if (0.0..grid.height).contains(&y) {
+        y
+    } else {
+        grid.wrap_y(y)
+    }
+}
+
+/// [`wrap_axial`] on the 3-D grid.
+#[inline]
+pub(crate) fn wrap_axial3(grid: &crate::grid3d::Grid3, y: f64) -> f64 {
     if (0.0..grid.height).contains(&y) {
         y
     } else {
