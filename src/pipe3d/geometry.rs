@@ -121,7 +121,8 @@ impl Pipe3 {
             }
             Shape::Round => {
                 let c = 0.5 * self.width;
-                (c - r) - (x - c).hypot(z - c)
+                let (px, pz) = (x - c, z - c);
+                (c - r) - (px * px + pz * pz).sqrt()
             }
         }
     }

@@ -17,7 +17,9 @@ use super::particles::Spheres;
 /// The pairs within reach, and the positions they were found at.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
+    /// The pairs, `pairs[..pair_count]`; the buffer only grows (no zeroing per build).
     pairs: Vec<(u32, u32)>,
+    pair_count: usize,
     /// Positions at the build.
     built_at: [Vec<f64>; 3],
     /// Cells across (x, z) and along (y); cell sizes.
@@ -43,7 +45,7 @@ impl NeighbourList {
     /// The pairs found at the last build.
     #[inline]
     pub fn pairs(&self) -> &[(u32, u32)] {
-        &self.pairs
+        &self.pairs[..self.pair_count]
     }
 
     /// Skin of the last build \[m\].
@@ -103,8 +105,28 @@ impl NeighbourList {
     /// Rebuilds the list of pairs closer than `diameter + skin` \[m\].
     pub fn build(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         self.sort(pipe, s, diameter, skin);
+        self.find_pairs(pipe, s, diameter, skin);
+    }
+
+    /// [`Self::build`] for spheres just put in the order [`Self::spatial_order`] gave
+    /// (with the same `diameter` and `skin`): the cells are those of that sort, each
+    /// slot now its own member.
+    pub fn build_reordered(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
+        assert_eq!(
+            self.members.len(),
+            s.len(),
+            "reordered by this list's order"
+        );
+        for (m, member) in self.members.iter_mut().enumerate() {
+            *member = m as u32;
+        }
+        self.find_pairs(pipe, s, diameter, skin);
+    }
+
+    /// The pairs from the cells of the last sort.
+    fn find_pairs(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         let range = diameter + skin;
-        self.pairs.clear();
+        self.pair_count = 0;
         let reach2 = range * range;
         // The positions in cell order: each cell's members are then contiguous.
         let members = &self.members;
@@ -133,8 +155,11 @@ impl NeighbourList {
             // predictor cannot learn), into room made for every pair tested.
             let tested: usize =
                 ranges[..count].iter().map(|r| r.len()).sum::<usize>() + tail_end - own.start;
-            let mut found = self.pairs.len();
-            self.pairs.resize(found + own.len() * tested, (0, 0));
+            let mut found = self.pair_count;
+            let needed = found + own.len() * tested;
+            if self.pairs.len() < needed {
+                self.pairs.resize(needed.max(2 * self.pairs.len()), (0, 0));
+            }
             for ma in own.clone() {
                 let a = members[ma];
                 for mb in (ma + 1..tail_end).chain(ranges[..count].iter().flat_map(|r| r.clone())) {
@@ -142,7 +167,7 @@ impl NeighbourList {
                     found += close(ma, mb) as usize;
                 }
             }
-            self.pairs.truncate(found);
+            self.pair_count = found;
         }
         for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
             axis.clear();

@@ -43,7 +43,7 @@ impl Default for Settings3 {
         Settings3 {
             contact_time: 1.0e-6,
             separate_overlaps: true,
-            skin: 0.2,
+            skin: 0.15,
             spatial_order: true,
         }
     }
@@ -246,8 +246,10 @@ impl Stepper3 {
                     self.permutation.clear();
                     self.permutation.extend_from_slice(order);
                     stats.reordered = true;
+                    self.neighbours.build_reordered(&self.pipe, s, d, skin);
+                } else {
+                    self.neighbours.build(&self.pipe, s, d, skin);
                 }
-                self.neighbours.build(&self.pipe, s, d, skin);
                 stats.list_builds += 1;
             }
             self.substep(s, h, time + sub as f64 * h, &mut stats);
@@ -308,15 +310,11 @@ impl Stepper3 {
         let packed = &self.packed;
         let pairs = self.neighbours.pairs();
         self.near.resize(pairs.len(), 0);
-        let mut count = 0;
-        for (i, &(a, b)) in pairs.iter().enumerate() {
-            let (pa, pb) = (&packed[a as usize].0, &packed[b as usize].0);
-            let (r2, _, rw) = separation(&pipe, pa, pb);
-            let c = r2 - d2;
-            let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
-            self.near[count] = i as u32;
-            count += (may_touch | (c < 0.0)) as usize;
-        }
+        let count = if pipe.is_periodic() {
+            screen::<true>(&pipe, packed, pairs, d2, h, &mut self.near)
+        } else {
+            screen::<false>(&pipe, packed, pairs, d2, h, &mut self.near)
+        };
         // Pass 2: those few.
         for &i in &self.near[..count] {
             let (a, b) = pairs[i as usize];
@@ -627,6 +625,93 @@ fn pack(s: &Spheres, packed: &mut Vec<Packed>) {
     }
 }
 
+/// Pass 1 of the pair search: the indices of the pairs that overlap or may touch by
+/// `h` into `near`; returns how many. `PERIODIC` takes the nearest image along the
+/// axis (a loop of its own, so that the other has no test of the pipe in it).
+#[inline(never)]
+fn screen<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    packed: &[Packed],
+    pairs: &[(u32, u32)],
+    d2: f64,
+    h: f64,
+    near: &mut [u32],
+) -> usize {
+    let near = &mut near[..pairs.len()];
+    let mut count = 0;
+    for (i, &(a, b)) in pairs.iter().enumerate() {
+        let (c, rw) =
+            gap_and_approach::<PERIODIC>(pipe, &packed[a as usize], &packed[b as usize], d2);
+        let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
+        near[count] = i as u32;
+        count += (may_touch | (c < 0.0)) as usize;
+    }
+    count
+}
+
+/// `(|r|^2 - d^2, r.w)` of a pair, `r = r_a - r_b` (the nearest image along a periodic
+/// axis), `w = v_a - v_b`: the sums in the order `(x + y) + z`.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn gap_and_approach<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    a: &Packed,
+    b: &Packed,
+    d2: f64,
+) -> (f64, f64) {
+    let (pa, pb) = (&a.0, &b.0);
+    let (height, half) = (pipe.height, 0.5 * pipe.height);
+    let mut dy = pa[1] - pb[1];
+    if PERIODIC {
+        dy += if dy < -half { height } else { 0.0 };
+        dy -= if dy > half { height } else { 0.0 };
+    }
+    let r = [pa[0] - pb[0], dy, pa[2] - pb[2]];
+    let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
+    let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+    (c, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
+}
+
+/// [`gap_and_approach`] with SSE2 (every x86-64 processor has it): the packed line as
+/// three pairs `(x, y), (z, v_x), (v_y, v_z)`; each operation is the scalar one's, in
+/// the same order, so the result is the same to the bit (`screen_is_the_scalar_one`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gap_and_approach<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    a: &Packed,
+    b: &Packed,
+    d2: f64,
+) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let (pa, pb) = (&a.0, &b.0);
+    // SAFETY: SSE2 is in the x86-64 baseline; the loads read 16 bytes within the
+    // 48 of each `[f64; 6]` (unaligned loads, no alignment assumed).
+    unsafe {
+        let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
+        let mut d0 = _mm_sub_pd(load(pa, 0), load(pb, 0)); // (dx, dy)
+        let d1 = _mm_sub_pd(load(pa, 2), load(pb, 2)); // (dz, wx)
+        let d2v = _mm_sub_pd(load(pa, 4), load(pb, 4)); // (wy, wz)
+        if PERIODIC {
+            // dy += H where dy < -H/2; dy -= H where dy > H/2 (lane 1 only).
+            let half = 0.5 * pipe.height;
+            let height = _mm_set_pd(pipe.height, 0.0);
+            let below = _mm_cmplt_pd(d0, _mm_set_pd(-half, f64::NEG_INFINITY));
+            d0 = _mm_add_pd(d0, _mm_and_pd(below, height));
+            let above = _mm_cmpgt_pd(d0, _mm_set_pd(half, f64::INFINITY));
+            d0 = _mm_sub_pd(d0, _mm_and_pd(above, height));
+        }
+        let squares = _mm_mul_pd(d0, d0); // (dx^2, dy^2)
+        let w01 = _mm_shuffle_pd::<0b01>(d1, d2v); // (wx, wy)
+        let products = _mm_mul_pd(d0, w01); // (dx wx, dy wy)
+        let high = |v: __m128d| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+        let (dz, wz) = (_mm_cvtsd_f64(d1), high(d2v));
+        let c = _mm_cvtsd_f64(squares) + high(squares) + dz * dz - d2;
+        let rw = _mm_cvtsd_f64(products) + high(products) + dz * wz;
+        (c, rw)
+    }
+}
+
 /// `(|r|^2, w, r.w)` of a pair from its packed states, `r = r_a - r_b` (nearest image
 /// along the axis), `w = v_a - v_b`.
 #[inline(always)]
@@ -753,5 +838,53 @@ fn larger(a: f64, b: f64) -> f64 {
         b
     } else {
         a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Axial, Random};
+    use crate::pipe3d::Shape;
+
+    #[test]
+    fn screen_is_the_scalar_one() {
+        // Random pairs in a periodic pipe, some across the seam: the screen's gap and
+        // approach equal the plain scalar expressions to the bit.
+        let pipe = Pipe3 {
+            shape: Shape::Round,
+            width: 0.06,
+            height: 0.9,
+            axial: Axial::Periodic,
+        };
+        let mut random = Random::new(2);
+        let d2 = 9e-6;
+        for _ in 0..10_000 {
+            let mut line = || {
+                Packed(std::array::from_fn(|i| match i {
+                    1 => random.uniform(0.0, 0.9),
+                    0 | 2 => random.uniform(0.0, 0.06),
+                    _ => random.uniform(-2.0, 2.0),
+                }))
+            };
+            let (a, b) = (line(), line());
+            let (pa, pb) = (&a.0, &b.0);
+            let r = [
+                pa[0] - pb[0],
+                pipe.nearest_image(pa[1] - pb[1]),
+                pa[2] - pb[2],
+            ];
+            let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
+            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
+            let (c2, rw2) = gap_and_approach::<true>(&pipe, &a, &b, d2);
+            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
+            let plain = pa[1] - pb[1];
+            let r = [r[0], plain, r[2]];
+            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
+            let (c2, rw2) = gap_and_approach::<false>(&pipe, &a, &b, d2);
+            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
+        }
     }
 }
