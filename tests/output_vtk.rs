@@ -9,7 +9,8 @@ use std::process::Command;
 
 use plugflow::grid::Grid;
 use plugflow::output::vtk::{
-    write_gas_vtr, write_particles_vtp, GasFields, ParticleFrame, PvdCollection,
+    write_gas_vtr, write_particles_vtp, write_spheres_vtp, GasFields, ParticleFrame, PvdCollection,
+    SphereFrame,
 };
 use serde_json::Value;
 
@@ -169,6 +170,55 @@ fn particles_vtp_reads_back_with_one_vertex_per_particle_and_exact_values() {
         .map(|v| v.as_u64().unwrap())
         .collect();
     assert_eq!(ids, id);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn spheres_vtp_reads_back_with_their_3d_vectors_exactly() {
+    let dir = folder("spheres");
+    let path = dir.join("spheres.vtp");
+    let position = [
+        [0.0015, 0.1, 0.059],
+        [0.03, 0.899_999_999_999_999_9, 1.0 / 3.0 * 0.06],
+    ];
+    let velocity = [
+        [-0.0, 2.8, 1.234_567_890_123_456_7e-300],
+        [f64::NAN, f64::NEG_INFINITY, 0.5],
+    ];
+    let spin = [
+        [-633.333_333_333_333_4, 12.0, f64::MIN_POSITIVE],
+        [0.0, -1.0, 1e300],
+    ];
+    let (diameter, id) = ([0.003, 0.0029], [7_u64, i64::MAX as u64]);
+    let frame = SphereFrame {
+        position: &position,
+        velocity: &velocity,
+        spin: &spin,
+        diameter: &diameter,
+        id: &id,
+    };
+    write_spheres_vtp(&path, &frame).unwrap();
+    let read = read_one(&path);
+    assert_eq!(read["number_of_points"], 2);
+    assert_eq!(read["number_of_cells"], 2);
+    let flat = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
+    let points: Vec<f64> = read["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(floats)
+        .collect();
+    assert_same_bits(&points, &flat(&position), "points");
+    assert_same_bits(
+        &array(&read, "point_data", "velocity", 3),
+        &flat(&velocity),
+        "velocity",
+    );
+    assert_same_bits(
+        &array(&read, "point_data", "angular_velocity", 3),
+        &flat(&spin),
+        "angular_velocity",
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -150,7 +150,7 @@ fn an_elastic_gas_keeps_its_energy_and_axial_momentum_in_each_shape() {
         for (mu, beta) in [(0.0, 0.33), (1e6, 1.0)] {
             let p = material(1.0, 1.0, mu, 0.0, beta);
             let tube = pipe(shape, 0.1);
-            let mut s = gas(&tube, 0.006, 600, 1.0, 7);
+            let mut s = gas(&tube, 0.004, 1500, 1.0, 7);
             let r = p.radius();
             let total = |s: &Spheres| {
                 let (t, w) = s.kinetic_energy(r);
@@ -174,6 +174,11 @@ fn an_elastic_gas_keeps_its_energy_and_axial_momentum_in_each_shape() {
                 "{collisions:?}"
             );
             let (e1, p1) = (total(&s), s.momentum()[1]);
+            eprintln!(
+                "{shape:?}, mu {mu}: energy {:.1e}, axial momentum {:.1e} per sphere, {collisions:?} collisions",
+                (e1 - e0) / e0,
+                (p1 - p0) / scale
+            );
             assert!(
                 ((e1 - e0) / e0).abs() < 1e-9,
                 "{shape:?} mu {mu}: energy {e0} -> {e1}"
@@ -212,6 +217,10 @@ fn spheres_falling_through_the_periodic_pipe_follow_minus_g_t() {
     assert_inside(&tube, &s, p.radius(), "free fall");
     let t = steps as f64 * DT;
     let mean = s.momentum()[1] / n;
+    eprintln!(
+        "free fall: mean v_y off -g t by {:.1e} m/s after {pairs} pair collisions",
+        mean - (v0 - g * t)
+    );
     assert!(
         (mean - (v0 - g * t)).abs() < 1e-9,
         "{mean} against {}",

@@ -70,6 +70,57 @@ pub fn write_particles_vtp(path: &Path, frame: &ParticleFrame<'_>) -> io::Result
     check_length("diameter", diameter.len(), n)?;
     check_length("id", id.len(), n)?;
 
+    let points = interleave3(x, y);
+    let velocity = interleave3(vx, vy);
+    let spin = omega.iter().flat_map(|&w| [0.0, 0.0, w]);
+    write_points_vtp(path, n, points, velocity, spin, diameter, id)
+}
+
+/// The spheres of a 3-D pipe at one moment, one entry per sphere in every slice.
+#[derive(Debug, Clone, Copy)]
+pub struct SphereFrame<'a> {
+    /// Centres `[x, y, z]` \[m\] (y along the pipe).
+    pub position: &'a [[f64; 3]],
+    /// Velocities [m/s].
+    pub velocity: &'a [[f64; 3]],
+    /// Angular velocities [rad/s].
+    pub spin: &'a [[f64; 3]],
+    /// Diameters d_p \[m\].
+    pub diameter: &'a [f64],
+    /// Permanent ids.
+    pub id: &'a [u64],
+}
+
+/// Writes 3-D spheres as [`write_particles_vtp`] writes the slice's particles, with
+/// their 3-D positions, velocities and spins.
+pub fn write_spheres_vtp(path: &Path, frame: &SphereFrame<'_>) -> io::Result<()> {
+    let n = frame.position.len();
+    check_length("velocity", frame.velocity.len(), n)?;
+    check_length("spin", frame.spin.len(), n)?;
+    check_length("diameter", frame.diameter.len(), n)?;
+    check_length("id", frame.id.len(), n)?;
+    write_points_vtp(
+        path,
+        n,
+        frame.position.iter().flatten().copied(),
+        frame.velocity.iter().flatten().copied(),
+        frame.spin.iter().flatten().copied(),
+        frame.diameter,
+        frame.id,
+    )
+}
+
+/// The PolyData file of `n` points: coordinates, velocity and angular velocity as
+/// flat `x, y, z` streams, diameter and id per point.
+fn write_points_vtp(
+    path: &Path,
+    n: usize,
+    points: impl Iterator<Item = f64>,
+    velocity: impl Iterator<Item = f64>,
+    spin: impl Iterator<Item = f64>,
+    diameter: &[f64],
+    id: &[u64],
+) -> io::Result<()> {
     let mut xml = header("PolyData");
     let _ = writeln!(xml, "  <PolyData>");
     let _ = writeln!(
@@ -81,14 +132,13 @@ pub fn write_particles_vtp(path: &Path, frame: &ParticleFrame<'_>) -> io::Result
         xml,
         "      <PointData Scalars=\"diameter\" Vectors=\"velocity\">"
     );
-    float_array(&mut xml, "velocity", 3, interleave3(vx, vy));
-    let spin = omega.iter().flat_map(|&w| [0.0, 0.0, w]);
+    float_array(&mut xml, "velocity", 3, velocity);
     float_array(&mut xml, "angular_velocity", 3, spin);
     float_array(&mut xml, "diameter", 1, diameter.iter().copied());
     int_array(&mut xml, "id", id.iter().map(|&k| k as i64));
     let _ = writeln!(xml, "      </PointData>");
     let _ = writeln!(xml, "      <Points>");
-    float_array(&mut xml, "points", 3, interleave3(x, y));
+    float_array(&mut xml, "points", 3, points);
     let _ = writeln!(xml, "      </Points>");
     let _ = writeln!(xml, "      <Verts>");
     int_array(&mut xml, "connectivity", (0..n).map(|k| k as i64));
