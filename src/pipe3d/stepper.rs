@@ -160,6 +160,8 @@ pub struct Stepper3 {
     near: Vec<u32>,
     /// Positions and velocities packed per sphere for the pair pass.
     packed: Vec<Packed>,
+    /// Whether `packed` holds the spheres as they are now (packed by the kick).
+    packed_fresh: bool,
     used: Vec<bool>,
     /// Mean velocity after the last drift [m/s] (the common motion of the load).
     mean_velocity: [f64; 3],
@@ -182,6 +184,7 @@ impl Stepper3 {
             overlapping: Vec::new(),
             near: Vec::new(),
             packed: Vec::new(),
+            packed_fresh: false,
             used: Vec::new(),
             mean_velocity: [0.0; 3],
             permutation: Vec::new(),
@@ -226,7 +229,8 @@ impl Stepper3 {
     pub fn step(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, time: f64) -> Stats3 {
         let n = s.len();
         self.used.resize(n, false);
-        let (fastest, relative) = kick(s, forcing, dt, &mut self.mean_velocity);
+        let (fastest, relative) = kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
+        self.packed_fresh = true;
         let d = self.properties.diameter;
         // Two spheres close in by at most 2 fastest h per sub-step: keep it under d/4.
         let substeps = ((8.0 * fastest * dt / d).ceil()).clamp(1.0, 1.0e6) as u32;
@@ -246,6 +250,7 @@ impl Stepper3 {
                     self.permutation.clear();
                     self.permutation.extend_from_slice(order);
                     stats.reordered = true;
+                    self.packed_fresh = false;
                     self.neighbours.build_reordered(&self.pipe, s, d, skin);
                 } else {
                     self.neighbours.build(&self.pipe, s, d, skin);
@@ -306,7 +311,10 @@ impl Stepper3 {
         // contact by h unless c + 2 (r.w) h < 0 and r.w < 0. Each sphere's position and
         // velocity are first packed into one cache line: a pair then reads two lines,
         // not twelve scattered numbers.
-        pack(s, &mut self.packed);
+        if !self.packed_fresh {
+            pack(s, &mut self.packed);
+        }
+        self.packed_fresh = false; // the collisions and the flight move the spheres
         let packed = &self.packed;
         let pairs = self.neighbours.pairs();
         self.near.resize(pairs.len(), 0);
@@ -785,47 +793,47 @@ fn spin(s: &mut Spheres, k: usize, dw: [f64; 3]) {
 
 /// `v += a dt`; returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
 /// `|v - u|` (1-norm) [m/s], with `u` the mean velocity of the last drift plus the mean
-/// kick: the spheres' common motion (a fall of the whole load) is not counted.
-fn kick(s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, mean: &mut [f64; 3]) -> (f64, f64) {
+/// kick: the spheres' common motion (a fall of the whole load) is not counted. In the
+/// same pass each sphere's position and new velocity are packed for the pair screen.
+fn kick(
+    s: &mut Spheres,
+    forcing: Forcing3<'_>,
+    dt: f64,
+    mean: &mut [f64; 3],
+    packed: &mut Vec<Packed>,
+) -> (f64, f64) {
     let n = s.len();
-    let mut u = *mean;
-    match forcing {
-        Forcing3::Uniform(a) => {
-            let dv = [a[0] * dt, a[1] * dt, a[2] * dt];
-            for ((v, dv), u) in [&mut s.vx, &mut s.vy, &mut s.vz]
-                .into_iter()
-                .zip(dv)
-                .zip(&mut u)
-            {
-                v.iter_mut().for_each(|v| *v += dv);
-                *u += dv;
-            }
-        }
+    packed.resize(n, Packed::default());
+    let (uniform, per_particle) = match forcing {
+        Forcing3::Uniform(a) => ([a[0] * dt, a[1] * dt, a[2] * dt], None),
         Forcing3::PerParticle { ax, ay, az } => {
             assert!(
                 ax.len() == n && ay.len() == n && az.len() == n,
                 "one acceleration per sphere"
             );
-            for ((v, a), u) in [&mut s.vx, &mut s.vy, &mut s.vz]
-                .into_iter()
-                .zip([ax, ay, az])
-                .zip(&mut u)
-            {
-                v.iter_mut().zip(a).for_each(|(v, a)| *v += a * dt);
-                *u += a.iter().sum::<f64>() / n.max(1) as f64 * dt;
-            }
+            let mean_of = |a: &[f64]| a.iter().sum::<f64>() / n.max(1) as f64 * dt;
+            ([mean_of(ax), mean_of(ay), mean_of(az)], Some((&ax[..n], &ay[..n], &az[..n])))
         }
-    }
+    };
+    let u = [mean[0] + uniform[0], mean[1] + uniform[1], mean[2] + uniform[2]];
     *mean = u;
-    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
+    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
+    let (vx, vy, vz) = (&mut s.vx[..n], &mut s.vy[..n], &mut s.vz[..n]);
+    let packed = &mut packed[..n];
     let (mut fastest, mut relative) = (0.0f64, 0.0f64);
     for k in 0..n {
-        let v = [vx[k], vy[k], vz[k]];
+        let dv = match per_particle {
+            None => uniform,
+            Some((ax, ay, az)) => [ax[k] * dt, ay[k] * dt, az[k] * dt],
+        };
+        let v = [vx[k] + dv[0], vy[k] + dv[1], vz[k] + dv[2]];
+        (vx[k], vy[k], vz[k]) = (v[0], v[1], v[2]);
         fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
         relative = larger(
             relative,
             (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
         );
+        packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
     }
     (fastest, relative)
 }
