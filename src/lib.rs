@@ -10,6 +10,7 @@ pub mod case;
 pub mod collisions;
 pub mod coupling;
 pub mod gas;
+pub mod gas3d;
 pub mod grid;
 pub mod grid3d;
 pub mod output;
