@@ -86,6 +86,12 @@ fn square_duct_laminar_flow_matches_the_series_at_second_order() {
     }
     let orders = order(&errors);
     println!("orders {orders:?}");
+    // Measured: 3.79e-2, 9.60e-3, 2.41e-3; orders 1.98, 1.99 (the half-cell wall is
+    // second order, as the 2-D channel's 1 + 2/n^2).
+    assert!(errors[1] < 0.01 && errors[2] < 0.003, "{errors:?}");
+    for p in orders {
+        assert!((1.9..2.1).contains(&p), "order {p}");
+    }
 }
 
 #[test]
@@ -100,5 +106,147 @@ fn round_pipe_against_hagen_poiseuille() {
         println!("round {n} x {n}: U = {u:.6e}, Hagen-Poiseuille {exact:.6e}, error {error:.4e}");
         errors.push(error.abs());
     }
-    println!("orders {:?}", order(&errors));
+    let orders = order(&errors);
+    println!("orders {orders:?}");
+    // Measured: 1.275e-1, 6.85e-2, 3.68e-2 (all too fast: the cut cells' wall is too
+    // weak); orders 0.90, 0.90: first order.
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
+    assert!(errors[2] < 0.045, "{errors:?}");
+    for p in orders {
+        assert!((0.8..1.1).contains(&p), "order {p}");
+    }
+}
+
+/// A smooth voidage field in (0.6, 0.9), varying across and along the pipe.
+fn wavy_voidage(grid: &Grid3) -> Vec<f64> {
+    let mut voidage = vec![1.0; grid.cell_count()];
+    for j in 0..grid.ny {
+        for k in 0..grid.nz {
+            for i in 0..grid.nx {
+                let [x, y, z] = grid.cell_centre(i, k, j);
+                let phase = 2.0 * PI * (x / grid.width + 0.5 * z / grid.width + y / grid.height);
+                voidage[grid.cell(i, k, j)] = 0.75 + 0.15 * phase.sin();
+            }
+        }
+    }
+    voidage
+}
+
+/// Conservative momentum form: over one step in which the superficial drive's target
+/// rises from 0.5 to 0.6 m/s, through a non-uniform voidage, with gravity and drag,
+/// `(sum rho eps_f v V_f - old) / dt = G sum eps_f V_f - rho g sum eps_f V_f + wall
+/// shear + sum (M_f - K_f v_f) + sum eps_f A_f (p'_S - p'_N)`, and continuity holds.
+#[test]
+fn a_step_conserves_mass_and_axial_momentum() {
+    for shape in [Shape::Square, Shape::Round] {
+        let grid = Grid3::new(8, 8, 5, WIDTH, 0.05, shape).unwrap();
+        let settings = SolverSettings {
+            tolerance: 1e-12,
+            ..tight()
+        };
+        let mut solver = GasSolver3::new(
+            grid.clone(),
+            GasProperties::paper_air(),
+            Drive::SuperficialVelocity(0.5),
+            settings,
+        );
+        let voidage = wavy_voidage(&grid);
+        let mut state = solver.initial_state(&voidage, 0.3).unwrap();
+        let mut source = ParticleSource3::none(&grid);
+        for n in 0..grid.cell_count() {
+            let k = 1e-4 * (1.0 - voidage[n]);
+            source.y_face_coefficient[n] = k;
+            source.y_face_momentum[n] = k * 0.2;
+        }
+        let dt = 1e-3;
+        solver.step(&mut state, &voidage, &source, dt).unwrap();
+        let before = solver.axial_momentum(&state.v);
+        // A new target, so that the momentum changes over the step.
+        solver.set_drive(Drive::SuperficialVelocity(0.6));
+        let report = solver.step(&mut state, &voidage, &source, dt).unwrap();
+        let rate = (solver.axial_momentum(&state.v) - before) / dt;
+        let forces = solver.axial_forces(&state, &source);
+        let budget = (rate - forces.total()).abs() / forces.driving.abs();
+        println!(
+            "{shape:?}: {report:?}\n  rate {rate:.6e} N, forces {forces:?}, budget {budget:.2e}"
+        );
+        assert!(report.mass_residual < 1e-10, "{report:?}");
+        assert!((report.superficial_velocity - 0.6).abs() < 1e-12);
+        assert!(budget < 1e-10, "{shape:?}: budget {budget:e}");
+        assert_eq!(report.deferred_faces, 0);
+    }
+}
+
+const DIAMETER: f64 = 0.003;
+
+fn ergun(eps: f64, superficial: f64, gas: &GasProperties) -> f64 {
+    let s = 1.0 - eps;
+    150.0 * s * s * gas.viscosity * superficial / (eps.powi(3) * DIAMETER * DIAMETER)
+        + 1.75 * s * gas.density * superficial * superficial / (eps.powi(3) * DIAMETER)
+}
+
+/// `K_f = V_f beta(eps_f, |u_f|)` on every face, the solid at rest (`M_f = 0`).
+fn bed_source(
+    solver: &GasSolver3,
+    eps: f64,
+    state: &GasState3,
+    gas: &GasProperties,
+) -> ParticleSource3 {
+    let grid = solver.grid();
+    let mut source = ParticleSource3::none(grid);
+    let volume = grid.cell_volume();
+    let k = |speed: f64| volume * beta(eps, speed.abs(), DIAMETER, gas.density, gas.viscosity);
+    for (c, u) in source.x_face_coefficient.iter_mut().zip(&state.u) {
+        *c = k(*u);
+    }
+    for (c, w) in source.z_face_coefficient.iter_mut().zip(&state.w) {
+        *c = k(*w);
+    }
+    for (c, v) in source.y_face_coefficient.iter_mut().zip(&state.v) {
+        *c = k(*v);
+    }
+    source
+}
+
+/// Gas through a frozen bed (docs/model.md §3.5): in model A the steady balance is
+/// `eps G V = beta U / eps V + eps rho g V - wall`, so `G - rho g + wall / (eps V)` is
+/// Ergun's `-dp/dy` at the superficial velocity U (the 2-D test's reference values).
+#[test]
+fn uniform_bed_pressure_gradient_is_ergun() {
+    let gas = GasProperties::paper_air();
+    let grid = Grid3::new(8, 8, 3, WIDTH, 0.03, Shape::Square).unwrap();
+    for (eps, superficial, notes) in [(0.4, 0.5, 2491.2), (0.4, 1.0, 8277.3), (0.5, 0.5, 1002.9)] {
+        assert!((ergun(eps, superficial, &gas) - notes).abs() < 0.05);
+        let mut solver = GasSolver3::new(
+            grid.clone(),
+            gas,
+            Drive::SuperficialVelocity(superficial),
+            tight(),
+        );
+        let voidage = vec![eps; grid.cell_count()];
+        let mut state = solver.initial_state(&voidage, superficial).unwrap();
+        let mut previous = f64::NAN;
+        for _ in 0..200 {
+            let source = bed_source(&solver, eps, &state, &gas);
+            let report = solver.step(&mut state, &voidage, &source, 1.0).unwrap();
+            assert!((report.superficial_velocity - superficial).abs() < 1e-10 * superficial);
+            if (report.driving_gradient - previous).abs() < 1e-12 * report.driving_gradient {
+                break;
+            }
+            previous = report.driving_gradient;
+        }
+        let gas_volume = eps * grid.total_open_volume();
+        let wall = solver.wall_shear_force(&state);
+        let frictional = state.driving_gradient - gas.density * gas.gravity + wall / gas_volume;
+        let exact = ergun(eps, superficial, &gas);
+        let error = (frictional - exact).abs() / exact;
+        println!(
+            "eps {eps} U {superficial}: G = {:.4} Pa/m, G - rho g + wall/V = {frictional:.4} (Ergun {exact:.4}), error {error:.2e}, wall part {:.3e} Pa/m",
+            state.driving_gradient,
+            -wall / gas_volume
+        );
+        // Measured 9.3e-9, 3.5e-9, 3.7e-8: the rest is the slower gas at the walls,
+        // through the inertial (Burke-Plummer) part of beta, which is not linear in |v|.
+        assert!(error < 1e-6, "{error:e}");
+    }
 }

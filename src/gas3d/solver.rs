@@ -774,7 +774,8 @@ impl GasSolver3 {
     }
 
     /// The axial forces on the gas \[N\] at `state` after a step (the wall conductances
-    /// and face voidages of that step) with the particles' `source`.
+    /// and face voidages of that step) with the particles' `source` (its entries on the
+    /// y-faces of blocked cells, which the gas does not see, left out).
     pub fn axial_forces(&self, state: &GasState3, source: &ParticleSource3) -> AxialForces3 {
         let g = &self.grid;
         let rho = self.properties.density;
@@ -798,6 +799,7 @@ impl GasSolver3 {
                 .map(|(c, v)| c * v)
                 .sum::<f64>(),
             particles: (0..g.cell_count())
+                .filter(|&n| self.y_area[n] > 0.0)
                 .map(|n| source.y_face_momentum[n] - source.y_face_coefficient[n] * state.v[n])
                 .sum(),
             pressure_voidage,
