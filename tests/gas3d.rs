@@ -153,8 +153,8 @@ fn a_step_conserves_mass_and_axial_momentum() {
         let voidage = wavy_voidage(&grid);
         let mut state = solver.initial_state(&voidage, 0.3).unwrap();
         let mut source = ParticleSource3::none(&grid);
-        for n in 0..grid.cell_count() {
-            let k = 1e-4 * (1.0 - voidage[n]);
+        for (n, eps) in voidage.iter().enumerate() {
+            let k = 1e-4 * (1.0 - eps);
             source.y_face_coefficient[n] = k;
             source.y_face_momentum[n] = k * 0.2;
         }

@@ -168,6 +168,8 @@ impl SevenPointSystem {
 
     /// Solves `A x = b` by Jacobi-preconditioned BiCGSTAB from the `x` given, until
     /// `|b - A x|_2 <= tolerance` (absolute).
+    // Several vectors are updated together, index by index.
+    #[allow(clippy::needless_range_loop)]
     pub fn solve_bicgstab(
         &mut self,
         x: &mut [f64],
@@ -250,6 +252,8 @@ impl SevenPointSystem {
     /// gradients from the `x` given, until `|b - A x|_2 <= tolerance`. The source must
     /// sum to zero over the rows with `open[row]`; `x` is returned with zero mean over
     /// them (rows not open must be fixed at zero).
+    // Several vectors are updated together, index by index.
+    #[allow(clippy::needless_range_loop)]
     pub fn solve_conjugate_gradient(
         &mut self,
         x: &mut [f64],
