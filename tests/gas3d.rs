@@ -250,3 +250,39 @@ fn uniform_bed_pressure_gradient_is_ergun() {
         assert!(error < 1e-6, "{error:e}");
     }
 }
+
+/// Gas in an inclined pipe holds its weight across by its pressure: `dp/dx = -rho_g
+/// g_x`, no flow across (the sign of the u pressure coupling). A small axial flow sets
+/// the velocity scale of the convergence test (gas exactly at rest has none).
+#[test]
+fn inclined_pipe_gas_holds_its_weight_across_by_its_pressure() {
+    for shape in [Shape::Square, Shape::Round] {
+        let grid = Grid3::new(6, 6, 3, WIDTH, 0.03, shape).unwrap();
+        let gas = GasProperties {
+            cross_gravity: 5.0,
+            ..weightless_air()
+        };
+        let drive = Drive::SuperficialVelocity(0.01);
+        let mut solver = GasSolver3::new(grid.clone(), gas, drive, SolverSettings::default());
+        let voidage = vec![1.0; grid.cell_count()];
+        let mut state = solver.initial_state(&voidage, 0.01).unwrap();
+        let source = ParticleSource3::none(&grid);
+        for _ in 0..3 {
+            solver.step(&mut state, &voidage, &source, 10.0).unwrap();
+        }
+        let across = state
+            .u
+            .iter()
+            .chain(&state.w)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        // The default tolerance 1e-8 (the body force, not the flow, sets the linear
+        // solves' scale here: 1e-11 stalls at about 2e-10).
+        assert!(across < 1e-9, "{shape:?}: {across:e} m/s");
+        let (i, k, j) = (2, 3, 1);
+        let gradient =
+            (state.pressure[grid.cell(i + 1, k, j)] - state.pressure[grid.cell(i, k, j)]) / grid.dx;
+        let error = (gradient + gas.density * 5.0).abs() / (gas.density * 5.0);
+        println!("{shape:?}: across {across:e} m/s, dp/dx error {error:e}");
+        assert!(error < 1e-8, "{shape:?}: dp/dx = {gradient}");
+    }
+}
