@@ -19,4 +19,5 @@ pub mod particles;
 pub mod pipe3d;
 pub mod run;
 pub mod simulation;
+pub mod simulation3;
 pub mod sweep;

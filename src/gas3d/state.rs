@@ -91,7 +91,7 @@ pub struct GasStepReport3 {
 }
 
 /// Axial forces on the gas \[N\] over the whole pipe (docs/model.md §10.4).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AxialForces3 {
     /// Driving gradient, `G sum eps_f V_f` over the y-faces' open volumes.
     pub driving: f64,

@@ -812,10 +812,17 @@ fn kick(
                 "one acceleration per sphere"
             );
             let mean_of = |a: &[f64]| a.iter().sum::<f64>() / n.max(1) as f64 * dt;
-            ([mean_of(ax), mean_of(ay), mean_of(az)], Some((&ax[..n], &ay[..n], &az[..n])))
+            (
+                [mean_of(ax), mean_of(ay), mean_of(az)],
+                Some((&ax[..n], &ay[..n], &az[..n])),
+            )
         }
     };
-    let u = [mean[0] + uniform[0], mean[1] + uniform[1], mean[2] + uniform[2]];
+    let u = [
+        mean[0] + uniform[0],
+        mean[1] + uniform[1],
+        mean[2] + uniform[2],
+    ];
     *mean = u;
     let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
     let (vx, vy, vz) = (&mut s.vx[..n], &mut s.vy[..n], &mut s.vz[..n]);

@@ -1,0 +1,112 @@
+//! The coupled 3-D step (issue 16): the gas and the spheres exchange momentum equal and
+//! opposite, and the spheres' momentum changes by exactly the forces and wall impulses
+//! of the step.
+
+use plugflow::coupling::drag::DragLaw;
+use plugflow::gas::{Drive, GasProperties, SolverSettings};
+use plugflow::grid3d::{Grid3, Shape};
+use plugflow::particles::{Axial, ParticleProperties, Random};
+use plugflow::pipe3d::{lattice, Pipe3, Settings3};
+use plugflow::simulation3::{Setup3, Simulation3};
+
+const DT: f64 = 1e-5;
+
+fn setup(shape: Shape, height: f64, cells_along: usize) -> Setup3 {
+    Setup3 {
+        grid: Grid3::new(6, 6, cells_along, 0.06, height, shape).unwrap(),
+        gas: GasProperties {
+            gravity: 9.81,
+            ..GasProperties::paper_air()
+        },
+        drive: Drive::SuperficialVelocity(2.9),
+        solver: SolverSettings::default(),
+        particles: ParticleProperties {
+            friction: 0.3,
+            wall_friction: 0.3,
+            ..ParticleProperties::paper()
+        },
+        collisions: Settings3::default(),
+        drag: DragLaw::ErgunWenYu,
+        minimum_voidage: 0.4,
+        initial_superficial_velocity: 2.9,
+    }
+}
+
+/// A dense lattice block of spheres in the lower part of the pipe, moving at random.
+fn block(shape: Shape, height: f64, count: usize) -> plugflow::pipe3d::Spheres {
+    let pipe = Pipe3 {
+        shape,
+        width: 0.06,
+        height,
+        axial: Axial::Periodic,
+    };
+    let mut s = lattice(&pipe, 0.0031, 0.028, height, count);
+    s.give_uniform_velocities(0.3, &mut Random::new(4));
+    s
+}
+
+#[test]
+fn the_gas_and_the_spheres_exchange_momentum_equal_and_opposite() {
+    // The duct: every face the spheres' stencils reach is one the gas solves.
+    let (height, count) = (0.18, 6000);
+    let mut sim = Simulation3::new(
+        &setup(Shape::Square, height, 9),
+        block(Shape::Square, height, count),
+    )
+    .unwrap();
+    for _ in 0..50 {
+        let mass = ParticleProperties::paper().mass();
+        let before = sim.spheres().momentum()[1];
+        let (report, stats, budget) = sim.step(DT).unwrap();
+        assert!(report.mass_residual < 1e-8, "{}", report.mass_residual);
+        // Newton's third law through the coupling.
+        let scale = budget.particle_gravity.abs();
+        assert!(
+            (budget.particle_drag + budget.gas.particles).abs() < 1e-12 * scale,
+            "drag {} against {}",
+            budget.particle_drag,
+            budget.gas.particles
+        );
+        // The spheres: dP = (drag + pressure + weight) dt / m + the walls' impulses.
+        let after = sim.spheres().momentum()[1];
+        let forces =
+            (budget.particle_drag + budget.particle_pressure + budget.particle_gravity) / mass;
+        let expected = forces * DT + stats.side_wall_axial;
+        assert!(
+            (after - before - expected).abs() < 1e-12 * (forces * DT).abs().max(1e-9),
+            "dP {} against {expected}",
+            after - before
+        );
+    }
+    // The gas carries the bed partly: the drag is a sizeable part of the weight.
+    let (_, _, budget) = sim.step(DT).unwrap();
+    assert!(
+        budget.particle_drag > 0.05 * budget.particle_gravity.abs(),
+        "{budget:?}"
+    );
+}
+
+#[test]
+fn the_round_pipe_couples_and_passes_the_wall_its_share() {
+    // Cut cells: the part of the reaction that falls on faces outside the pipe's open
+    // part goes to the wall, so the two sides differ by it only, and it is small.
+    let (height, count) = (0.18, 5000);
+    let mut sim = Simulation3::new(
+        &setup(Shape::Round, height, 9),
+        block(Shape::Round, height, count),
+    )
+    .unwrap();
+    for _ in 0..30 {
+        let (report, _, budget) = sim.step(DT).unwrap();
+        assert!(report.mass_residual < 1e-8);
+        let mismatch = (budget.particle_drag + budget.gas.particles).abs();
+        assert!(
+            mismatch < 0.05 * budget.particle_drag.abs(),
+            "{mismatch} of {}",
+            budget.particle_drag
+        );
+    }
+    let pipe = *sim.pipe();
+    let s = sim.spheres();
+    assert!((0..s.len()).all(|k| pipe.holds(0.0015, s.x[k], s.z[k], 1e-12)));
+}
