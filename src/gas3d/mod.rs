@@ -41,4 +41,4 @@ pub mod solver;
 pub mod state;
 
 pub use solver::GasSolver3;
-pub use state::{AxialForces3, GasState3, GasStepReport3, ParticleSource3};
+pub use state::{AxialForces3, GasState3, GasStepReport3, ParticleSource3, Previous3};

@@ -3,7 +3,7 @@
 use super::assembly::Across;
 use super::geometry::RoundWall;
 use super::linear::{remove_mean, SevenPointSystem};
-use super::state::{AxialForces3, GasState3, GasStepReport3, ParticleSource3};
+use super::state::{AxialForces3, GasState3, GasStepReport3, ParticleSource3, Previous3};
 use crate::gas::{Drive, GasError, GasProperties, SolverSettings};
 use crate::grid3d::Grid3;
 
@@ -212,6 +212,7 @@ impl GasSolver3 {
             voidage: voidage.to_vec(),
             driving_gradient,
             time: 0.0,
+            previous: Previous3::default(),
         })
     }
 
@@ -381,9 +382,13 @@ impl GasSolver3 {
         self.u_old.copy_from_slice(&state.u);
         self.w_old.copy_from_slice(&state.w);
         self.v_old.copy_from_slice(&state.v);
+        let start_gradient = state.driving_gradient;
+        // First iterate: the velocities and G extrapolated linearly from the last two
+        // steps (the slice's solver does the same: one outer iteration instead of two).
+        let extrapolated = extrapolate(state);
         self.driving_gradient = match self.drive {
             Drive::PressureGradient(gradient) => gradient,
-            _ => state.driving_gradient,
+            _ => extrapolated,
         };
         let target = match self.drive {
             Drive::SuperficialVelocity(u) => Some(u),
@@ -412,6 +417,16 @@ impl GasSolver3 {
         state.driving_gradient = self.driving_gradient;
         state.voidage.copy_from_slice(voidage);
         state.time += dt;
+        let previous = &mut state.previous;
+        for (kept, old) in [
+            (&mut previous.u, &self.u_old),
+            (&mut previous.w, &self.w_old),
+            (&mut previous.v, &self.v_old),
+        ] {
+            kept.clear();
+            kept.extend_from_slice(old);
+        }
+        previous.driving_gradient = start_gradient;
         let scale = self.velocity_scale(state, target);
         Ok(GasStepReport3 {
             outer_iterations,
@@ -815,6 +830,25 @@ impl GasSolver3 {
             .map(|(c, v)| c * v)
             .sum::<f64>()
     }
+}
+
+/// Sets the velocities of `state` to `2 x^n - x^(n-1)` when a step back is known and
+/// returns G extrapolated the same way (G unchanged before the first step).
+fn extrapolate(state: &mut GasState3) -> f64 {
+    let previous = &state.previous;
+    if previous.v.len() != state.v.len() {
+        return state.driving_gradient;
+    }
+    for (now, before) in [
+        (&mut state.u, &previous.u),
+        (&mut state.w, &previous.w),
+        (&mut state.v, &previous.v),
+    ] {
+        for (x, &back) in now.iter_mut().zip(before) {
+            *x = 2.0 * *x - back;
+        }
+    }
+    2.0 * state.driving_gradient - previous.driving_gradient
 }
 
 /// `x_hat = (sum a_nb x_nb + b) / a_P` and `d = eps_f A_f / a_P` of every row (0 on the

@@ -20,6 +20,18 @@ pub struct GasState3 {
     pub driving_gradient: f64,
     /// Gas time \[s\].
     pub time: f64,
+    /// The velocities and G one step back (empty before the first step), from which
+    /// the next step's first iterate is extrapolated.
+    pub previous: Previous3,
+}
+
+/// The gas one step back: `u, w, v` [m/s] and G [Pa/m].
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Previous3 {
+    pub u: Vec<f64>,
+    pub w: Vec<f64>,
+    pub v: Vec<f64>,
+    pub driving_gradient: f64,
 }
 
 /// The particles' action on the gas, integrated over each face's control volume: the
