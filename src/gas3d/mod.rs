@@ -25,7 +25,8 @@
 //! - **Stress**: `div(eps mu grad u)` only; the transposed-gradient and bulk parts,
 //!   which the 2-D solver lags, are left out (zero for uniform voidage; still to add).
 //! - **Time**: backward Euler, dt given per step; SIMPLER iterations until the largest
-//!   velocity correction is below `tolerance` times the velocity scale.
+//!   velocity correction is below `tolerance` times the velocity scale, from a first
+//!   iterate extrapolated linearly from the last two steps ([`Previous3`]).
 //! - **Drive**: as in 2-D, G an extra unknown of each correction, `p' = p_1 + dG p_2`
 //!   with the exact response `v_G` of the v system to a unit G; the target is the
 //!   superficial velocity over the pipe's open cross-section.
