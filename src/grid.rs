@@ -90,20 +90,12 @@ impl Grid {
     /// Row above `j`, periodic.
     #[inline]
     pub fn north(&self, j: usize) -> usize {
-        if j + 1 == self.ny {
-            0
-        } else {
-            j + 1
-        }
+        crate::periodic::next(j, self.ny)
     }
     /// Row below `j`, periodic.
     #[inline]
     pub fn south(&self, j: usize) -> usize {
-        if j == 0 {
-            self.ny - 1
-        } else {
-            j - 1
-        }
+        crate::periodic::previous(j, self.ny)
     }
 
     /// Volume of one cell, `dx dy d_p` [m^3].
@@ -122,12 +114,7 @@ impl Grid {
     /// Wraps an axial position into `[0, H)`.
     #[inline]
     pub fn wrap_y(&self, y: f64) -> f64 {
-        let w = y.rem_euclid(self.height);
-        if w >= self.height {
-            0.0
-        } else {
-            w
-        }
+        crate::periodic::wrap(y, self.height)
     }
 }
 

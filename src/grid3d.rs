@@ -266,20 +266,12 @@ impl Grid3 {
     /// Row above `j`, periodic.
     #[inline]
     pub fn north(&self, j: usize) -> usize {
-        if j + 1 == self.ny {
-            0
-        } else {
-            j + 1
-        }
+        crate::periodic::next(j, self.ny)
     }
     /// Row below `j`, periodic.
     #[inline]
     pub fn south(&self, j: usize) -> usize {
-        if j == 0 {
-            self.ny - 1
-        } else {
-            j - 1
-        }
+        crate::periodic::previous(j, self.ny)
     }
 
     /// Centre `[x, y, z]` of cell `(i, k, j)` \[m\].
@@ -293,15 +285,7 @@ impl Grid3 {
     /// Wraps an axial position into `[0, H)` (no division for those already inside).
     #[inline]
     pub fn wrap_y(&self, y: f64) -> f64 {
-        if (0.0..self.height).contains(&y) {
-            return y;
-        }
-        let w = y.rem_euclid(self.height);
-        if w >= self.height {
-            0.0
-        } else {
-            w
-        }
+        crate::periodic::wrap(y, self.height)
     }
 
     /// Volume of a whole (uncut) cell, `dx dz dy` [m^3].

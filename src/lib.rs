@@ -16,6 +16,7 @@ pub mod grid3d;
 pub mod output;
 pub mod paper;
 pub mod particles;
+pub mod periodic;
 pub mod pipe3d;
 pub mod run;
 pub mod simulation;

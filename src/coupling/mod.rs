@@ -37,6 +37,30 @@ pub(crate) fn wrap_axial(grid: &Grid, y: f64) -> f64 {
     }
 }
 
+/// A particle diameter must be a positive number.
+pub(crate) fn check_diameter(diameter: f64) -> Result<(), CouplingError> {
+    if diameter.is_nan() || diameter <= 0.0 {
+        return Err(CouplingError::OutOfRange {
+            name: "particle diameter",
+            value: diameter,
+            expected: "> 0 m",
+        });
+    }
+    Ok(())
+}
+
+/// The minimum voidage eps_m must lie in `[0, 1)`.
+pub(crate) fn check_minimum_voidage(minimum: f64) -> Result<(), CouplingError> {
+    if !(0.0..1.0).contains(&minimum) {
+        return Err(CouplingError::OutOfRange {
+            name: "minimum voidage",
+            value: minimum,
+            expected: "0 <= eps_m < 1",
+        });
+    }
+    Ok(())
+}
+
 /// [`wrap_axial`] on the 3-D grid.
 #[inline]
 pub(crate) fn wrap_axial3(grid: &crate::grid3d::Grid3, y: f64) -> f64 {

@@ -356,13 +356,7 @@ impl VoidageCalculator {
         particle_diameter: f64,
         settings: VoidageSettings,
     ) -> Result<Self, CouplingError> {
-        if particle_diameter.is_nan() || particle_diameter <= 0.0 {
-            return Err(CouplingError::OutOfRange {
-                name: "particle diameter",
-                value: particle_diameter,
-                expected: "> 0 m",
-            });
-        }
+        super::check_diameter(particle_diameter)?;
         if particle_diameter > grid.dx || particle_diameter > grid.dy {
             return Err(CouplingError::ParticleLargerThanCell {
                 diameter: particle_diameter,
@@ -370,13 +364,7 @@ impl VoidageCalculator {
                 dy: grid.dy,
             });
         }
-        if !(0.0..1.0).contains(&settings.minimum_voidage) {
-            return Err(CouplingError::OutOfRange {
-                name: "minimum voidage",
-                value: settings.minimum_voidage,
-                expected: "0 <= eps_m < 1",
-            });
-        }
+        super::check_minimum_voidage(settings.minimum_voidage)?;
         Ok(VoidageCalculator {
             settings,
             radius: 0.5 * particle_diameter,

@@ -374,13 +374,7 @@ impl Voidage3dCalculator {
         particle_diameter: f64,
         minimum_voidage: f64,
     ) -> Result<Self, CouplingError> {
-        if particle_diameter.is_nan() || particle_diameter <= 0.0 {
-            return Err(CouplingError::OutOfRange {
-                name: "particle diameter",
-                value: particle_diameter,
-                expected: "> 0 m",
-            });
-        }
+        super::check_diameter(particle_diameter)?;
         if particle_diameter > grid.dx.min(grid.dz).min(grid.dy) {
             return Err(CouplingError::SphereLargerThanCell {
                 diameter: particle_diameter,
@@ -389,13 +383,7 @@ impl Voidage3dCalculator {
                 dy: grid.dy,
             });
         }
-        if !(0.0..1.0).contains(&minimum_voidage) {
-            return Err(CouplingError::OutOfRange {
-                name: "minimum voidage",
-                value: minimum_voidage,
-                expected: "0 <= eps_m < 1",
-            });
-        }
+        super::check_minimum_voidage(minimum_voidage)?;
         let volume = grid.cell_volume();
         let inverse_open_volume = (0..grid.nz)
             .flat_map(|k| (0..grid.nx).map(move |i| (i, k)))

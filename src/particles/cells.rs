@@ -138,31 +138,12 @@ impl CellList {
     /// Sorts the particles into cells.
     pub fn build(&mut self, particles: &Particles) {
         let n = particles.len();
-        if self.members.len() != n {
-            self.members.resize(n, 0);
-            self.cell_of.resize(n, 0);
-        }
-        self.start.iter_mut().for_each(|s| *s = 0);
+        self.cell_of.resize(n, 0);
         for k in 0..n {
-            let c = self.locate(particles.x[k], particles.y[k]);
-            self.cell_of[k] = c;
-            self.start[c as usize + 1] += 1;
+            self.cell_of[k] = self.locate(particles.x[k], particles.y[k]);
         }
-        for c in 1..self.start.len() {
-            self.start[c] += self.start[c - 1];
-        }
-        // Fill from the back so that slots stay in increasing order inside a cell.
-        for k in (0..n).rev() {
-            let c = self.cell_of[k] as usize + 1;
-            self.start[c] -= 1;
-            self.members[self.start[c] as usize] = k as u32;
-        }
-        // start[c + 1] was decremented to the beginning of cell c; shift back.
-        let cells = self.start.len() - 1;
-        for c in 0..cells {
-            self.start[c] = self.start[c + 1];
-        }
-        self.start[cells] = n as u32;
+        let cells = self.cell_count();
+        crate::periodic::sort_by_cell(&self.cell_of, cells, &mut self.start, &mut self.members);
     }
 
     /// Number of cells.

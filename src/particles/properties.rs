@@ -133,14 +133,10 @@ impl Container {
     /// Wraps an axial position into `[0, H)` when periodic.
     #[inline]
     pub fn wrap_y(&self, y: f64) -> f64 {
-        if !self.is_periodic() || (0.0..self.height).contains(&y) {
-            return y;
-        }
-        let w = y.rem_euclid(self.height);
-        if w >= self.height {
-            0.0
+        if self.is_periodic() {
+            crate::periodic::wrap(y, self.height)
         } else {
-            w
+            y
         }
     }
 }

@@ -83,14 +83,10 @@ impl Pipe3 {
     /// `y` wrapped into `[0, H)` in a periodic pipe, unchanged in a closed one.
     #[inline]
     pub fn wrap_y(&self, y: f64) -> f64 {
-        if !self.is_periodic() || (0.0..self.height).contains(&y) {
-            return y;
-        }
-        let w = y.rem_euclid(self.height);
-        if w >= self.height {
-            0.0
+        if self.is_periodic() {
+            crate::periodic::wrap(y, self.height)
         } else {
-            w
+            y
         }
     }
 

@@ -256,28 +256,12 @@ impl NeighbourList {
     /// Counting sort of the slots by cell (slots ascending within a cell).
     fn sort_into_cells(&mut self, s: &Spheres) {
         let n = s.len();
-        self.start.clear();
-        self.start.resize(self.cell_count() + 1, 0);
         self.cell_of.resize(n, 0);
-        self.members.resize(n, 0);
         for k in 0..n {
-            let c = self.locate(s.x[k], s.y[k], s.z[k]);
-            self.cell_of[k] = c as u32;
-            self.start[c + 1] += 1;
+            self.cell_of[k] = self.locate(s.x[k], s.y[k], s.z[k]) as u32;
         }
-        for c in 1..self.start.len() {
-            self.start[c] += self.start[c - 1];
-        }
-        // Fill from the back, so that slots stay ascending within a cell; each
-        // start[c + 1] ends at the beginning of cell c, then shifts back.
-        for k in (0..n).rev() {
-            let c = self.cell_of[k] as usize + 1;
-            self.start[c] -= 1;
-            self.members[self.start[c] as usize] = k as u32;
-        }
-        let cells = self.start.len() - 1;
-        self.start.copy_within(1..=cells, 0);
-        self.start[cells] = n as u32;
+        let cells = self.cell_count();
+        crate::periodic::sort_by_cell(&self.cell_of, cells, &mut self.start, &mut self.members);
     }
 
     /// The members of cell `c`'s forward neighbours ([`Self::forward_neighbours`]) as
