@@ -645,9 +645,31 @@ fn screen<const PERIODIC: bool>(
     h: f64,
     near: &mut [u32],
 ) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        screen_two_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        screen_one_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near, 0, 0)
+    }
+}
+
+/// [`screen`] pair by pair from pair `first` on, `count` found before it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn screen_one_at_a_time<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    packed: &[Packed],
+    pairs: &[(u32, u32)],
+    d2: f64,
+    h: f64,
+    near: &mut [u32],
+    first: usize,
+    mut count: usize,
+) -> usize {
     let near = &mut near[..pairs.len()];
-    let mut count = 0;
-    for (i, &(a, b)) in pairs.iter().enumerate() {
+    for (i, &(a, b)) in pairs.iter().enumerate().skip(first) {
         let (c, rw) =
             gap_and_approach::<PERIODIC>(pipe, &packed[a as usize], &packed[b as usize], d2);
         let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
@@ -655,6 +677,84 @@ fn screen<const PERIODIC: bool>(
         count += (may_touch | (c < 0.0)) as usize;
     }
     count
+}
+
+/// [`screen`] with SSE2 two pairs at a time, one in each lane: the same operations as
+/// [`gap_and_approach`] in the same order, so the same pairs to the bit
+/// (`the_two_lane_screen_finds_the_same_pairs`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn screen_two_at_a_time<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    packed: &[Packed],
+    pairs: &[(u32, u32)],
+    d2: f64,
+    h: f64,
+    near: &mut [u32],
+) -> usize {
+    use std::arch::x86_64::*;
+    let near = &mut near[..pairs.len()];
+    let mut count = 0;
+    let twos = pairs.len() / 2;
+    // SAFETY: SSE2 is in the x86-64 baseline; every load reads 16 bytes within the 48
+    // of a `[f64; 6]` found by a checked index (unaligned loads).
+    unsafe {
+        let (half, height) = (_mm_set1_pd(0.5 * pipe.height), _mm_set1_pd(pipe.height));
+        let minus_half = _mm_set1_pd(-0.5 * pipe.height);
+        let (d2v, hv, two, zero) = (
+            _mm_set1_pd(d2),
+            _mm_set1_pd(h),
+            _mm_set1_pd(2.0),
+            _mm_setzero_pd(),
+        );
+        let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
+        // Lanes (first pair, second pair) of the six components of spheres p and q.
+        let lanes = |p: &[f64; 6], q: &[f64; 6]| {
+            let (p0, q0) = (load(p, 0), load(q, 0));
+            let (p2, q2) = (load(p, 2), load(q, 2));
+            let (p4, q4) = (load(p, 4), load(q, 4));
+            [
+                _mm_unpacklo_pd(p0, q0),
+                _mm_unpackhi_pd(p0, q0),
+                _mm_unpacklo_pd(p2, q2),
+                _mm_unpackhi_pd(p2, q2),
+                _mm_unpacklo_pd(p4, q4),
+                _mm_unpackhi_pd(p4, q4),
+            ]
+        };
+        for t in 0..twos {
+            let ((a0, b0), (a1, b1)) = (pairs[2 * t], pairs[2 * t + 1]);
+            let a = lanes(&packed[a0 as usize].0, &packed[a1 as usize].0);
+            let b = lanes(&packed[b0 as usize].0, &packed[b1 as usize].0);
+            let dx = _mm_sub_pd(a[0], b[0]);
+            let mut dy = _mm_sub_pd(a[1], b[1]);
+            if PERIODIC {
+                dy = _mm_add_pd(dy, _mm_and_pd(_mm_cmplt_pd(dy, minus_half), height));
+                dy = _mm_sub_pd(dy, _mm_and_pd(_mm_cmpgt_pd(dy, half), height));
+            }
+            let dz = _mm_sub_pd(a[2], b[2]);
+            let (wx, wy, wz) = (
+                _mm_sub_pd(a[3], b[3]),
+                _mm_sub_pd(a[4], b[4]),
+                _mm_sub_pd(a[5], b[5]),
+            );
+            let square = |v: __m128d| _mm_mul_pd(v, v);
+            let r2 = _mm_add_pd(_mm_add_pd(square(dx), square(dy)), square(dz));
+            let c = _mm_sub_pd(r2, d2v);
+            let rw = _mm_add_pd(
+                _mm_add_pd(_mm_mul_pd(dx, wx), _mm_mul_pd(dy, wy)),
+                _mm_mul_pd(dz, wz),
+            );
+            let bound = _mm_add_pd(c, _mm_mul_pd(_mm_mul_pd(two, rw), hv));
+            let may_touch = _mm_and_pd(_mm_cmplt_pd(bound, zero), _mm_cmplt_pd(rw, zero));
+            let keep = _mm_movemask_pd(_mm_or_pd(may_touch, _mm_cmplt_pd(c, zero)));
+            near[count] = (2 * t) as u32;
+            count += (keep & 1) as usize;
+            near[count] = (2 * t + 1) as u32;
+            count += (keep >> 1) as usize;
+        }
+    }
+    screen_one_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near, 2 * twos, count)
 }
 
 /// `(|r|^2 - d^2, r.w)` of a pair, `r = r_a - r_b` (the nearest image along a periodic
@@ -861,6 +961,66 @@ mod tests {
     use super::*;
     use crate::particles::{Axial, Random};
     use crate::pipe3d::Shape;
+
+    #[test]
+    fn the_two_lane_screen_finds_the_same_pairs() {
+        // Random spheres in a short periodic pipe (pairs across the seam, overlapping,
+        // approaching, receding), every pair of a random subset: the same indices as
+        // the pair-by-pair screen, for an odd and an even number of pairs.
+        let pipe = Pipe3 {
+            shape: Shape::Square,
+            width: 0.02,
+            height: 0.02,
+            axial: Axial::Periodic,
+        };
+        let mut random = Random::new(9);
+        let packed: Vec<Packed> = (0..300)
+            .map(|_| {
+                Packed(std::array::from_fn(|i| match i {
+                    0..=2 => random.uniform(0.0, 0.02),
+                    _ => random.uniform(-3.0, 3.0),
+                }))
+            })
+            .collect();
+        let pairs: Vec<(u32, u32)> = (0..5001)
+            .map(|_| {
+                (
+                    (random.next_u64() % 300) as u32,
+                    (random.next_u64() % 300) as u32,
+                )
+            })
+            .collect();
+        for (d2, h) in [(9e-6, 1e-5), (4e-5, 1e-3)] {
+            for len in [5001, 5000] {
+                let (mut one, mut two) = (vec![0; len], vec![0; len]);
+                let found_one = screen_one_at_a_time::<true>(
+                    &pipe,
+                    &packed,
+                    &pairs[..len],
+                    d2,
+                    h,
+                    &mut one,
+                    0,
+                    0,
+                );
+                let found_two = screen::<true>(&pipe, &packed, &pairs[..len], d2, h, &mut two);
+                assert!(found_one > 10 && found_one < len / 2, "{found_one}");
+                assert_eq!(one[..found_one], two[..found_two]);
+                let found_one = screen_one_at_a_time::<false>(
+                    &pipe,
+                    &packed,
+                    &pairs[..len],
+                    d2,
+                    h,
+                    &mut one,
+                    0,
+                    0,
+                );
+                let found_two = screen::<false>(&pipe, &packed, &pairs[..len], d2, h, &mut two);
+                assert_eq!(one[..found_one], two[..found_two]);
+            }
+        }
+    }
 
     #[test]
     fn screen_is_the_scalar_one() {
