@@ -165,6 +165,17 @@ fn main() -> ExitCode {
                 overwrite,
                 progress: !quiet,
             };
+            if case.pipe.shape.solid().is_some() {
+                return match run::run3d(&case, &options) {
+                    Ok(summary) => {
+                        if !quiet {
+                            println!("{}", summary.brief());
+                        }
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => fail(&e),
+                };
+            }
             match run::run(&case, &options) {
                 Ok(summary) => {
                     if !quiet {

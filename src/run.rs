@@ -21,6 +21,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 mod inspect;
 mod resume;
 mod session;
+mod three_d;
+
+pub use three_d::{run3d, Summary3};
 
 pub use inspect::{analyze, plot};
 pub use resume::{resume, resume_with_bar};
@@ -36,6 +39,9 @@ pub enum RunError {
     Occupied(PathBuf),
     #[error(transparent)]
     Simulation(#[from] SimulationError),
+    /// The 3-D simulation could not be built or stepped.
+    #[error(transparent)]
+    Simulation3(#[from] crate::simulation3::Simulation3Error),
     /// A checkpoint that cannot be resumed from.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
@@ -80,6 +86,8 @@ impl RunError {
             | RunError::Analysis { .. } => 2,
             RunError::Simulation(e) if e.is_bad_input() => 2,
             RunError::Simulation(_) | RunError::Io { .. } => 1,
+            RunError::Simulation3(crate::simulation3::Simulation3Error::Coupling(_)) => 2,
+            RunError::Simulation3(_) => 1,
             // 128 + SIGINT, as a shell reports a program stopped by Ctrl-C.
             RunError::Stopped { .. } => 130,
         }
@@ -270,6 +278,14 @@ pub fn run_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), Run
 /// Builds the simulation, then prepares the folder and writes `case.toml` and the
 /// first row.
 fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunError> {
+    if case.pipe.shape.solid().is_some() {
+        return Err(RunError::Case(CaseError::Invalid {
+            section: "pipe",
+            key: "shape",
+            value: format!("{:?}", case.pipe.shape).to_lowercase(),
+            allowed: "sweeps, the paper's cases and resume run the slice only so far; `plugflow run` runs the 3-D shapes".into(),
+        }));
+    }
     // Build everything before touching the folder: a case that cannot start writes nothing.
     let simulation = Simulation::new(&crate::case::build::setup(case))?;
     let analysis = plug_analysis(case);

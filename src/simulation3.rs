@@ -166,6 +166,11 @@ impl Simulation3 {
         self.time
     }
 
+    /// Sphere diameter d_p \[m\].
+    pub fn diameter(&self) -> f64 {
+        self.properties.diameter
+    }
+
     /// The pipe the spheres move in.
     pub fn pipe(&self) -> &Pipe3 {
         &self.pipe

@@ -299,6 +299,17 @@ pub fn grid(
 /// (its initial layout is built, as the run would build it, then dropped).
 pub(crate) fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepError> {
     for (i, run) in runs.iter().enumerate() {
+        if run.case.pipe.shape.solid().is_some() {
+            return Err(SweepError::RunCase {
+                label: run.label.clone(),
+                source: CaseError::Invalid {
+                    section: "pipe",
+                    key: "shape",
+                    value: format!("{:?}", run.case.pipe.shape).to_lowercase(),
+                    allowed: "sweeps and the paper's cases run the slice only so far; `plugflow run` runs the 3-D shapes".into(),
+                },
+            });
+        }
         let twin = runs[..i]
             .iter()
             .find(|r| r.case == run.case || r.label.eq_ignore_ascii_case(&run.label));

@@ -143,3 +143,69 @@ fn coupling_setup(case: &Case) -> CouplingSetup {
         gas_viscosity: case.gas.viscosity,
     }
 }
+
+/// The 3-D pipe of a case with `pipe.shape = "square"` or `"round"` (the slice's case
+/// gives the square duct of its width).
+pub fn pipe3(case: &Case) -> crate::pipe3d::Pipe3 {
+    crate::pipe3d::Pipe3 {
+        shape: case
+            .pipe
+            .shape
+            .solid()
+            .unwrap_or(crate::pipe3d::Shape::Square),
+        width: case.pipe.width,
+        height: case.pipe.height,
+        axial: match case.pipe.axial {
+            AxialBoundary::Periodic => Axial::Periodic,
+            AxialBoundary::Closed => Axial::Closed,
+        },
+    }
+}
+
+/// The coupled 3-D set-up of a checked 3-D case, and its spheres' start (a close
+/// packing from the bottom, velocity components uniform in `+-initial_speed`).
+pub fn setup3(
+    case: &Case,
+) -> Result<(crate::simulation3::Setup3, crate::pipe3d::Spheres), crate::grid3d::Grid3Error> {
+    let pipe = pipe3(case);
+    let grid = crate::grid3d::Grid3::new(
+        case.grid.nx,
+        case.grid.nz.unwrap_or(case.grid.nx),
+        case.grid.ny,
+        case.pipe.width,
+        case.pipe.height,
+        pipe.shape,
+    )?;
+    let gas = gas_setup(case);
+    let particles = particle_setup(case);
+    let coupling = coupling_setup(case);
+    let setup = crate::simulation3::Setup3 {
+        grid,
+        gas: gas.properties,
+        drive: gas.drive,
+        solver: gas.settings,
+        particles: particles.properties,
+        collisions: crate::pipe3d::Settings3 {
+            contact_time: case.collisions.contact_time,
+            separate_overlaps: case.collisions.separate_overlaps,
+            ..crate::pipe3d::Settings3::default()
+        },
+        drag: coupling.drag,
+        minimum_voidage: case.particles.min_voidage,
+        initial_superficial_velocity: gas.initial_superficial_velocity,
+    };
+    let mut spheres = crate::pipe3d::particles::close_packed(
+        &pipe,
+        case.particles.diameter,
+        case.particles.count,
+    )
+    .expect("validate checked that the spheres fit");
+    let speed = case.particles.initial_speed;
+    if speed > 0.0 {
+        spheres.give_uniform_velocities(
+            speed,
+            &mut crate::particles::Random::new(case.particles.seed),
+        );
+    }
+    Ok((setup, spheres))
+}

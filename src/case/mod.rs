@@ -94,7 +94,10 @@ impl Default for Analysis {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Pipe {
-    /// Pipe width W \[m\].
+    /// Geometry: the paper's 2-D plane through the axis (`slice`, the default), or a
+    /// 3-D square duct of side `W` (`square`) or round pipe of diameter `W` (`round`).
+    pub shape: PipeShape,
+    /// Pipe width W \[m\] (the duct's side, the round pipe's diameter).
     pub width: f64,
     /// Pipe length H \[m\] (the periodic length when `axial = "periodic"`).
     pub height: f64,
@@ -113,6 +116,30 @@ pub struct Pipe {
     pub wall_velocity: f64,
 }
 
+/// `pipe.shape`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PipeShape {
+    /// The paper's plane through the axis (2-D; every published figure).
+    #[default]
+    Slice,
+    /// A 3-D square duct.
+    Square,
+    /// A 3-D round pipe.
+    Round,
+}
+
+impl PipeShape {
+    /// The 3-D cross-section, or `None` for the slice.
+    pub fn solid(self) -> Option<crate::pipe3d::Shape> {
+        match self {
+            PipeShape::Slice => None,
+            PipeShape::Square => Some(crate::pipe3d::Shape::Square),
+            PipeShape::Round => Some(crate::pipe3d::Shape::Round),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AxialBoundary {
@@ -128,6 +155,9 @@ pub struct GridCase {
     pub nx: usize,
     /// Cells along the pipe.
     pub ny: usize,
+    /// Cells across the pipe along z, for the 3-D shapes (absent: `nx`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nz: Option<usize>,
 }
 
 /// `[gas]`: gas properties and how the flow is driven.
@@ -362,6 +392,7 @@ impl Pipe {
 impl Default for Pipe {
     fn default() -> Self {
         Pipe {
+            shape: PipeShape::Slice,
             width: 0.06,
             height: 0.9,
             gravity: 9.81,
@@ -374,7 +405,11 @@ impl Default for Pipe {
 
 impl Default for GridCase {
     fn default() -> Self {
-        GridCase { nx: 6, ny: 45 }
+        GridCase {
+            nx: 6,
+            ny: 45,
+            nz: None,
+        }
     }
 }
 

@@ -2,7 +2,10 @@
 //!
 //! Each refusal names the section, the key, the value and what is allowed.
 
-use super::{AxialBoundary, Case, CaseError, FlightKind, InitialLayoutKind, RestingContactsKind};
+use super::{
+    AxialBoundary, Case, CaseError, CouplingMode, FlightKind, InitialLayoutKind,
+    RestingContactsKind, SchemeKind,
+};
 
 /// Most particle steps per gas step (`time.particle_substeps`).
 const MAX_PARTICLE_SUBSTEPS: u32 = 1000;
@@ -82,7 +85,122 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_grid(case)?;
     check_time(case)?;
     check_analysis(case)?;
-    check_collisions_and_output(case)
+    check_collisions_and_output(case)?;
+    check_three_dimensions(case)
+}
+
+/// What the 3-D shapes (`pipe.shape = "square"` or `"round"`) run so far
+/// (docs/model.md §10): the coupled step at one particle step per gas step, the
+/// simplified scheme with impulses, kick-drift flight, a periodic pipe, a packed start.
+fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
+    let shape = match case.pipe.shape {
+        super::PipeShape::Slice => {
+            if let Some(nz) = case.grid.nz {
+                return Err(invalid("grid", "nz", nz, "is for the 3-D shapes (pipe.shape = \"square\" or \"round\"); the slice has no z"));
+            }
+            return Ok(());
+        }
+        super::PipeShape::Square => "square",
+        super::PipeShape::Round => "round",
+    };
+    let not_yet = |what: &str| format!("{what} (pipe.shape = \"{shape}\" runs only that so far)");
+    let nz = case.grid.nz.unwrap_or(case.grid.nx);
+    if nz == 0 {
+        return Err(invalid("grid", "nz", 0, "must be at least 1"));
+    }
+    let d = case.particles.diameter;
+    let dz = case.pipe.width / nz as f64;
+    if dz < d {
+        return Err(invalid(
+            "grid",
+            "nz",
+            nz,
+            format!("cells would be {dz:.3e} m across z, smaller than a particle (d_p = {d} m)"),
+        ));
+    }
+    if case.gas.coupling != CouplingMode::TwoWay {
+        return Err(invalid(
+            "gas",
+            "coupling",
+            format!("{:?}", case.gas.coupling),
+            not_yet("must be \"two-way\""),
+        ));
+    }
+    if case.particles.count == 0 {
+        return Err(invalid(
+            "particles",
+            "count",
+            0,
+            not_yet("must be at least 1"),
+        ));
+    }
+    if case.time.particle_substeps != 1 {
+        return Err(invalid(
+            "time",
+            "particle_substeps",
+            case.time.particle_substeps,
+            not_yet("must be 1"),
+        ));
+    }
+    let c = &case.collisions;
+    if c.scheme != SchemeKind::Simplified {
+        return Err(invalid(
+            "collisions",
+            "scheme",
+            "\"event-driven\"",
+            not_yet("must be \"simplified\""),
+        ));
+    }
+    if c.resting_contacts != RestingContactsKind::Impulses {
+        return Err(invalid(
+            "collisions",
+            "resting_contacts",
+            "\"contact-solve\"",
+            not_yet("must be \"impulses\""),
+        ));
+    }
+    if c.flight != FlightKind::KickDrift {
+        return Err(invalid(
+            "collisions",
+            "flight",
+            "\"ballistic\"",
+            not_yet("must be \"kick-drift\""),
+        ));
+    }
+    if c.collision_passes != 1 {
+        return Err(invalid(
+            "collisions",
+            "collision_passes",
+            c.collision_passes,
+            not_yet("must be 1"),
+        ));
+    }
+    if case.particles.initial != InitialLayoutKind::PackedBottom {
+        return Err(invalid(
+            "particles",
+            "initial",
+            format!("{:?}", case.particles.initial),
+            not_yet("must be \"packed-bottom\" (a close packing from the bottom)"),
+        ));
+    }
+    if case.pipe.wall_velocity != 0.0 {
+        return Err(invalid(
+            "pipe",
+            "wall_velocity",
+            case.pipe.wall_velocity,
+            not_yet("must be 0"),
+        ));
+    }
+    let fits = crate::pipe3d::particles::close_packed_capacity(&super::build::pipe3(case), d);
+    if case.particles.count > fits {
+        return Err(invalid(
+            "particles",
+            "count",
+            case.particles.count,
+            format!("at most {fits} spheres fit the {shape} pipe as a close packing"),
+        ));
+    }
+    Ok(())
 }
 
 fn check_pipe(case: &Case) -> Result<(), CaseError> {
@@ -184,6 +302,9 @@ fn check_particles(case: &Case) -> Result<(), CaseError> {
 /// More particles than fit: their disks' area against the densest reachable
 /// fraction of the pipe's area for the chosen layout.
 fn check_particles_fit(case: &Case) -> Result<(), CaseError> {
+    if case.pipe.shape.solid().is_some() {
+        return Ok(()); // the 3-D close packing is checked with the 3-D shapes
+    }
     let p = &case.particles;
     let disk_area = std::f64::consts::PI * p.diameter * p.diameter / 4.0;
     let pipe_area = case.pipe.width * case.pipe.height;

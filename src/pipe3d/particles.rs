@@ -198,3 +198,113 @@ pub fn lattice(pipe: &Pipe3, spacing: f64, reach: f64, top: f64, count: usize) -
     }
     spheres
 }
+
+/// Spacing factor of the close packing: its spheres `1e-9 d_p` apart rather than
+/// touching, so that round-off makes no overlaps to push apart at the start.
+const CLOSE_PACKING_GAP: f64 = 1.0 + 1e-9;
+
+/// The sites of a face-centred cubic packing of spheres of diameter `diameter` \[m\] in
+/// `pipe`, from the bottom up, in the order they fill: `(a/2) (i, j, k)` with
+/// `i + j + k` even and `a = sqrt(2) d`, centred on the pipe's axis across and from
+/// `y = r` along it, every centre within the walls; layers stop `d` short of the top,
+/// so that a periodic pipe's top layer clears the bottom one's image. Calls
+/// `site(x, y, z)` until it returns false.
+fn close_packed_sites(pipe: &Pipe3, diameter: f64, mut site: impl FnMut(f64, f64, f64) -> bool) {
+    let r = 0.5 * diameter;
+    let half = 0.5 * std::f64::consts::SQRT_2 * diameter * CLOSE_PACKING_GAP;
+    let c = 0.5 * pipe.width;
+    let across = (c / half).floor() as i64 + 1;
+    let mut j = 0i64;
+    loop {
+        let y = r + half * j as f64;
+        // The top layer `d` below the top: clear of the bottom layer's image.
+        if y > pipe.height - diameter {
+            return;
+        }
+        for k in -across..=across {
+            for i in -across..=across {
+                if (i + j + k).rem_euclid(2) != 0 {
+                    continue;
+                }
+                let (x, z) = (c + half * i as f64, c + half * k as f64);
+                if pipe.holds(r, x, z, 0.0) && !site(x, y, z) {
+                    return;
+                }
+            }
+        }
+        j += 1;
+    }
+}
+
+/// `count` spheres at rest in a close packing from the bottom of `pipe`
+/// (face-centred cubic, from the bottom, every centre within the walls); `None` if
+/// fewer fit ([`close_packed_capacity`]).
+pub fn close_packed(pipe: &Pipe3, diameter: f64, count: usize) -> Option<Spheres> {
+    let mut spheres = Spheres::with_capacity(count);
+    close_packed_sites(pipe, diameter, |x, y, z| {
+        if spheres.len() < count {
+            spheres.push(x, y, z);
+        }
+        spheres.len() < count
+    });
+    (spheres.len() == count).then_some(spheres)
+}
+
+/// How many spheres the close packing of [`close_packed`] holds in `pipe`.
+pub fn close_packed_capacity(pipe: &Pipe3, diameter: f64) -> usize {
+    let mut count = 0;
+    close_packed_sites(pipe, diameter, |_, _, _| {
+        count += 1;
+        true
+    });
+    count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::Axial;
+    use crate::pipe3d::Shape;
+
+    #[test]
+    fn the_close_packing_has_no_overlaps_stays_inside_and_is_dense() {
+        // The paper's loading in the round pipe and the duct: every sphere inside, no two
+        // closer than d, the densest part of the bed near FCC's 0.7405 (less at the
+        // wall), filled from the bottom.
+        let d = 0.003;
+        for (shape, count) in [(Shape::Round, 42_412), (Shape::Square, 54_000)] {
+            let pipe = Pipe3 {
+                shape,
+                width: 0.06,
+                height: 0.9,
+                axial: Axial::Periodic,
+            };
+            assert!(close_packed_capacity(&pipe, d) >= count);
+            let s = close_packed(&pipe, d, count).unwrap();
+            assert!((0..s.len()).all(|k| pipe.holds(0.5 * d, s.x[k], s.z[k], 0.0)));
+            let mut list = crate::pipe3d::neighbours::NeighbourList::default();
+            list.build(&pipe, &s, d, 0.1 * d);
+            let closest = list
+                .pairs()
+                .iter()
+                .map(|&(a, b)| {
+                    let (a, b) = (a as usize, b as usize);
+                    let dy = pipe.nearest_image(s.y[a] - s.y[b]);
+                    ((s.x[a] - s.x[b]).powi(2) + dy * dy + (s.z[a] - s.z[b]).powi(2)).sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                closest >= d && closest < d * (1.0 + 1e-8),
+                "{shape:?}: {closest}"
+            );
+            let top = s.y.iter().cloned().fold(0.0, f64::max);
+            let solids = count as f64 * std::f64::consts::PI * d.powi(3)
+                / 6.0
+                / (pipe.cross_section() * (top + 0.5 * d));
+            assert!(
+                (0.6..0.7405).contains(&solids),
+                "{shape:?}: bed solids fraction {solids}"
+            );
+        }
+    }
+}

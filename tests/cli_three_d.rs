@@ -1,0 +1,156 @@
+//! `plugflow run` of the 3-D shapes (issue 16): a short coupled run writes its folder
+//! (case, time series, ParaView spheres, summary), and what the 3-D path cannot run yet
+//! is refused with exit status 2, naming the key, writing nothing.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn plugflow() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_plugflow"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plugflow-3d-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn a_short_round_pipe_run_writes_its_folder() {
+    // 3000 spheres close-packed at the bottom of a 0.1 m round pipe, gas at 2.9 m/s,
+    // 2 ms: the gas pushes the bed up (G above the bed's weight), every row written.
+    let out = scratch("round");
+    let status = plugflow()
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .args([
+            "--set",
+            "pipe.shape=round",
+            "--set",
+            "pipe.height=0.1",
+            "--set",
+            "grid.ny=5",
+            "--set",
+            "particles.count=3000",
+            "--set",
+            "time.duration=0.002",
+            "--set",
+            "output.every=0.0005",
+            "--set",
+            "output.vtk_every=0.001",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for file in [
+        "case.toml",
+        "timeseries.csv",
+        "summary.json",
+        "particles.pvd",
+    ] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    let frames = std::fs::read_dir(out.join("vtk")).unwrap().count();
+    assert_eq!(frames, 3, "the start and two frames");
+    let series = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert_eq!(
+        series.lines().count(),
+        1 + 4,
+        "a header and one row every 0.5 ms"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["shape"], "round");
+    assert_eq!(summary["particles"], 3000);
+    assert_eq!(summary["steps"], 200);
+    let g = summary["mean_pressure_gradient"].as_f64().unwrap();
+    let weight = summary["weight_gradient"].as_f64().unwrap();
+    // The weight gradient is N m g / V of the round pipe, by hand: 3000 spheres of
+    // 900 kg/m^3 and 3 mm in pi 0.03^2 0.1 m^3.
+    let by_hand = 3000.0 * 900.0 * std::f64::consts::PI * 0.003f64.powi(3) / 6.0 * 9.81
+        / (std::f64::consts::PI * 0.03 * 0.03 * 0.1);
+    assert!(
+        (weight / by_hand - 1.0).abs() < 1e-12,
+        "{weight} against {by_hand}"
+    );
+    assert!(
+        g > weight,
+        "the gas pushes the bed through: G = {g}, weight {weight}"
+    );
+    assert!(summary["mean_particle_velocity"].as_f64().unwrap() > 0.0);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+fn assert_refused(name: &str, sets: &[&str], key: &str) {
+    let out = scratch(name);
+    let mut command = plugflow();
+    command.args(["run", "--quiet", "--out"]).arg(&out);
+    for set in sets {
+        command.args(["--set", set]);
+    }
+    let result = command.output().unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2), "{sets:?}: {stderr}");
+    assert!(stderr.contains(key), "{sets:?} should name {key}: {stderr}");
+    assert!(!out.exists(), "{sets:?} wrote {}", out.display());
+}
+
+#[test]
+fn what_the_3d_path_cannot_run_yet_is_refused() {
+    assert_refused(
+        "scheme",
+        &["pipe.shape=round", "collisions.scheme=event-driven"],
+        "scheme",
+    );
+    assert_refused(
+        "substeps",
+        &["pipe.shape=square", "time.particle_substeps=20"],
+        "particle_substeps",
+    );
+    assert_refused(
+        "contacts",
+        &[
+            "pipe.shape=round",
+            "collisions.resting_contacts=contact-solve",
+        ],
+        "resting_contacts",
+    );
+    assert_refused(
+        "layout",
+        &["pipe.shape=round", "particles.initial=random"],
+        "initial",
+    );
+    assert_refused(
+        "coupling",
+        &["pipe.shape=round", "gas.coupling=none"],
+        "coupling",
+    );
+    assert_refused(
+        "too-many",
+        &["pipe.shape=square", "particles.count=900000"],
+        "count",
+    );
+    assert_refused("nz-cells", &["pipe.shape=round", "grid.nz=40"], "nz");
+    assert_refused("slice-nz", &["grid.nz=6"], "nz");
+    assert_refused("shape", &["pipe.shape=oval"], "shape");
+}
+
+#[test]
+fn a_sweep_of_a_3d_case_is_refused() {
+    let out = scratch("sweep");
+    let result = plugflow()
+        .args([
+            "sweep",
+            "--set",
+            "pipe.shape=round",
+            "--vary",
+            "gas.superficial_velocity=2.1,2.9",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("shape"), "{stderr}");
+}
