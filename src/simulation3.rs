@@ -12,7 +12,10 @@
 //!    gravity, as accelerations;
 //! 6. **spheres**: [`Stepper3`] with those accelerations.
 //!
-//! Only `k = 1` (the gas and the spheres on the same step) for now.
+//! With `particle_substeps = k > 1`, stages 1-5 run at the first of every `k` steps with
+//! the gas step `k dt`, and the spheres take the other steps under the forces of stage
+//! 5 held (docs/model.md §5.2); when the collision step puts the storage in a new order,
+//! the held forces follow their spheres.
 
 use crate::coupling::drag::{DragLaw, PreparedDrag};
 use crate::coupling::exchange3d::{GasFields3, MomentumExchange3};
@@ -46,6 +49,8 @@ pub struct Setup3 {
     pub minimum_voidage: f64,
     /// Superficial gas velocity of the start [m/s].
     pub initial_superficial_velocity: f64,
+    /// Particle steps per gas step, k >= 1.
+    pub particle_substeps: u32,
 }
 
 /// Why a coupled 3-D step could not be made.
@@ -92,7 +97,14 @@ pub struct Simulation3 {
     gradient: [Vec<f64>; 3],
     drag_force: Vec<[f64; 3]>,
     acceleration: [Vec<f64>; 3],
+    /// Reordering workspace.
+    scratch: Vec<f64>,
     time: f64,
+    /// Particle steps taken.
+    steps: u64,
+    particle_substeps: u32,
+    /// The last gas step's report and the budget of its forces (held over the k steps).
+    last: Option<(GasStepReport3, AxialBudget3)>,
 }
 
 impl Simulation3 {
@@ -137,7 +149,11 @@ impl Simulation3 {
             spheres,
             drag_force: vec![[0.0; 3]; n],
             acceleration: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            scratch: Vec::new(),
             time: 0.0,
+            steps: 0,
+            particle_substeps: setup.particle_substeps.max(1),
+            last: None,
         })
     }
 
@@ -166,6 +182,13 @@ impl Simulation3 {
         self.time
     }
 
+    /// The accelerations the spheres take from the last gas step (held over the `k`
+    /// particle steps), per slot [m/s^2].
+    pub fn held_accelerations(&self) -> [&[f64]; 3] {
+        let [x, y, z] = &self.acceleration;
+        [x, y, z]
+    }
+
     /// Sphere diameter d_p \[m\].
     pub fn diameter(&self) -> f64 {
         self.properties.diameter
@@ -182,6 +205,35 @@ impl Simulation3 {
         &mut self,
         dt: f64,
     ) -> Result<(GasStepReport3, Stats3, AxialBudget3), Simulation3Error> {
+        let k = self.particle_substeps;
+        let coupled = match self.last {
+            Some(last) if self.steps % k as u64 != 0 => last,
+            _ => self.couple(dt * k as f64)?,
+        };
+        self.last = Some(coupled);
+        let forcing = Forcing3::PerParticle {
+            ax: &self.acceleration[0],
+            ay: &self.acceleration[1],
+            az: &self.acceleration[2],
+        };
+        let stats = self.stepper.step(&mut self.spheres, forcing, dt, self.time);
+        if stats.reordered && k > 1 {
+            // The held forces follow their spheres into the new slots.
+            let order = self.stepper.permutation();
+            for a in &mut self.acceleration {
+                self.scratch.clear();
+                self.scratch.extend(order.iter().map(|&m| a[m as usize]));
+                std::mem::swap(a, &mut self.scratch);
+            }
+        }
+        self.time += dt;
+        self.steps += 1;
+        Ok((coupled.0, stats, coupled.1))
+    }
+
+    /// Stages 1-5 over the gas step `dt` \[s\]: voidage, weights, exchange, gas, the
+    /// spheres' accelerations; the gas report and the budget.
+    fn couple(&mut self, dt: f64) -> Result<(GasStepReport3, AxialBudget3), Simulation3Error> {
         let grid = self.solver.grid().clone();
         let s = &self.spheres;
         self.voidage
@@ -209,15 +261,8 @@ impl Simulation3 {
                 source,
             })?;
         let budget = self.particle_forces(&grid);
-        let forcing = Forcing3::PerParticle {
-            ax: &self.acceleration[0],
-            ay: &self.acceleration[1],
-            az: &self.acceleration[2],
-        };
-        let stats = self.stepper.step(&mut self.spheres, forcing, dt, self.time);
-        self.time += dt;
         let gas = self.solver.axial_forces(&self.state, &self.source);
-        Ok((report, stats, AxialBudget3 { gas, ..budget }))
+        Ok((report, AxialBudget3 { gas, ..budget }))
     }
 
     fn fill_source(&mut self, grid: &Grid3) {

@@ -103,11 +103,6 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
         "scheme",
     );
     assert_refused(
-        "substeps",
-        &["pipe.shape=square", "time.particle_substeps=20"],
-        "particle_substeps",
-    );
-    assert_refused(
         "contacts",
         &[
             "pipe.shape=round",

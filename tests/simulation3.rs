@@ -29,6 +29,7 @@ fn setup(shape: Shape, height: f64, cells_along: usize) -> Setup3 {
         drag: DragLaw::ErgunWenYu,
         minimum_voidage: 0.4,
         initial_superficial_velocity: 2.9,
+        particle_substeps: 1,
     }
 }
 
@@ -109,4 +110,40 @@ fn the_round_pipe_couples_and_passes_the_wall_its_share() {
     let pipe = *sim.pipe();
     let s = sim.spheres();
     assert!((0..s.len()).all(|k| pipe.holds(0.0015, s.x[k], s.z[k], 1e-12)));
+}
+
+#[test]
+fn with_a_gas_step_of_ten_particle_steps_the_held_forces_follow_their_spheres() {
+    // k = 10: the spheres take ten steps under the forces of one gas step. When the
+    // collision step puts the storage in a new order between two gas steps, each
+    // sphere's held acceleration must move with it: by id, the same before and after.
+    let (height, count) = (0.18, 6000);
+    let mut case = setup(Shape::Round, height, 9);
+    case.particle_substeps = 10;
+    let mut sim = Simulation3::new(&case, block(Shape::Round, height, count)).unwrap();
+    let by_id = |sim: &Simulation3| -> Vec<[u64; 3]> {
+        let slot = sim.spheres().slots_by_id();
+        let [ax, ay, az] = sim.held_accelerations();
+        slot.iter()
+            .map(|&k| [ax[k], ay[k], az[k]].map(f64::to_bits))
+            .collect()
+    };
+    let (mut checked, mut gas_steps) = (0, 0);
+    for step in 0..400 {
+        let before = by_id(&sim);
+        let (_, stats, _) = sim.step(DT).unwrap();
+        if step % 10 == 0 {
+            gas_steps += 1; // new forces this step
+            continue;
+        }
+        assert!(
+            by_id(&sim) == before,
+            "step {step}: a held force left its sphere"
+        );
+        checked += stats.reordered as u32;
+    }
+    assert!(
+        checked > 0 && gas_steps == 40,
+        "{checked} reorders between gas steps"
+    );
 }

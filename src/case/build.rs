@@ -193,6 +193,7 @@ pub fn setup3(
         drag: coupling.drag,
         minimum_voidage: case.particles.min_voidage,
         initial_superficial_velocity: gas.initial_superficial_velocity,
+        particle_substeps: case.time.particle_substeps,
     };
     let mut spheres = crate::pipe3d::particles::close_packed(
         &pipe,

@@ -134,14 +134,6 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             not_yet("must be at least 1"),
         ));
     }
-    if case.time.particle_substeps != 1 {
-        return Err(invalid(
-            "time",
-            "particle_substeps",
-            case.time.particle_substeps,
-            not_yet("must be 1"),
-        ));
-    }
     let c = &case.collisions;
     if c.scheme != SchemeKind::Simplified {
         return Err(invalid(
