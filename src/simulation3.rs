@@ -207,7 +207,7 @@ impl Simulation3 {
     ) -> Result<(GasStepReport3, Stats3, AxialBudget3), Simulation3Error> {
         let k = self.particle_substeps;
         let coupled = match self.last {
-            Some(last) if self.steps % k as u64 != 0 => last,
+            Some(last) if !self.steps.is_multiple_of(k as u64) => last,
             _ => self.couple(dt * k as f64)?,
         };
         self.last = Some(coupled);
