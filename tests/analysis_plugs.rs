@@ -255,3 +255,44 @@ fn statistics_helpers() {
         })
     ));
 }
+
+#[test]
+fn spheres_in_a_round_pipe_give_their_volume_to_the_profile_and_one_plug() {
+    // A close-packed block of 20 000 spheres at the bottom of the paper's round pipe:
+    // the profile holds the spheres' whole volume (exact segments), and the block is
+    // one plug as long as the packed bed, its members every sphere.
+    use plugflow::analysis::plugs::{PlugDetector, PlugSettings};
+    use plugflow::particles::Axial;
+    use plugflow::pipe3d::{particles::close_packed, Pipe3, Shape};
+    let d = 0.003;
+    let pipe = Pipe3 {
+        shape: Shape::Round,
+        width: 0.06,
+        height: 0.9,
+        axial: Axial::Periodic,
+    };
+    let s = close_packed(&pipe, d, 20_000).unwrap();
+    let mut settings = PlugSettings::for_particle_diameter(d);
+    settings.threshold = 0.5 * 2.0 / 3.0;
+    let mut detector = PlugDetector::for_spheres(pipe.cross_section(), 0.9, d, settings).unwrap();
+    let snapshot = detector.detect(0.0, &s.y, &s.vy);
+    let volume: f64 =
+        detector.profile().iter().sum::<f64>() * pipe.cross_section() * detector.bin_height();
+    let expected = 20_000.0 * std::f64::consts::PI * d.powi(3) / 6.0;
+    assert!(
+        (volume / expected - 1.0).abs() < 1e-12,
+        "{volume} against {expected}"
+    );
+    assert_eq!(snapshot.plugs.len(), 1);
+    let top = s.y.iter().cloned().fold(0.0, f64::max) + 0.5 * d;
+    let length = snapshot.plugs[0].length;
+    assert!(
+        (length - top).abs() < 2.0 * d,
+        "plug {length} m, bed {top} m"
+    );
+    assert!(
+        snapshot.between_fraction < 0.01,
+        "{}",
+        snapshot.between_fraction
+    );
+}

@@ -15,6 +15,11 @@
 //!    unwrapped across the seam from the run's start and wrapped back into `[0, H)`;
 //!    mean axial particle velocity of the members; mean `phi_b` over the run.
 //!
+//! In a 3-D pipe ([`PlugDetector::for_spheres`]) step 1 splits each sphere's volume
+//! exactly over the bins (spherical segments, `V(t) = pi (r + t)^2 (2r - t) / 3` below
+//! a plane `t` above the centre) and the bin's solids fraction is the 3-D one,
+//! `phi_b = V_solid / (A h)` over the pipe's cross-section `A`.
+//!
 //! If every bin is above the threshold the pipe holds one plug of length `H` with all
 //! particles as members and its centre the periodic (circular) mean.
 
@@ -23,6 +28,23 @@ use serde::{Deserialize, Serialize};
 use super::statistics::periodic_mean;
 use super::{check_range, AnalysisError};
 use crate::coupling::voidage::disk_area_below;
+
+/// Volume of a sphere of radius `r` centred at the origin below the plane `y = t`:
+/// the spherical segment `pi (r + t)^2 (2r - t) / 3` for `-r <= t <= r` (0 below, the
+/// whole `4 pi r^3 / 3` above).
+///
+/// ```
+/// use plugflow::analysis::plugs::sphere_volume_below;
+/// let r = 0.0015;
+/// let whole = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+/// assert!((sphere_volume_below(r, 0.0) - 0.5 * whole).abs() < 1e-24);
+/// assert_eq!(sphere_volume_below(r, -r), 0.0);
+/// assert!((sphere_volume_below(r, 2.0 * r) - whole).abs() < 1e-24);
+/// ```
+pub fn sphere_volume_below(r: f64, t: f64) -> f64 {
+    let t = t.clamp(-r, r);
+    std::f64::consts::PI * (r + t) * (r + t) * (2.0 * r - t) / 3.0
+}
 
 /// Settings of plug detection.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -114,6 +136,8 @@ pub struct PlugDetector {
     bin_height: f64,
     fraction: Vec<f64>,
     runs: Vec<Run>,
+    /// The 3-D pipe's cross-section A [m^2], or `None` for the slice (disk areas).
+    section: Option<f64>,
 }
 
 impl PlugDetector {
@@ -139,7 +163,24 @@ impl PlugDetector {
             bin_height: height / bins as f64,
             fraction: vec![0.0; bins],
             runs: Vec::with_capacity(bins),
+            section: None,
         })
+    }
+
+    /// Detector for spheres of diameter d_p \[m\] in a 3-D pipe of cross-section
+    /// `section_area` A [m^2] and periodic length H \[m\]: the profile is the 3-D
+    /// solids fraction of each bin ([`sphere_volume_below`]).
+    pub fn for_spheres(
+        section_area: f64,
+        height: f64,
+        particle_diameter: f64,
+        settings: PlugSettings,
+    ) -> Result<Self, AnalysisError> {
+        check_range("section area", section_area, section_area > 0.0, "> 0 m^2")?;
+        let mut detector =
+            PlugDetector::new(section_area.sqrt(), height, particle_diameter, settings)?;
+        detector.section = Some(section_area);
+        Ok(detector)
     }
 
     /// Pipe width W \[m\].
@@ -183,14 +224,20 @@ impl PlugDetector {
             let first = ((yc - r) / h).floor() as isize;
             let last = ((yc + r) / h).floor() as isize;
             for b in first..=last {
-                let low = disk_area_below(r, b as f64 * h - yc);
-                let high = disk_area_below(r, (b + 1) as f64 * h - yc);
-                self.fraction[b.rem_euclid(bins as isize) as usize] += high - low;
+                let (below, above) = (b as f64 * h - yc, (b + 1) as f64 * h - yc);
+                let share = match self.section {
+                    None => disk_area_below(r, above) - disk_area_below(r, below),
+                    Some(_) => sphere_volume_below(r, above) - sphere_volume_below(r, below),
+                };
+                self.fraction[b.rem_euclid(bins as isize) as usize] += share;
             }
         }
-        let bin_area = self.width * h;
+        let bin_size = match self.section {
+            None => self.width * h,
+            Some(area) => area * h,
+        };
         for phi in &mut self.fraction {
-            *phi /= bin_area;
+            *phi /= bin_size;
         }
     }
 

@@ -38,6 +38,11 @@ pub struct Summary3 {
     pub wall_collisions: u64,
     /// Largest overlap found / d_p.
     pub max_overlap: f64,
+    /// The plugs over the analysis window (`analysis.window_start`), when any could be
+    /// tracked: their velocity U_p, length, the particles' mean velocity in them, the
+    /// fraction of particles between them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plugs: Option<crate::analysis::tracking::PlugStatistics>,
     /// Wall time of the stepping \[s\].
     pub wall_seconds: f64,
     /// Wall time per simulated second.
@@ -83,6 +88,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
         "time,pressure_gradient,gas_superficial_velocity,mean_particle_vy,pair_collisions,wall_collisions,max_overlap\n",
     );
     let mut pvd = PvdCollection::new();
+    let mut plugs = Plugs3::new(case, sim.pipe());
     let (mut g_sum, mut v_sum, mut v_count) = (0.0, 0.0, 0u64);
     let (mut pairs, mut walls, mut overlap) = (0u64, 0u64, 0.0f64);
     let (mut since_pairs, mut since_walls) = (0u64, 0u64);
@@ -117,6 +123,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
                 mean_vy,
                 stats.max_overlap
             );
+            plugs.record(&sim);
             pairs += since_pairs;
             walls += since_walls;
             (since_pairs, since_walls) = (0, 0);
@@ -155,6 +162,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
         pair_collisions: pairs + since_pairs,
         wall_collisions: walls + since_walls,
         max_overlap: overlap,
+        plugs: plugs.statistics(case),
         wall_seconds,
         wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
     };
@@ -191,4 +199,50 @@ fn write_frame(
     pvd.add(sim.time(), format!("vtk/{name}"));
     let pvd_path = dir.join("particles.pvd");
     pvd.write(&pvd_path).map_err(io_error(&pvd_path))
+}
+
+/// Plug detection and tracking in the 3-D pipe (docs/model.md §7 with the 3-D profile
+/// of [`crate::analysis::plugs`]). `analysis.threshold` is the slice's 2-D solids
+/// fraction; in 3-D it is compared with `3/2 phi_3d`, the 2-D fraction of spheres in a
+/// slab one diameter thick (`V_p = (2/3) A_p d_p`), so the same key means the same
+/// packing in both.
+struct Plugs3 {
+    detector: Option<crate::analysis::plugs::PlugDetector>,
+    tracker: Option<crate::analysis::tracking::PlugTracker>,
+}
+
+impl Plugs3 {
+    fn new(case: &Case, pipe: &crate::pipe3d::Pipe3) -> Self {
+        use crate::analysis::plugs::{PlugDetector, PlugSettings};
+        use crate::analysis::tracking::{PlugTracker, TrackerSettings};
+        let d = case.particles.diameter;
+        let mut settings = PlugSettings::for_particle_diameter(d);
+        settings.threshold = case.analysis.threshold * 2.0 / 3.0;
+        let detector =
+            PlugDetector::for_spheres(pipe.cross_section(), pipe.height, d, settings).ok();
+        let tracker =
+            PlugTracker::new(pipe.height, TrackerSettings::for_pipe_length(pipe.height)).ok();
+        Plugs3 { detector, tracker }
+    }
+
+    fn record(&mut self, sim: &Simulation3) {
+        if let (Some(detector), Some(tracker)) = (&mut self.detector, &mut self.tracker) {
+            let s = sim.spheres();
+            let snapshot = detector.detect(sim.time(), &s.y, &s.vy);
+            if tracker.record(&snapshot).is_err() {
+                self.tracker = None;
+            }
+        }
+    }
+
+    fn statistics(&self, case: &Case) -> Option<crate::analysis::tracking::PlugStatistics> {
+        use crate::analysis::tracking::WindowStart;
+        use crate::case::WindowStartCase;
+        let start = match case.analysis.window_start {
+            WindowStartCase::Time(t) => WindowStart::Given(t),
+            WindowStartCase::Word(_) => WindowStart::Automatic,
+        };
+        let stats = self.tracker.as_ref()?.statistics(start).ok()?;
+        stats.plug_velocity.is_finite().then_some(stats)
+    }
 }
