@@ -303,6 +303,22 @@ fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunErr
     Session::start(case, dir, simulation, analysis)
 }
 
+/// A 3-D run folder has no checkpoints yet: `what` (resume, plot, analyze) needs one.
+fn refuse_three_d(case: &Case, what: &str) -> Result<(), RunError> {
+    if case.pipe.shape.solid().is_none() {
+        return Ok(());
+    }
+    Err(RunError::Case(CaseError::Invalid {
+        section: "pipe",
+        key: "shape",
+        value: format!("{:?}", case.pipe.shape).to_lowercase(),
+        allowed: format!(
+            "a 3-D run writes no checkpoints yet, which {what} need: its results are \
+             timeseries.csv, summary.json and particles.pvd"
+        ),
+    }))
+}
+
 /// Steps of a whole run of `case`.
 pub fn total_steps(case: &Case) -> u64 {
     session::Schedule::of(case).total_steps

@@ -78,6 +78,16 @@ fn a_short_round_pipe_run_writes_its_folder() {
         "the gas pushes the bed through: G = {g}, weight {weight}"
     );
     assert!(summary["mean_particle_velocity"].as_f64().unwrap() > 0.0);
+    // Resume, plot and analyze need a checkpoint, which a 3-D run does not write yet.
+    for command in ["resume", "plot", "analyze"] {
+        let result = plugflow().arg(command).arg(&out).output().unwrap();
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(2), "{command}: {stderr}");
+        assert!(
+            stderr.contains("3-D run writes no checkpoints"),
+            "{command}: {stderr}"
+        );
+    }
     std::fs::remove_dir_all(&out).unwrap();
 }
 

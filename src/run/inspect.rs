@@ -13,6 +13,7 @@ use std::path::Path;
 fn load(dir: &Path) -> Result<(Case, super::RunState), RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
+    super::refuse_three_d(&case, "plot and analyze")?;
     let state = newest_valid_state(dir, &case, &case_path)?;
     Ok((case, state))
 }

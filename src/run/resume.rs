@@ -27,6 +27,7 @@ pub fn resume_with_bar(
 fn resume_to_end(dir: &Path, progress: impl FnOnce(u64) -> Progress) -> Result<Summary, RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
+    super::refuse_three_d(&case, "resume")?;
     let state = newest_valid_state(dir, &case, &case_path)?;
     let series_path = dir.join("timeseries.csv");
     check_series(&series_path, state.series_length)?;
