@@ -234,7 +234,8 @@ impl Simulation3 {
     /// Stages 1-5 over the gas step `dt` \[s\]: voidage, weights, exchange, gas, the
     /// spheres' accelerations; the gas report and the budget.
     fn couple(&mut self, dt: f64) -> Result<(GasStepReport3, AxialBudget3), Simulation3Error> {
-        let grid = self.solver.grid().clone();
+        // The grid is the solver's; borrowed field by field (no copy in the time loop).
+        let grid = self.solver.grid();
         let s = &self.spheres;
         self.voidage
             .update(&grid, &s.x, &s.y, &s.z, &mut self.cell_voidage);
@@ -252,7 +253,7 @@ impl Simulation3 {
             .accumulate_at_slip(&self.weights, fields, velocity, |eps, slip| {
                 volume * law.beta_over_solids(eps, slip)
             });
-        self.fill_source(&grid);
+        self.fill_source();
         let report = self
             .solver
             .step(&mut self.state, &self.cell_voidage, &self.source, dt)
@@ -260,12 +261,13 @@ impl Simulation3 {
                 time: self.time,
                 source,
             })?;
-        let budget = self.particle_forces(&grid);
+        let budget = self.particle_forces();
         let gas = self.solver.axial_forces(&self.state, &self.source);
         Ok((report, AxialBudget3 { gas, ..budget }))
     }
 
-    fn fill_source(&mut self, grid: &Grid3) {
+    fn fill_source(&mut self) {
+        let open = self.solver.grid().total_open_volume();
         let e = &self.exchange;
         let src = &mut self.source;
         src.x_face_coefficient
@@ -277,14 +279,14 @@ impl Simulation3 {
         src.y_face_coefficient
             .copy_from_slice(&e.y_faces.coefficient);
         src.y_face_momentum.copy_from_slice(&e.y_faces.momentum);
-        let open = grid.total_open_volume();
         src.solids_superficial_velocity =
             self.spheres.vy.iter().sum::<f64>() * self.properties.volume() / open;
     }
 
     /// Stage 5: each sphere's acceleration from drag, pressure gradient and gravity;
     /// their axial sums.
-    fn particle_forces(&mut self, grid: &Grid3) -> AxialBudget3 {
+    fn particle_forces(&mut self) -> AxialBudget3 {
+        let grid = self.solver.grid();
         pressure_gradients(grid, &self.state, self.hydrostatic_x, &mut self.gradient);
         let s = &self.spheres;
         let fields = GasFields3 {
