@@ -238,8 +238,8 @@ impl Simulation3 {
         let grid = self.solver.grid();
         let s = &self.spheres;
         self.voidage
-            .update(&grid, &s.x, &s.y, &s.z, &mut self.cell_voidage);
-        self.weights.update(&grid, &s.x, &s.y, &s.z);
+            .update(grid, &s.x, &s.y, &s.z, &mut self.cell_voidage);
+        self.weights.update(grid, &s.x, &s.y, &s.z);
         let volume = self.properties.volume();
         let law = self.drag;
         let fields = GasFields3 {
