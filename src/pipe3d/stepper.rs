@@ -156,6 +156,8 @@ pub struct Stepper3 {
     neighbours: NeighbourList,
     candidates: Vec<Candidate>,
     overlapping: Vec<(u32, u32)>,
+    /// The overlapping pairs with their keys, sorted (workspace).
+    overlap_order: Vec<(u128, u32, u32)>,
     /// Pairs of the list that may touch in the sub-step (indices into it).
     near: Vec<u32>,
     /// Positions and velocities packed per sphere for the pair pass.
@@ -182,6 +184,7 @@ impl Stepper3 {
             neighbours: NeighbourList::default(),
             candidates: Vec::new(),
             overlapping: Vec::new(),
+            overlap_order: Vec::new(),
             near: Vec::new(),
             packed: Vec::new(),
             packed_fresh: false,
@@ -214,6 +217,7 @@ impl Stepper3 {
         let work = self.neighbours.bytes()
             + self.candidates.capacity() * std::mem::size_of::<Candidate>()
             + self.overlapping.capacity() * 8
+            + self.overlap_order.capacity() * std::mem::size_of::<(u128, u32, u32)>()
             + self.near.capacity() * 4
             + self.packed.capacity() * std::mem::size_of::<Packed>()
             + self.used.capacity()
@@ -529,17 +533,22 @@ impl Stepper3 {
         }
         let pipe = self.pipe;
         let layer = self.properties.diameter;
-        // By the layer of the lower sphere, then by ids (the slots move).
-        let order = |&(a, b): &(u32, u32)| {
+        // By the layer of the lower sphere, then by ids (the slots move); each key is
+        // made once, not at every comparison (in a resting bed, a fifth of the step).
+        let key = |(a, b): (u32, u32)| {
             let (a, b) = (a as usize, b as usize);
             let layer = (s.y[a].min(s.y[b]) / layer) as u64;
-            (layer, s.id[a].min(s.id[b]), s.id[a].max(s.id[b]))
+            let (first, second) = (s.id[a].min(s.id[b]), s.id[a].max(s.id[b]));
+            (layer as u128) << 64 | (first as u128) << 32 | second as u128
         };
-        self.overlapping.sort_unstable_by_key(order);
+        let mut order = std::mem::take(&mut self.overlap_order);
+        order.clear();
+        order.extend(self.overlapping.iter().map(|&(a, b)| (key((a, b)), a, b)));
+        order.sort_unstable_by_key(|o| o.0);
         let d = self.properties.diameter;
         let r = self.properties.radius();
         let mut pushed = 0;
-        for &(a, b) in &self.overlapping {
+        for &(_, a, b) in &order {
             let (a, b) = (a as usize, b as usize);
             let k = [
                 s.x[a] - s.x[b],
@@ -564,6 +573,7 @@ impl Stepper3 {
             }
             pushed += 1;
         }
+        self.overlap_order = order;
         pushed
     }
 
