@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 mod inspect;
+mod plot3d;
 mod resume;
 mod session;
 mod three_d;
@@ -449,34 +450,63 @@ struct RunTally {
 
 impl RunTally {
     fn add(&mut self, row: &Row) {
-        if row.pressure_gradient.is_finite() {
-            self.g_sum += row.pressure_gradient;
+        self.add_figures(
+            row.pressure_gradient,
+            row.wall_axial_force,
+            row.mean_pressure_gradient,
+            row.collisions,
+            row.max_overlap,
+        );
+    }
+
+    /// One output's G, side walls' axial force, mean G over its steps, collisions and
+    /// largest overlap (the non-finite ones left out).
+    fn add_figures(
+        &mut self,
+        g: f64,
+        wall_force: f64,
+        mean_g: f64,
+        collisions: u64,
+        max_overlap: f64,
+    ) {
+        if g.is_finite() {
+            self.g_sum += g;
             self.g_rows += 1;
         }
-        if row.wall_axial_force.is_finite() {
-            self.wall_force_sum += row.wall_axial_force;
+        if wall_force.is_finite() {
+            self.wall_force_sum += wall_force;
             self.wall_rows += 1;
         }
-        if row.mean_pressure_gradient.is_finite() {
-            self.mean_g_sum += row.mean_pressure_gradient;
+        if mean_g.is_finite() {
+            self.mean_g_sum += mean_g;
             self.mean_g_rows += 1;
         }
-        self.collisions += row.collisions;
-        if row.max_overlap.is_finite() {
-            self.max_overlap = self.max_overlap.max(row.max_overlap);
+        self.collisions += collisions;
+        if max_overlap.is_finite() {
+            self.max_overlap = self.max_overlap.max(max_overlap);
         }
     }
 }
 
+/// What a run's summary is made from beside its case, plug analysis and tally.
+#[derive(Debug, Clone, Copy)]
+struct RunEnd {
+    simulated_time: f64,
+    steps: u64,
+    /// The pipe's volume \[m^3\]: `W H d_p` for the slice.
+    volume: f64,
+    final_kinetic_energy: f64,
+    wall_time: f64,
+}
+
 fn summarise(
     case: &Case,
-    simulation: &Simulation,
     analysis: Option<&ConveyingAnalysis>,
     tally: &RunTally,
-    last: &Row,
-    wall_time: f64,
+    end: RunEnd,
 ) -> Summary {
     let particles = case.particles.count;
+    let volume = end.volume;
     let window = match case.analysis.window_start {
         WindowStartCase::Time(t) => WindowStart::Given(t),
         WindowStartCase::Word(_) => WindowStart::Automatic,
@@ -502,7 +532,6 @@ fn summarise(
     let model = |p: &ConveyingStatistics| {
         plug_model_velocity(case, p.plug_voidage, p.mean_voidage).unwrap_or(f64::NAN)
     };
-    let volume = pipe_volume(case);
     let run_mean_wall =
         (tally.wall_rows > 0).then(|| tally.wall_force_sum / tally.wall_rows as f64);
     let wall_force = plugs
@@ -511,8 +540,8 @@ fn summarise(
     Summary {
         particles,
         superficial_gas_velocity: ug,
-        simulated_time: simulation.time(),
-        steps: simulation.steps(),
+        simulated_time: end.simulated_time,
+        steps: end.steps,
         analysis_window: plugs.map(|p| p.analysis_window),
         plug_velocity: plugs.map(|p| p.plug_velocity),
         plug_velocity_stderr: stderr(&|p| p.plug_velocity),
@@ -540,16 +569,15 @@ fn summarise(
         mean_voidage_stderr: stderr(&|p| p.mean_voidage),
         plug_velocity_model: plugs.and_then(|p| finite(model(&p))),
         plug_velocity_model_stderr: stderr(&model),
-        weight_gradient: (particles > 0).then(|| weight_gradient(case)),
+        weight_gradient: (particles > 0).then(|| weight_gradient(case, volume)),
         wall_friction_gradient: wall_force.map(|f| (0.0 - f) / volume),
         wall_friction_gradient_stderr: stderr(&|p| (0.0 - p.wall_axial_force) / volume),
         plug_analysis_note: note,
-        final_kinetic_energy: finite(last.kinetic_energy),
+        final_kinetic_energy: finite(end.final_kinetic_energy),
         collisions: tally.collisions,
         max_overlap: tally.max_overlap,
-        wall_time,
-        particle_steps_per_second: particles as f64 * simulation.steps() as f64
-            / wall_time.max(1e-9),
+        wall_time: end.wall_time,
+        particle_steps_per_second: particles as f64 * end.steps as f64 / end.wall_time.max(1e-9),
     }
 }
 
@@ -558,10 +586,10 @@ fn pipe_volume(case: &Case) -> f64 {
     case.pipe.width * case.pipe.height * case.particles.diameter
 }
 
-/// The particles' buoyant weight over the pipe's volume,
-/// `N m g cos(theta) (1 - rho_g/rho_p)/(W H d_p)` [Pa/m] (its axial part in a pipe
+/// The particles' buoyant weight over the pipe's volume `V`,
+/// `N m g cos(theta) (1 - rho_g/rho_p) / V` [Pa/m] (its axial part in a pipe
 /// inclined by theta); `rho_g = 0` without gas.
-fn weight_gradient(case: &Case) -> f64 {
+fn weight_gradient(case: &Case, volume: f64) -> f64 {
     let p = &case.particles;
     let mass = p.density * std::f64::consts::PI * p.diameter.powi(3) / 6.0;
     let gas_density = if case.gas_is_solved() {
@@ -570,7 +598,7 @@ fn weight_gradient(case: &Case) -> f64 {
         0.0
     };
     let axial_gravity = case.pipe.gravity_components().0;
-    p.count as f64 * mass * axial_gravity * (1.0 - gas_density / p.density) / pipe_volume(case)
+    p.count as f64 * mass * axial_gravity * (1.0 - gas_density / p.density) / volume
 }
 
 /// U_p of the frictionless 1-D model (docs/model.md §6.2) for this run's plug voidage and
@@ -674,11 +702,12 @@ mod tests {
     fn the_weight_gradient_of_the_papers_case_is_its_buoyant_weight_over_the_pipe() {
         // N m g (1 - rho_g/rho_p)/(W H d_p): 2700 x 1.27235e-5 kg x 9.81 m/s^2
         // x (1 - 1.205/900) / (0.06 x 0.9 x 0.003 m^3) = 2077.50 Pa/m.
-        let g = weight_gradient(&Case::default());
+        let volume = pipe_volume(&Case::default());
+        let g = weight_gradient(&Case::default(), volume);
         assert!((g - 2077.4988).abs() < 1e-3, "{g}");
         // Without gas there is no buoyancy.
         let mut alone = Case::default();
         alone.gas.coupling = crate::case::CouplingMode::None;
-        assert!((weight_gradient(&alone) / g - 1.0 / (1.0 - 1.205 / 900.0)).abs() < 1e-12);
+        assert!((weight_gradient(&alone, volume) / g - 1.0 / (1.0 - 1.205 / 900.0)).abs() < 1e-12);
     }
 }

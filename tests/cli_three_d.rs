@@ -65,9 +65,11 @@ fn a_short_round_pipe_run_writes_its_folder() {
     assert_eq!(summary["steps"], 200);
     let g = summary["mean_pressure_gradient"].as_f64().unwrap();
     let weight = summary["weight_gradient"].as_f64().unwrap();
-    // The weight gradient is N m g / V of the round pipe, by hand: 3000 spheres of
-    // 900 kg/m^3 and 3 mm in pi 0.03^2 0.1 m^3.
-    let by_hand = 3000.0 * 900.0 * std::f64::consts::PI * 0.003f64.powi(3) / 6.0 * 9.81
+    // The weight gradient is the buoyant N m g (1 - rho_g/rho_p) / V of the round
+    // pipe, by hand: 3000 spheres of 900 kg/m^3 and 3 mm in pi 0.03^2 0.1 m^3.
+    let by_hand = 3000.0 * 900.0 * std::f64::consts::PI * 0.003f64.powi(3) / 6.0
+        * 9.81
+        * (1.0 - 1.205 / 900.0)
         / (std::f64::consts::PI * 0.03 * 0.03 * 0.1);
     assert!(
         (weight / by_hand - 1.0).abs() < 1e-12,
@@ -77,9 +79,50 @@ fn a_short_round_pipe_run_writes_its_folder() {
         g > weight,
         "the gas pushes the bed through: G = {g}, weight {weight}"
     );
-    assert!(summary["mean_particle_velocity"].as_f64().unwrap() > 0.0);
-    // Resume, plot and analyze need a checkpoint, which a 3-D run does not write yet.
-    for command in ["resume", "plot", "analyze"] {
+    // The bed rises: the last row's mean axial velocity of the spheres.
+    let last = series
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .collect::<Vec<_>>();
+    let header = series
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .collect::<Vec<_>>();
+    let column = header
+        .iter()
+        .position(|&c| c == "mean_particle_vy")
+        .unwrap();
+    assert!(last[column].parse::<f64>().unwrap() > 0.0, "{last:?}");
+    assert_eq!(
+        summary["gas_weight_gradient"].as_f64().unwrap(),
+        1.205 * 9.81
+    );
+    // The pictures, drawn at the end and again by `plot` from the run's own files.
+    let pictures = [
+        "snapshots.png",
+        "cross_sections.png",
+        "spacetime.png",
+        "pressure_gradient.png",
+    ];
+    for picture in pictures {
+        assert!(out.join(picture).exists(), "{picture}");
+        std::fs::remove_file(out.join(picture)).unwrap();
+    }
+    let plot = plugflow().arg("plot").arg(&out).output().unwrap();
+    assert!(
+        plot.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plot.stderr)
+    );
+    for picture in pictures {
+        assert!(out.join(picture).exists(), "plot: {picture}");
+    }
+    // Resume and analyze need a checkpoint, which a 3-D run does not write yet.
+    for command in ["resume", "analyze"] {
         let result = plugflow().arg(command).arg(&out).output().unwrap();
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert_eq!(result.status.code(), Some(2), "{command}: {stderr}");

@@ -6,8 +6,9 @@
 use std::path::{Path, PathBuf};
 
 use plugflow::output::pictures::{
-    line_plot_png, snapshot_png, space_time_png, Curve, PictureError, PlugLine, SnapshotFrame,
-    SpaceTime, FIRST_SERIES_COLOUR, SECOND_SERIES_COLOUR, SNAPSHOT_BOTTOM, SNAPSHOT_TOP,
+    cross_sections_png, line_plot_png, snapshot_png, space_time_png, Curve, PictureError, PlugLine,
+    SectionFrame, SnapshotFrame, SpaceTime, FIRST_SERIES_COLOUR, SECOND_SERIES_COLOUR,
+    SNAPSHOT_BOTTOM, SNAPSHOT_TOP,
 };
 
 const WIDTH: f64 = 0.06;
@@ -388,4 +389,53 @@ fn line_plot_takes_one_or_two_series() {
 
 fn rgb(colour: plotters::style::RGBColor) -> [u8; 3] {
     [colour.0, colour.1, colour.2]
+}
+
+#[test]
+fn cross_sections_show_each_sphere_at_its_place_inside_the_pipes_outline() {
+    let dir = folder("sections");
+    let path = dir.join("sections.png");
+    // 300 px of pipe for W = 0.06 m: 5000 px/m, a sphere of 3 mm is 15 px across.
+    let pixel_height = 300 + SNAPSHOT_TOP + SNAPSHOT_BOTTOM;
+    let round = SectionFrame {
+        label: "y = 0.1 m",
+        x: &[0.03, 0.01],
+        z: &[0.03, 0.03],
+        vy: &[2.0, 0.0],
+    };
+    let empty = SectionFrame {
+        label: "y = 0.5 m",
+        x: &[],
+        z: &[],
+        vy: &[],
+    };
+    let layout =
+        cross_sections_png(&path, &[round, empty], WIDTH, true, DIAMETER, pixel_height).unwrap();
+    let picture = Picture::read(&path);
+    assert_eq!(
+        (picture.width, picture.height),
+        (layout.width, pixel_height)
+    );
+    assert!((layout.pixels_per_metre - 5000.0).abs() < 1e-9);
+    // Fastest yellow, slowest purple, each where its centre is; 5 mm off a centre,
+    // background.
+    assert!(close_to(
+        picture.at(layout.pixel(0, 0.03, 0.03)),
+        [253, 231, 37],
+        2
+    ));
+    assert!(close_to(
+        picture.at(layout.pixel(0, 0.01, 0.03)),
+        [68, 1, 84],
+        2
+    ));
+    assert_eq!(picture.at(layout.pixel(0, 0.02, 0.03)), WHITE);
+    // The round outline: dark pixels on the circle of radius W/2 (its top and its
+    // left), none at the corner of the bounding square; the empty panel stays empty.
+    let dark = |c: [u8; 3]| c.iter().all(|&v| v < 100);
+    assert!(picture.near(layout.pixel(0, 0.03, 0.0599), 2, dark));
+    assert!(picture.near(layout.pixel(0, 0.0001, 0.03), 2, dark));
+    assert!(!picture.near(layout.pixel(0, 0.001, 0.001), 2, dark));
+    assert_eq!(picture.at(layout.pixel(1, 0.03, 0.03)), WHITE);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

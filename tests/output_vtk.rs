@@ -9,8 +9,8 @@ use std::process::Command;
 
 use plugflow::grid::Grid;
 use plugflow::output::vtk::{
-    write_gas_vtr, write_particles_vtp, write_spheres_vtp, GasFields, ParticleFrame, PvdCollection,
-    SphereFrame,
+    read_pvd, read_spheres_vtp, write_gas_vtr, write_particles_vtp, write_spheres_vtp, GasFields,
+    ParticleFrame, PvdCollection, SphereFrame,
 };
 use serde_json::Value;
 
@@ -219,6 +219,17 @@ fn spheres_vtp_reads_back_with_their_3d_vectors_exactly() {
         &flat(&spin),
         "angular_velocity",
     );
+    // plugflow's own reader (for `plot` of a 3-D run) gives the same bits.
+    let own = read_spheres_vtp(&path).unwrap();
+    assert_same_bits(&flat(&own.position), &flat(&position), "own points");
+    assert_same_bits(&flat(&own.velocity), &flat(&velocity), "own velocity");
+    // And the collection back, names with XML's special characters included.
+    let mut pvd = PvdCollection::new();
+    pvd.add(0.1, "vtk/a&b.vtp");
+    pvd.add(1.0 / 3.0, "vtk/\"c\".vtp");
+    let pvd_path = dir.join("frames.pvd");
+    pvd.write(&pvd_path).unwrap();
+    assert_eq!(read_pvd(&pvd_path).unwrap(), pvd);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -134,6 +134,24 @@ impl ConveyingAnalysis {
         })
     }
 
+    /// For spheres in a 3-D pipe of cross-section `area` \[m^2\] and periodic length
+    /// `height` \[m\] ([`PlugDetector::for_spheres`]); its outputs are recorded with
+    /// [`ConveyingAnalysis::record_spheres`].
+    pub fn for_spheres(
+        area: f64,
+        height: f64,
+        diameter: f64,
+        settings: PlugSettings,
+    ) -> Result<Self, AnalysisError> {
+        Ok(ConveyingAnalysis {
+            detector: PlugDetector::for_spheres(area, height, diameter, settings)?,
+            tracker: PlugTracker::new(height, TrackerSettings::for_pipe_length(height))?,
+            times: Vec::new(),
+            gas: Vec::new(),
+            outputs: Vec::new(),
+        })
+    }
+
     /// The same run analysed again with a plug threshold of `threshold` (2-D solids
     /// fraction of a plug bin), replaying every saved output. `grid` is the gas grid
     /// (for the plug voidage), if the gas was solved.
@@ -190,15 +208,53 @@ impl ConveyingAnalysis {
                 mean_voidage: f64::NAN,
             },
         };
-        let narrow = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        let voidage = gas.map_or(Vec::new(), |(_, v, _)| narrow(v));
+        self.keep(time, y, velocity_y, voidage, record);
+        Ok(snapshot)
+    }
+
+    /// [`ConveyingAnalysis::record`] for spheres in a 3-D pipe: `voidages` gives the
+    /// plug and the mean voidage of this output's plugs (the cells' voidage averaged
+    /// over their open volumes). The cells' voidage is not kept, so a 3-D analysis
+    /// cannot be replayed with another threshold.
+    pub fn record_spheres(
+        &mut self,
+        time: f64,
+        (y, velocity_y): (&[f64], &[f64]),
+        pressure_gradient: f64,
+        means: (f64, f64),
+        voidages: impl FnOnce(&PlugSnapshot) -> (f64, f64),
+    ) -> Result<PlugSnapshot, AnalysisError> {
+        let (wall_axial_force, mean_pressure_gradient) = means;
+        let snapshot = self.detector.detect(time, y, velocity_y);
+        self.tracker.record(&snapshot)?;
+        let (plug_voidage, mean_voidage) = voidages(&snapshot);
+        let record = GasRecord {
+            wall_axial_force,
+            mean_pressure_gradient,
+            pressure_gradient,
+            plug_voidage,
+            mean_voidage,
+        };
+        self.keep(time, y, velocity_y, Vec::new(), record);
+        Ok(snapshot)
+    }
+
+    fn keep(
+        &mut self,
+        time: f64,
+        y: &[f64],
+        velocity_y: &[f64],
+        voidage: Vec<f32>,
+        gas: GasRecord,
+    ) {
         self.outputs.push(SavedOutput {
             y: narrow(y),
             velocity_y: narrow(velocity_y),
-            voidage: gas.map_or(Vec::new(), |(_, v, _)| narrow(v)),
+            voidage,
         });
         self.times.push(time);
-        self.gas.push(record);
-        Ok(snapshot)
+        self.gas.push(gas);
     }
 
     /// Cross-section solids fraction per bin of the last recorded output.
@@ -290,16 +346,26 @@ pub fn batch_standard_error(values: impl Iterator<Item = f64>) -> Option<f64> {
     (finite.len() >= 2).then(|| standard_deviation(&finite) / (finite.len() as f64).sqrt())
 }
 
+/// Single precision, for the saved outputs.
+fn narrow(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// Whether an axial position `y` lies inside one of the snapshot's plugs, in a
+/// periodic pipe of length `height`.
+pub fn inside_a_plug(snapshot: &PlugSnapshot, y: f64, height: f64) -> bool {
+    snapshot
+        .plugs
+        .iter()
+        .any(|p| (y - p.start).rem_euclid(height) < p.length)
+}
+
 /// Mean cell voidage over the cells whose centres lie inside a plug (NaN if none).
 fn plug_voidage(grid: &Grid, voidage: &[f64], snapshot: &PlugSnapshot) -> f64 {
     let (mut sum, mut cells) = (0.0, 0usize);
     for j in 0..grid.ny {
         let yc = (j as f64 + 0.5) * grid.dy;
-        let inside = snapshot
-            .plugs
-            .iter()
-            .any(|p| (yc - p.start).rem_euclid(grid.height) < p.length);
-        if inside {
+        if inside_a_plug(snapshot, yc, grid.height) {
             for i in 0..grid.nx {
                 sum += voidage[grid.cell(i, j)];
                 cells += 1;

@@ -4,6 +4,7 @@
 //! - [`snapshot_png`]: the pipe to scale at several moments side by side, particles as
 //!   discs of their true diameter coloured by axial velocity (like Fig. 1 of Ouyang,
 //!   Sun & Yu 2003), with a colour bar;
+//! - [`cross_sections_png`]: cross-sections of a 3-D pipe, spheres coloured the same way;
 //! - [`space_time_png`]: the cross-section solids fraction along the pipe (rows) against
 //!   time (columns); plugs are dark bands whose slope is the plug velocity;
 //! - [`line_plot_png`]: one or two time series (for example `G(t)` and `U_p(t)`).
@@ -262,6 +263,99 @@ fn draw_snapshot(
         }
         let left = layout.pipe_left[k];
         draw_pipe_frame(root, layout, left, pipe_columns, frame.time)?;
+    }
+    draw_colour_bar(root, layout)
+}
+
+/// One cross-section of a 3-D pipe: the spheres whose centres lie in a thin slab,
+/// seen along the axis.
+#[derive(Debug, Clone, Copy)]
+pub struct SectionFrame<'a> {
+    /// Printed above the panel (for example the slab's axial position).
+    pub label: &'a str,
+    /// Centres across the pipe, x and z in `[0, W]` \[m\].
+    pub x: &'a [f64],
+    pub z: &'a [f64],
+    /// Axial velocities v_y [m/s].
+    pub vy: &'a [f64],
+}
+
+/// Draws cross-sections of a pipe of width (or diameter) `width` \[m\] side by side,
+/// spheres as discs of diameter `diameter` coloured by axial velocity as in
+/// [`snapshot_png`] (the scale shared by all panels), inside the pipe's outline: a
+/// circle when `round`, else the square.
+pub fn cross_sections_png(
+    path: &Path,
+    sections: &[SectionFrame],
+    width: f64,
+    round: bool,
+    diameter: f64,
+    pixel_height: u32,
+) -> Result<SnapshotLayout, PictureError> {
+    let frames: Vec<SnapshotFrame> = sections
+        .iter()
+        .map(|f| SnapshotFrame {
+            time: 0.0,
+            x: f.x,
+            y: f.z,
+            vy: f.vy,
+        })
+        .collect();
+    check_snapshot(&frames, width, width, diameter, pixel_height)?;
+    let layout = snapshot_layout(&frames, width, width, pixel_height)?;
+    let mut buffer = vec![0u8; 3 * layout.width as usize * layout.height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (layout.width, layout.height))
+            .into_drawing_area();
+        draw_sections(&root, &layout, sections, width, round, diameter).map_err(drawing)?;
+        root.present().map_err(drawing)?;
+    }
+    write_png(path, &buffer, layout.width, layout.height)?;
+    Ok(layout)
+}
+
+fn draw_sections(
+    root: &DrawingArea<BitMapBackend, Shift>,
+    layout: &SnapshotLayout,
+    sections: &[SectionFrame],
+    width: f64,
+    round: bool,
+    diameter: f64,
+) -> DrawResult {
+    ensure_font()?;
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&BACKGROUND).map_err(e)?;
+    let s = layout.pixels_per_metre;
+    let radius = ((0.5 * diameter * s).round() as u32).max(1);
+    let columns = (width * s).round().max(1.0) as i32;
+    for (k, section) in sections.iter().enumerate() {
+        for ((&x, &z), &vy) in section.x.iter().zip(section.z).zip(section.vy) {
+            if x.is_finite() && z.is_finite() {
+                let colour = velocity_colour(vy, layout.velocity_range);
+                root.draw(&Circle::new(layout.pixel(k, x, z), radius, colour.filled()))
+                    .map_err(e)?;
+            }
+        }
+        let (left, top) = (layout.pipe_left[k], layout.pipe_top);
+        if round {
+            let centre = (left + columns / 2, top + columns / 2);
+            root.draw(&Circle::new(centre, (columns / 2) as u32, BLACK))
+                .map_err(e)?;
+        } else {
+            root.draw(&Rectangle::new(
+                [(left - 1, top - 1), (left + columns, top + columns)],
+                BLACK,
+            ))
+            .map_err(e)?;
+        }
+        let style =
+            TextStyle::from((FONT, 15).into_font()).pos(Pos::new(HPos::Center, VPos::Bottom));
+        root.draw(&Text::new(
+            section.label.to_string(),
+            (left + columns / 2, top - 8),
+            style,
+        ))
+        .map_err(e)?;
     }
     draw_colour_bar(root, layout)
 }

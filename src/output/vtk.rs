@@ -110,6 +110,82 @@ pub fn write_spheres_vtp(path: &Path, frame: &SphereFrame<'_>) -> io::Result<()>
     )
 }
 
+/// The positions and velocities of the spheres of one frame, read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpheresRead {
+    /// Centres \[m\].
+    pub position: Vec<[f64; 3]>,
+    /// Velocities [m/s].
+    pub velocity: Vec<[f64; 3]>,
+}
+
+/// Reads the centres and velocities back from a file [`write_spheres_vtp`] wrote
+/// (inline binary `Float64` arrays; not a general VTK reader).
+pub fn read_spheres_vtp(path: &Path) -> io::Result<SpheresRead> {
+    let text = std::fs::read_to_string(path)?;
+    let bad = |what: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}: {what}", path.display()),
+        )
+    };
+    let triples = |name: &str| -> io::Result<Vec<[f64; 3]>> {
+        let tag = format!("Name=\"{name}\" NumberOfComponents=\"3\" format=\"binary\">");
+        let start = text
+            .find(&tag)
+            .ok_or_else(|| bad(&format!("no array {name}")))?
+            + tag.len();
+        let code = text[start..].split_whitespace().next().unwrap_or("");
+        let bytes = base64_decode(code).map_err(|e| bad(&format!("array {name}: {e}")))?;
+        let (head, values) = bytes
+            .split_at_checked(8)
+            .ok_or_else(|| bad("short array"))?;
+        let length = u64::from_le_bytes(head.try_into().expect("eight bytes")) as usize;
+        if length != values.len() || !length.is_multiple_of(24) {
+            return Err(bad(&format!("array {name}: {length} bytes declared")));
+        }
+        Ok(values
+            .chunks_exact(24)
+            .map(|c| {
+                let at = |k: usize| f64::from_le_bytes(c[8 * k..8 * k + 8].try_into().expect("8"));
+                [at(0), at(1), at(2)]
+            })
+            .collect())
+    };
+    let position = triples("points")?;
+    let velocity = triples("velocity")?;
+    if position.len() != velocity.len() {
+        return Err(bad("points and velocities differ in number"));
+    }
+    Ok(SpheresRead { position, velocity })
+}
+
+/// The `(time, file)` entries of a `.pvd` file [`PvdCollection::write`] wrote, the file
+/// names relative to its folder.
+pub fn read_pvd(path: &Path) -> io::Result<PvdCollection> {
+    let text = std::fs::read_to_string(path)?;
+    let mut collection = PvdCollection::new();
+    for line in text.lines().filter(|l| l.contains("<DataSet ")) {
+        let attribute = |name: &str| {
+            let key = format!("{name}=\"");
+            let start = line.find(&key)? + key.len();
+            let end = line[start..].find('"')? + start;
+            Some(line[start..end].to_string())
+        };
+        let entry = attribute("timestep")
+            .and_then(|t| t.parse::<f64>().ok())
+            .zip(attribute("file").map(|f| unescape_attribute(&f)));
+        let (time, file) = entry.ok_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("{}: cannot read the entry {line:?}", path.display()),
+            )
+        })?;
+        collection.add(time, file);
+    }
+    Ok(collection)
+}
+
 /// The PolyData file of `n` points: coordinates, velocity and angular velocity as
 /// flat `x, y, z` streams, diameter and id per point.
 fn write_points_vtp(
@@ -345,22 +421,21 @@ fn binary_array(xml: &mut String, kind: &str, name: &str, components: usize, byt
 
 /// Standard base64 (RFC 4648, with `=` padding), appended to `out`.
 fn base64_encode(bytes: &[u8], out: &mut String) {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
-        let triple = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(ALPHABET[(triple >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD.encode_string(bytes, out);
+}
+
+fn base64_decode(code: &str) -> Result<Vec<u8>, base64::DecodeError> {
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD.decode(code)
+}
+
+fn unescape_attribute(text: &str) -> String {
+    text.replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&amp;", "&")
 }
 
 /// Shortest round-trip text of `x` for the `.pvd` time stamps.

@@ -13,7 +13,7 @@ use std::path::Path;
 fn load(dir: &Path) -> Result<(Case, super::RunState), RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
-    super::refuse_three_d(&case, "plot and analyze")?;
+    super::refuse_three_d(&case, "analyze")?;
     let state = newest_valid_state(dir, &case, &case_path)?;
     Ok((case, state))
 }
@@ -25,8 +25,12 @@ fn analysis_of(case: &Case, state: &super::RunState) -> Option<ConveyingAnalysis
 }
 
 /// Redraws the run's pictures (snapshots, space-time diagram, G against time) from
-/// its newest checkpoint.
+/// its newest checkpoint; those of a 3-D run from its frames and time series.
 pub fn plot(dir: &Path) -> Result<(), RunError> {
+    let case = Case::load(Some(&dir.join("case.toml")), &[])?;
+    if case.pipe.shape.solid().is_some() {
+        return super::plot3d::plot3d(dir, &case);
+    }
     let (case, state) = load(dir)?;
     let analysis = analysis_of(&case, &state);
     let mut recorder = Recorder::new(dir, case.time.duration, 0);

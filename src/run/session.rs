@@ -2,7 +2,8 @@
 //! built from, stepped to a given step, saved to and restored from checkpoints.
 
 use super::{
-    io_error, observe, plug_analysis, plug_line, summarise, Progress, RunError, RunTally, Summary,
+    io_error, observe, pipe_volume, plug_analysis, plug_line, summarise, Progress, RunEnd,
+    RunError, RunTally, Summary,
 };
 use crate::analysis::conveying::{ConveyingAnalysis, ConveyingAnalysisState};
 use crate::case::Case;
@@ -285,14 +286,14 @@ impl<'a> Session<'a> {
     pub fn finish(mut self) -> Result<Summary, RunError> {
         self.save_checkpoint()?;
         let (case, dir) = (self.case, self.dir.clone());
-        let summary = summarise(
-            case,
-            &self.simulation,
-            self.analysis.as_ref(),
-            &self.tally,
-            &self.last,
-            self.wall_time(),
-        );
+        let end = RunEnd {
+            simulated_time: self.simulation.time(),
+            steps: self.simulation.steps(),
+            volume: pipe_volume(case),
+            final_kinetic_energy: self.last.kinetic_energy,
+            wall_time: self.wall_time(),
+        };
+        let summary = summarise(case, self.analysis.as_ref(), &self.tally, end);
         let line = self.analysis.as_ref().and_then(|a| plug_line(a, &summary));
         self.recorder
             .write_pictures(

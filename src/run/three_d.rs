@@ -1,50 +1,38 @@
 //! A run of a 3-D case (`pipe.shape = "square"` or `"round"`): the coupled 3-D step
 //! from a close-packed start, with a time series, ParaView files of the spheres and a
-//! summary (docs/running.md, "Three dimensions"). Checkpoints, pictures and the plug
-//! analysis of the slice are not there yet.
+//! summary with the slice's plug figures, and pictures (docs/running.md, "Three
+//! dimensions"). Checkpoints are not there yet.
 
 use std::fmt::Write as _;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::{io_error, prepare_folder, Progress, RunError, RunOptions};
+use super::{
+    io_error, prepare_folder, summarise, Progress, RunEnd, RunError, RunOptions, RunTally, Summary,
+};
+use crate::analysis::conveying::{inside_a_plug, ConveyingAnalysis};
+use crate::analysis::plugs::PlugSettings;
 use crate::case::Case;
 use crate::output::vtk::{write_spheres_vtp, PvdCollection, SphereFrame};
 use crate::output::write_atomic;
 use crate::simulation3::Simulation3;
 
-/// `summary.json` of a 3-D run.
+/// `summary.json` of a 3-D run: the slice's figures ([`Summary`], the same names, the
+/// pipe's own volume and open cross-section in every average), with the shape and
+/// the gas's share of the axial balance.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary3 {
     /// `square` or `round`.
     pub shape: String,
-    /// Spheres.
-    pub particles: usize,
-    /// Simulated time \[s\].
-    pub duration: f64,
-    /// Steps taken.
-    pub steps: u64,
-    /// Mean driving pressure gradient G over the run [Pa/m].
-    pub mean_pressure_gradient: f64,
-    /// The spheres' weight per unit pipe volume, `N m g_axial / V` [Pa/m].
-    pub weight_gradient: f64,
-    /// Mean axial velocity of the spheres over the second half of the run [m/s].
-    pub mean_particle_velocity: f64,
-    /// Gas superficial velocity at the end [m/s].
-    pub gas_superficial_velocity: f64,
-    /// Pair and wall collisions.
-    pub pair_collisions: u64,
-    pub wall_collisions: u64,
-    /// Largest overlap found / d_p.
-    pub max_overlap: f64,
-    /// The plugs over the analysis window (`analysis.window_start`), when any could be
-    /// tracked: their velocity U_p, length, the particles' mean velocity in them, the
-    /// fraction of particles between them.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub plugs: Option<crate::analysis::tracking::PlugStatistics>,
-    /// Wall time of the stepping \[s\].
-    pub wall_seconds: f64,
+    #[serde(flatten)]
+    pub figures: Summary,
+    /// Minus the walls' mean axial shear on the gas over the pipe's volume [Pa/m]
+    /// (the whole run): the rest of `G` beside the spheres' weight, the walls' share
+    /// and the gas's weight `rho_g g`.
+    pub gas_wall_shear_gradient: f64,
+    /// The gas's weight along the pipe, `rho_g g cos(theta)` [Pa/m].
+    pub gas_weight_gradient: f64,
     /// Wall time per simulated second.
     pub wall_seconds_per_simulated_second: f64,
 }
@@ -53,13 +41,10 @@ impl Summary3 {
     /// One line for the terminal.
     pub fn brief(&self) -> String {
         format!(
-            "{} pipe, {} spheres, {:.3} s: <v_p> = {:.3} m/s, mean G = {:.0} Pa/m (weight {:.0}), {:.0} s of wall time per simulated second",
+            "{} pipe, {} spheres: {}; {:.0} s of wall time per simulated second",
             self.shape,
-            self.particles,
-            self.duration,
-            self.mean_particle_velocity,
-            self.mean_pressure_gradient,
-            self.weight_gradient,
+            self.figures.particles,
+            self.figures.brief(),
             self.wall_seconds_per_simulated_second
         )
     }
@@ -67,7 +52,7 @@ impl Summary3 {
 
 /// Runs a checked 3-D case to the end and writes its run folder: `case.toml`,
 /// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` with
-/// `vtk/spheres_*.vtp`, `summary.json`.
+/// `vtk/spheres_*.vtp`, `summary.json` and the pictures of [`super::plot3d`].
 pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let (setup, spheres) = crate::case::build::setup3(case)
         .map_err(|e| RunError::Case(crate::case::CaseError::Parse(format!("[grid]: {e}"))))?;
@@ -85,13 +70,13 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let vtk_every = ((case.output.vtk_every / dt).round() as u64).max(1);
     let progress = Progress::new(options.progress, total);
     let mut series = String::from(
-        "time,pressure_gradient,gas_superficial_velocity,mean_particle_vy,pair_collisions,wall_collisions,max_overlap\n",
+        "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n",
     );
     let mut pvd = PvdCollection::new();
-    let mut plugs = Plugs3::new(case, sim.pipe());
-    let (mut g_sum, mut v_sum, mut v_count) = (0.0, 0.0, 0u64);
-    let (mut pairs, mut walls, mut overlap) = (0u64, 0u64, 0.0f64);
-    let (mut since_pairs, mut since_walls) = (0u64, 0u64);
+    let mut analysis = plug_analysis(case, sim.pipe());
+    let mut tally = RunTally::default();
+    let mut interval = Interval::default();
+    let mut shear_sum = 0.0;
     let mass = setup.particles.mass();
     let n = sim.spheres().len();
     write_frame(&sim, &vtk, 0, &mut pvd, dir)?;
@@ -103,30 +88,43 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
                 time: sim.time(),
             });
         }
-        let (report, stats, _) = sim.step(dt)?;
-        g_sum += report.driving_gradient;
-        since_pairs += stats.pair_collisions;
-        since_walls += stats.wall_collisions;
-        overlap = overlap.max(stats.max_overlap);
-        let mean_vy = sim.spheres().momentum()[1] / n as f64;
-        if 2 * step > total {
-            v_sum += mean_vy;
-            v_count += 1;
-        }
+        let (report, stats, budget) = sim.step(dt)?;
+        interval.add(report.driving_gradient, budget.gas.wall_shear, &stats);
+        shear_sum += budget.gas.wall_shear;
         if step % every == 0 || step == total {
+            let mean_vy = sim.spheres().momentum()[1] / n as f64;
+            let wall_force = mass * interval.side_wall_axial / (interval.steps as f64 * dt);
+            let mean_g = interval.g_sum / interval.steps as f64;
+            let shear = interval.shear_sum / interval.steps as f64;
+            tally.add_figures(
+                report.driving_gradient,
+                wall_force,
+                mean_g,
+                interval.pairs + interval.walls,
+                interval.max_overlap,
+            );
+            let snapshot = analysis
+                .as_mut()
+                .and_then(|a| observe(a, &sim, report.driving_gradient, (wall_force, mean_g)).ok());
+            let (plugs, length) = snapshot.map_or((f64::NAN, f64::NAN), |p| {
+                let count = p.plugs.len();
+                let total: f64 = p.plugs.iter().map(|q| q.length).sum();
+                (
+                    count as f64,
+                    if count > 0 { total / count as f64 } else { 0.0 },
+                )
+            });
             let _ = writeln!(
                 series,
-                "{},{},{},{},{since_pairs},{since_walls},{}",
+                "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{}",
                 sim.time(),
                 report.driving_gradient,
                 report.superficial_velocity,
-                mean_vy,
-                stats.max_overlap
+                interval.pairs,
+                interval.walls,
+                interval.max_overlap
             );
-            plugs.record(&sim);
-            pairs += since_pairs;
-            walls += since_walls;
-            (since_pairs, since_walls) = (0, 0);
+            interval = Interval::default();
             let path = dir.join("timeseries.csv");
             write_atomic(&path, series.as_bytes()).map_err(io_error(&path))?;
             if let Some(bar) = &progress.bar {
@@ -145,31 +143,53 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     progress.finish();
     let wall_seconds = started.elapsed().as_secs_f64();
     let duration = sim.time();
+    let volume = sim.pipe().volume();
+    let end = RunEnd {
+        simulated_time: duration,
+        steps: total,
+        volume,
+        final_kinetic_energy: mass * sim.spheres().kinetic_energy(sim.diameter() / 2.0).0,
+        wall_time: wall_seconds,
+    };
+    let figures = summarise(case, analysis.as_ref(), &tally, end);
     let (axial_gravity, _) = case.pipe.gravity_components();
     let summary = Summary3 {
         shape: format!("{:?}", sim.pipe().shape).to_lowercase(),
-        particles: n,
-        duration,
-        steps: total,
-        mean_pressure_gradient: g_sum / total.max(1) as f64,
-        weight_gradient: n as f64 * mass * axial_gravity / sim.pipe().volume(),
-        mean_particle_velocity: if v_count > 0 {
-            v_sum / v_count as f64
-        } else {
-            f64::NAN
-        },
-        gas_superficial_velocity: sim.gas_solver().superficial_flux(&sim.gas().v),
-        pair_collisions: pairs + since_pairs,
-        wall_collisions: walls + since_walls,
-        max_overlap: overlap,
-        plugs: plugs.statistics(case),
-        wall_seconds,
+        figures,
+        gas_wall_shear_gradient: -shear_sum / total.max(1) as f64 / volume,
+        gas_weight_gradient: case.gas.density * axial_gravity,
         wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
     };
     let path = dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("a summary serialises");
     write_atomic(&path, json.as_bytes()).map_err(io_error(&path))?;
+    super::plot3d::plot3d(dir, case)?;
     Ok(summary)
+}
+
+/// What the steps of one output interval add up to.
+#[derive(Debug, Default)]
+struct Interval {
+    steps: u64,
+    g_sum: f64,
+    shear_sum: f64,
+    /// Axial momentum the side walls gave the spheres, per unit sphere mass [m/s].
+    side_wall_axial: f64,
+    pairs: u64,
+    walls: u64,
+    max_overlap: f64,
+}
+
+impl Interval {
+    fn add(&mut self, g: f64, shear: f64, stats: &crate::pipe3d::Stats3) {
+        self.steps += 1;
+        self.g_sum += g;
+        self.shear_sum += shear;
+        self.side_wall_axial += stats.side_wall_axial;
+        self.pairs += stats.pair_collisions;
+        self.walls += stats.wall_collisions;
+        self.max_overlap = self.max_overlap.max(stats.max_overlap);
+    }
 }
 
 /// `vtk/spheres_<step>.vtp`, added to `particles.pvd` (rewritten).
@@ -206,43 +226,53 @@ fn write_frame(
 /// fraction; in 3-D it is compared with `3/2 phi_3d`, the 2-D fraction of spheres in a
 /// slab one diameter thick (`V_p = (2/3) A_p d_p`), so the same key means the same
 /// packing in both.
-struct Plugs3 {
-    detector: Option<crate::analysis::plugs::PlugDetector>,
-    tracker: Option<crate::analysis::tracking::PlugTracker>,
+fn plug_analysis(case: &Case, pipe: &crate::pipe3d::Pipe3) -> Option<ConveyingAnalysis> {
+    let d = case.particles.diameter;
+    let mut settings = PlugSettings::for_particle_diameter(d);
+    settings.threshold = case.analysis.threshold * 2.0 / 3.0;
+    ConveyingAnalysis::for_spheres(pipe.cross_section(), pipe.height, d, settings).ok()
 }
 
-impl Plugs3 {
-    fn new(case: &Case, pipe: &crate::pipe3d::Pipe3) -> Self {
-        use crate::analysis::plugs::{PlugDetector, PlugSettings};
-        use crate::analysis::tracking::{PlugTracker, TrackerSettings};
-        let d = case.particles.diameter;
-        let mut settings = PlugSettings::for_particle_diameter(d);
-        settings.threshold = case.analysis.threshold * 2.0 / 3.0;
-        let detector =
-            PlugDetector::for_spheres(pipe.cross_section(), pipe.height, d, settings).ok();
-        let tracker =
-            PlugTracker::new(pipe.height, TrackerSettings::for_pipe_length(pipe.height)).ok();
-        Plugs3 { detector, tracker }
-    }
-
-    fn record(&mut self, sim: &Simulation3) {
-        if let (Some(detector), Some(tracker)) = (&mut self.detector, &mut self.tracker) {
-            let s = sim.spheres();
-            let snapshot = detector.detect(sim.time(), &s.y, &s.vy);
-            if tracker.record(&snapshot).is_err() {
-                self.tracker = None;
+/// Records one output: the plugs, and the gas's voidage in them and overall, each a
+/// mean of the cells' voidage weighted by their open volumes (the centres of the
+/// plug's cells inside the plug).
+fn observe(
+    analysis: &mut ConveyingAnalysis,
+    sim: &Simulation3,
+    pressure_gradient: f64,
+    means: (f64, f64),
+) -> Result<crate::analysis::plugs::PlugSnapshot, crate::analysis::AnalysisError> {
+    let s = sim.spheres();
+    let grid = sim.gas_solver().grid();
+    let voidage = sim.cell_voidage();
+    analysis.record_spheres(
+        sim.time(),
+        (&s.y, &s.vy),
+        pressure_gradient,
+        means,
+        |snapshot| {
+            let (mut all, mut open) = ([0.0; 2], [0.0; 2]);
+            for j in 0..grid.ny {
+                let inside = inside_a_plug(snapshot, (j as f64 + 0.5) * grid.dy, grid.height);
+                for k in 0..grid.nz {
+                    for i in 0..grid.nx {
+                        let cell = grid.cell(i, k, j);
+                        let v = grid.open_volume(cell);
+                        all[0] += v * voidage[cell];
+                        all[1] += v;
+                        if inside {
+                            open[0] += v * voidage[cell];
+                            open[1] += v;
+                        }
+                    }
+                }
             }
-        }
-    }
-
-    fn statistics(&self, case: &Case) -> Option<crate::analysis::tracking::PlugStatistics> {
-        use crate::analysis::tracking::WindowStart;
-        use crate::case::WindowStartCase;
-        let start = match case.analysis.window_start {
-            WindowStartCase::Time(t) => WindowStart::Given(t),
-            WindowStartCase::Word(_) => WindowStart::Automatic,
-        };
-        let stats = self.tracker.as_ref()?.statistics(start).ok()?;
-        stats.plug_velocity.is_finite().then_some(stats)
-    }
+            let plug = if open[1] > 0.0 {
+                open[0] / open[1]
+            } else {
+                f64::NAN
+            };
+            (plug, all[0] / all[1])
+        },
+    )
 }

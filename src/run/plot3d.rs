@@ -1,0 +1,209 @@
+//! The pictures of a 3-D run, drawn from its own files (`particles.pvd` with the
+//! spheres' frames, `timeseries.csv`), so that `plugflow plot` redraws them at any
+//! time: a side view of the pipe at several moments (the spheres projected along `z`,
+//! the nearest drawn last, coloured by axial velocity), cross-sections of the last
+//! frame, the space-time diagram of the cross-section solids fraction (exact spherical
+//! segments per bin, [`crate::analysis::plugs`]) and G against time.
+
+use std::path::Path;
+
+use super::{io_error, RunError};
+use crate::analysis::plugs::{PlugDetector, PlugSettings};
+use crate::case::Case;
+use crate::output::pictures::{
+    cross_sections_png, line_plot_png, snapshot_png, space_time_png, Curve, SectionFrame,
+    SnapshotFrame, SpaceTime,
+};
+use crate::output::vtk::{read_pvd, read_spheres_vtp, SpheresRead};
+
+/// Side views drawn.
+const VIEWS: usize = 6;
+/// Cross-sections drawn (slabs one diameter thick, evenly along the pipe).
+const SECTIONS: usize = 5;
+
+/// Draws `snapshots.png`, `cross_sections.png`, `spacetime.png` and
+/// `pressure_gradient.png` into the run folder `dir` of the 3-D case `case`.
+pub fn plot3d(dir: &Path, case: &Case) -> Result<(), RunError> {
+    let pvd_path = dir.join("particles.pvd");
+    let pvd = read_pvd(&pvd_path).map_err(io_error(&pvd_path))?;
+    let pipe = crate::case::build::pipe3(case);
+    let d = case.particles.diameter;
+    let mut detector = PlugDetector::for_spheres(
+        pipe.cross_section(),
+        pipe.height,
+        d,
+        PlugSettings::for_particle_diameter(d),
+    )
+    .map_err(|e| picture_error(dir, e))?;
+    let (mut times, mut profiles) = (Vec::new(), Vec::new());
+    let views = view_frames(pvd.entries.len());
+    let mut kept: Vec<(f64, SpheresRead)> = Vec::new();
+    for (k, entry) in pvd.entries.iter().enumerate() {
+        let path = dir.join(&entry.file);
+        let frame = read_spheres_vtp(&path).map_err(io_error(&path))?;
+        let y: Vec<f64> = frame.position.iter().map(|p| p[1]).collect();
+        detector.update_profile(&y);
+        profiles.extend_from_slice(detector.profile());
+        times.push(entry.time);
+        if views.contains(&k) {
+            kept.push((entry.time, frame));
+        }
+    }
+    let fail = |e| picture_error(dir, e);
+    if let Some((_, last)) = kept.last() {
+        side_views(dir, &kept, case).map_err(fail)?;
+        sections(dir, last, case, pipe.shape == crate::pipe3d::Shape::Round).map_err(fail)?;
+    }
+    if times.len() >= 2 {
+        let diagram = SpaceTime {
+            profiles: &profiles,
+            times: &times,
+            bin_height: detector.bin_height(),
+            pipe_height: pipe.height,
+            line: None,
+        };
+        space_time_png(&dir.join("spacetime.png"), &diagram, 1000, 600).map_err(fail)?;
+    }
+    pressure_gradient(dir)
+}
+
+/// Indices of the frames of the side views: up to [`VIEWS`], evenly over the run,
+/// the last included.
+fn view_frames(count: usize) -> Vec<usize> {
+    if count == 0 {
+        return Vec::new();
+    }
+    let views = VIEWS.min(count);
+    (1..=views)
+        .map(|k| ((k * (count - 1)) as f64 / views as f64).round() as usize)
+        .collect()
+}
+
+fn side_views(
+    dir: &Path,
+    frames: &[(f64, SpheresRead)],
+    case: &Case,
+) -> Result<(), crate::output::pictures::PictureError> {
+    // Far spheres first (smallest z), so that the near ones cover them.
+    let columns: Vec<[Vec<f64>; 3]> = frames
+        .iter()
+        .map(|(_, f)| {
+            let mut order: Vec<usize> = (0..f.position.len()).collect();
+            order.sort_by(|&a, &b| f.position[a][2].total_cmp(&f.position[b][2]));
+            let pick = |c: usize, v: &[[f64; 3]]| order.iter().map(|&k| v[k][c]).collect();
+            [
+                pick(0, &f.position),
+                pick(1, &f.position),
+                pick(1, &f.velocity),
+            ]
+        })
+        .collect();
+    let views: Vec<SnapshotFrame> = frames
+        .iter()
+        .zip(&columns)
+        .map(|((time, _), [x, y, vy])| SnapshotFrame {
+            time: *time,
+            x,
+            y,
+            vy,
+        })
+        .collect();
+    let (w, h) = (case.pipe.width, case.pipe.height);
+    snapshot_png(
+        &dir.join("snapshots.png"),
+        &views,
+        w,
+        h,
+        case.particles.diameter,
+        900,
+    )?;
+    Ok(())
+}
+
+fn sections(
+    dir: &Path,
+    frame: &SpheresRead,
+    case: &Case,
+    round: bool,
+) -> Result<(), crate::output::pictures::PictureError> {
+    let (w, h, d) = (case.pipe.width, case.pipe.height, case.particles.diameter);
+    let slabs: Vec<(String, [Vec<f64>; 3])> = (0..SECTIONS)
+        .map(|k| {
+            let centre = (k as f64 + 0.5) * h / SECTIONS as f64;
+            let near = |p: &[f64; 3]| {
+                let gap = (p[1] - centre).rem_euclid(h);
+                gap.min(h - gap) < 0.5 * d
+            };
+            let inside: Vec<usize> = (0..frame.position.len())
+                .filter(|&k| near(&frame.position[k]))
+                .collect();
+            let pick = |v: &[[f64; 3]], c: usize| inside.iter().map(|&k| v[k][c]).collect();
+            let columns = [
+                pick(&frame.position, 0),
+                pick(&frame.position, 2),
+                pick(&frame.velocity, 1),
+            ];
+            (format!("y = {centre:.3} m"), columns)
+        })
+        .collect();
+    let panels: Vec<SectionFrame> = slabs
+        .iter()
+        .map(|(label, [x, z, vy])| SectionFrame { label, x, z, vy })
+        .collect();
+    cross_sections_png(&dir.join("cross_sections.png"), &panels, w, round, d, 300)?;
+    Ok(())
+}
+
+/// `pressure_gradient.png`: G and the spheres' mean axial velocity over the run.
+fn pressure_gradient(dir: &Path) -> Result<(), RunError> {
+    let path = dir.join("timeseries.csv");
+    let mut reader = csv::Reader::from_path(&path)
+        .map_err(|e| io_error(&path)(std::io::Error::other(e.to_string())))?;
+    let headers = reader
+        .headers()
+        .map_err(|e| io_error(&path)(std::io::Error::other(e.to_string())))?
+        .clone();
+    let column = |name: &str| headers.iter().position(|h| h == name);
+    let (Some(t), Some(g), Some(v)) = (
+        column("time"),
+        column("pressure_gradient"),
+        column("mean_particle_vy"),
+    ) else {
+        return Ok(());
+    };
+    let (mut times, mut gs, mut vs) = (Vec::new(), Vec::new(), Vec::new());
+    for record in reader.records() {
+        let record = record.map_err(|e| io_error(&path)(std::io::Error::other(e.to_string())))?;
+        let number = |k: usize| record.get(k).and_then(|s| s.parse::<f64>().ok());
+        if let (Some(a), Some(b), Some(c)) = (number(t), number(g), number(v)) {
+            times.push(a);
+            gs.push(b);
+            vs.push(c);
+        }
+    }
+    if times.len() < 2 {
+        return Ok(());
+    }
+    let curves = [
+        Curve {
+            name: "G [Pa/m]",
+            times: &times,
+            values: &gs,
+        },
+        Curve {
+            name: "spheres' mean v_y [m/s]",
+            times: &times,
+            values: &vs,
+        },
+    ];
+    line_plot_png(&dir.join("pressure_gradient.png"), &curves, 1000, 500)
+        .map_err(|e| picture_error(dir, e))?;
+    Ok(())
+}
+
+fn picture_error(dir: &Path, e: impl std::fmt::Display) -> RunError {
+    RunError::Io {
+        path: dir.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
+}
