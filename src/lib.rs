@@ -18,6 +18,7 @@ pub mod paper;
 pub mod particles;
 pub mod periodic;
 pub mod pipe3d;
+pub mod radix;
 pub mod run;
 pub mod simulation;
 pub mod simulation3;

@@ -155,9 +155,8 @@ pub struct Stepper3 {
     wall_law: ContactLaw,
     neighbours: NeighbourList,
     candidates: Vec<Candidate>,
+    sorts: SortWork,
     overlapping: Vec<(u32, u32)>,
-    /// The overlapping pairs with their keys, sorted (workspace).
-    overlap_order: Vec<(u128, u32, u32)>,
     /// Pairs of the list that may touch in the sub-step (indices into it).
     near: Vec<u32>,
     /// Positions and velocities packed per sphere for the pair pass.
@@ -183,8 +182,8 @@ impl Stepper3 {
             wall_law: properties.wall_law(),
             neighbours: NeighbourList::default(),
             candidates: Vec::new(),
+            sorts: SortWork::default(),
             overlapping: Vec::new(),
-            overlap_order: Vec::new(),
             near: Vec::new(),
             packed: Vec::new(),
             packed_fresh: false,
@@ -216,8 +215,8 @@ impl Stepper3 {
         let own = 10 * 8;
         let work = self.neighbours.bytes()
             + self.candidates.capacity() * std::mem::size_of::<Candidate>()
+            + self.sorts.bytes()
             + self.overlapping.capacity() * 8
-            + self.overlap_order.capacity() * std::mem::size_of::<(u128, u32, u32)>()
             + self.near.capacity() * 4
             + self.packed.capacity() * std::mem::size_of::<Packed>()
             + self.used.capacity()
@@ -270,7 +269,7 @@ impl Stepper3 {
         let overlap = self.find_candidates(s, h);
         stats.max_overlap = stats.max_overlap.max(overlap);
         let mut candidates = std::mem::take(&mut self.candidates);
-        candidates.sort_unstable_by_key(|c| c.key);
+        sort_candidates(&mut candidates, &mut self.sorts);
         for &c in &candidates {
             let (a, partner) = (c.a(), c.b());
             let tau = c.time.max(0.0);
@@ -533,22 +532,17 @@ impl Stepper3 {
         }
         let pipe = self.pipe;
         let layer = self.properties.diameter;
-        // By the layer of the lower sphere, then by ids (the slots move); each key is
-        // made once, not at every comparison (in a resting bed, a fifth of the step).
+        // By the layer of the lower sphere, then by ids (the slots move).
         let key = |(a, b): (u32, u32)| {
             let (a, b) = (a as usize, b as usize);
             let layer = (s.y[a].min(s.y[b]) / layer) as u64;
-            let (first, second) = (s.id[a].min(s.id[b]), s.id[a].max(s.id[b]));
-            (layer as u128) << 64 | (first as u128) << 32 | second as u128
+            (layer, s.id[a].min(s.id[b]), s.id[a].max(s.id[b]))
         };
-        let mut order = std::mem::take(&mut self.overlap_order);
-        order.clear();
-        order.extend(self.overlapping.iter().map(|&(a, b)| (key((a, b)), a, b)));
-        order.sort_unstable_by_key(|o| o.0);
+        sort_pairs(&mut self.overlapping, &mut self.sorts, key);
         let d = self.properties.diameter;
         let r = self.properties.radius();
         let mut pushed = 0;
-        for &(_, a, b) in &order {
+        for &(a, b) in &self.overlapping {
             let (a, b) = (a as usize, b as usize);
             let k = [
                 s.x[a] - s.x[b],
@@ -573,7 +567,6 @@ impl Stepper3 {
             }
             pushed += 1;
         }
-        self.overlap_order = order;
         pushed
     }
 
@@ -963,6 +956,95 @@ fn larger(a: f64, b: f64) -> f64 {
         b
     } else {
         a
+    }
+}
+
+/// Puts the candidates in the order of their keys (time, then ids): their times with
+/// their places are sorted (16 bytes an entry, one comparison of integers), the rare
+/// runs of equal times by the whole keys, and the candidates then gathered in that
+/// order; the same order as sorting the candidates themselves, at a third of its cost.
+fn sort_candidates(candidates: &mut Vec<Candidate>, work: &mut SortWork) {
+    let SortWork {
+        order,
+        order_scratch,
+        gathered,
+        ..
+    } = work;
+    order.clear();
+    order.extend(
+        candidates
+            .iter()
+            .enumerate()
+            .map(|(k, c)| ((c.key >> 64) as u64, k as u32)),
+    );
+    crate::radix::sort_by_key(order, order_scratch, u64::BITS, |o| o.0);
+    let mut start = 0;
+    while start < order.len() {
+        let time = order[start].0;
+        let end = start + order[start..].iter().take_while(|o| o.0 == time).count();
+        if end - start > 1 {
+            order[start..end].sort_unstable_by_key(|o| candidates[o.1 as usize].key);
+        }
+        start = end;
+    }
+    gathered.clear();
+    gathered.extend(order.iter().map(|o| candidates[o.1 as usize]));
+    std::mem::swap(candidates, gathered);
+}
+
+/// The sorts' workspaces.
+#[derive(Debug, Clone, Default)]
+struct SortWork {
+    order: Vec<(u64, u32)>,
+    order_scratch: Vec<(u64, u32)>,
+    gathered: Vec<Candidate>,
+    pairs: Vec<(u64, u32, u32)>,
+    pairs_scratch: Vec<(u64, u32, u32)>,
+}
+
+impl SortWork {
+    fn bytes(&self) -> usize {
+        (self.order.capacity() + self.order_scratch.capacity()) * 16
+            + self.gathered.capacity() * std::mem::size_of::<Candidate>()
+            + (self.pairs.capacity() + self.pairs_scratch.capacity()) * 16
+    }
+}
+
+/// Puts `pairs` in the order of their keys `(layer, first id, second id)`, each key
+/// made once, not at every comparison (in a resting bed nearly every contact
+/// overlaps: half the step). The three fields are packed into one `u64` when they fit
+/// (always but for tens of millions of spheres), which sorts in the same order as the
+/// triple; otherwise the triples themselves are sorted.
+fn sort_pairs(
+    pairs: &mut [(u32, u32)],
+    sorts: &mut SortWork,
+    key: impl Fn((u32, u32)) -> (u64, u32, u32),
+) {
+    let (work, scratch) = (&mut sorts.pairs, &mut sorts.pairs_scratch);
+    let (mut top_layer, mut top_id) = (0u64, 0u32);
+    for &pair in pairs.iter() {
+        let (layer, _, second) = key(pair);
+        top_layer = top_layer.max(layer);
+        top_id = top_id.max(second);
+    }
+    let id_bits = u32::BITS - top_id.leading_zeros();
+    let layer_bits = u64::BITS - top_layer.leading_zeros();
+    if layer_bits + 2 * id_bits > u64::BITS {
+        pairs.sort_unstable_by_key(|&pair| key(pair));
+        return;
+    }
+    work.clear();
+    work.extend(pairs.iter().map(|&pair| {
+        let (layer, first, second) = key(pair);
+        // 2 id_bits = 64 only with every layer 0.
+        let packed = layer.checked_shl(2 * id_bits).unwrap_or(0)
+            | u64::from(first) << id_bits
+            | u64::from(second);
+        (packed, pair.0, pair.1)
+    }));
+    crate::radix::sort_by_key(work, scratch, layer_bits + 2 * id_bits, |w| w.0);
+    for (pair, w) in pairs.iter_mut().zip(work.iter()) {
+        *pair = (w.1, w.2);
     }
 }
 
