@@ -296,3 +296,60 @@ fn spheres_in_a_round_pipe_give_their_volume_to_the_profile_and_one_plug() {
         snapshot.between_fraction
     );
 }
+
+#[test]
+fn a_round_plugs_voidage_is_its_solids_over_the_open_volume_of_its_cells() {
+    use plugflow::analysis::conveying::open_volume_voidages;
+    use plugflow::analysis::plugs::{Plug, PlugSnapshot};
+    use plugflow::coupling::voidage3d::Voidage3dCalculator;
+    use plugflow::grid3d::{Grid3, Shape};
+    use plugflow::particles::Axial;
+    use plugflow::pipe3d::{lattice, Pipe3};
+    // The paper's round pipe on 8 x 8 x 30 cells (cut cells at the wall): spheres on a
+    // lattice in the lower half, each wholly inside the cells below y = H/2, and a
+    // plug over that half. The gas sees the solids spread over the open volume, so
+    // the plug's voidage is 1 - N V_p / V_open(lower half) and the mean 1 - N V_p /
+    // V_open, both exactly; a mean that did not weight the cut cells by their open
+    // volume would miss both.
+    let grid = Grid3::new(8, 8, 30, W, H, Shape::Round).unwrap();
+    let pipe = Pipe3 {
+        shape: Shape::Round,
+        width: W,
+        height: H,
+        axial: Axial::Periodic,
+    };
+    let spheres = lattice(&pipe, 0.0033, 0.0285, 0.5 * H - D, usize::MAX);
+    let n = spheres.len() as f64;
+    let mut voidage = vec![1.0; grid.cell_count()];
+    let mut calculator = Voidage3dCalculator::new(&grid, D, 1e-6).unwrap();
+    calculator.update(&grid, &spheres.x, &spheres.y, &spheres.z, &mut voidage);
+    let plug = Plug {
+        start: 0.0,
+        length: 0.5 * H,
+        centre: 0.25 * H,
+        particle_count: spheres.len(),
+        mean_velocity: 0.0,
+        solids_fraction: 0.5,
+    };
+    let snapshot = PlugSnapshot {
+        time: 0.0,
+        plugs: vec![plug],
+        particle_count: spheres.len(),
+        between_fraction: 0.0,
+    };
+    let (in_plug, mean) = open_volume_voidages(&grid, &voidage, &snapshot);
+    let solids = n * std::f64::consts::PI * D.powi(3) / 6.0;
+    let open = grid.total_open_volume();
+    assert!(n > 10_000.0, "{n} spheres");
+    assert!((mean - (1.0 - solids / open)).abs() < 1e-12, "{mean}");
+    assert!(
+        (in_plug - (1.0 - solids / (0.5 * open))).abs() < 1e-12,
+        "{in_plug}"
+    );
+    // Without a plug there is no plug voidage.
+    let none = PlugSnapshot {
+        plugs: Vec::new(),
+        ..snapshot
+    };
+    assert!(open_volume_voidages(&grid, &voidage, &none).0.is_nan());
+}

@@ -9,6 +9,7 @@ use super::statistics::standard_deviation;
 use super::tracking::{PlugTracker, TrackerSettings, WindowStart};
 use super::AnalysisError;
 use crate::grid::Grid;
+use crate::grid3d::Grid3;
 
 /// What the gas and the walls look like at one output.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -358,6 +359,34 @@ pub fn inside_a_plug(snapshot: &PlugSnapshot, y: f64, height: f64) -> bool {
         .plugs
         .iter()
         .any(|p| (y - p.start).rem_euclid(height) < p.length)
+}
+
+/// The 3-D grid's voidage as the gas sees it: the mean over the cells whose centres
+/// lie inside a plug, and over every cell, each cell weighted by its open volume
+/// (NaN for the plugs when there are none).
+pub fn open_volume_voidages(grid: &Grid3, voidage: &[f64], snapshot: &PlugSnapshot) -> (f64, f64) {
+    let (mut all, mut plugs) = ([0.0; 2], [0.0; 2]);
+    for j in 0..grid.ny {
+        let inside = inside_a_plug(snapshot, (j as f64 + 0.5) * grid.dy, grid.height);
+        for k in 0..grid.nz {
+            for i in 0..grid.nx {
+                let cell = grid.cell(i, k, j);
+                let open = grid.open_volume(cell);
+                all[0] += open * voidage[cell];
+                all[1] += open;
+                if inside {
+                    plugs[0] += open * voidage[cell];
+                    plugs[1] += open;
+                }
+            }
+        }
+    }
+    let plug = if plugs[1] > 0.0 {
+        plugs[0] / plugs[1]
+    } else {
+        f64::NAN
+    };
+    (plug, all[0] / all[1])
 }
 
 /// Mean cell voidage over the cells whose centres lie inside a plug (NaN if none).

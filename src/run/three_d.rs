@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::{
     io_error, prepare_folder, summarise, Progress, RunEnd, RunError, RunOptions, RunTally, Summary,
 };
-use crate::analysis::conveying::{inside_a_plug, ConveyingAnalysis};
+use crate::analysis::conveying::{open_volume_voidages, ConveyingAnalysis};
 use crate::analysis::plugs::PlugSettings;
 use crate::case::Case;
 use crate::output::vtk::{write_spheres_vtp, PvdCollection, SphereFrame};
@@ -233,9 +233,8 @@ fn plug_analysis(case: &Case, pipe: &crate::pipe3d::Pipe3) -> Option<ConveyingAn
     ConveyingAnalysis::for_spheres(pipe.cross_section(), pipe.height, d, settings).ok()
 }
 
-/// Records one output: the plugs, and the gas's voidage in them and overall, each a
-/// mean of the cells' voidage weighted by their open volumes (the centres of the
-/// plug's cells inside the plug).
+/// Records one output: the plugs, and the gas's voidage in them and overall
+/// ([`open_volume_voidages`]).
 fn observe(
     analysis: &mut ConveyingAnalysis,
     sim: &Simulation3,
@@ -243,36 +242,12 @@ fn observe(
     means: (f64, f64),
 ) -> Result<crate::analysis::plugs::PlugSnapshot, crate::analysis::AnalysisError> {
     let s = sim.spheres();
-    let grid = sim.gas_solver().grid();
-    let voidage = sim.cell_voidage();
+    let (grid, voidage) = (sim.gas_solver().grid(), sim.cell_voidage());
     analysis.record_spheres(
         sim.time(),
         (&s.y, &s.vy),
         pressure_gradient,
         means,
-        |snapshot| {
-            let (mut all, mut open) = ([0.0; 2], [0.0; 2]);
-            for j in 0..grid.ny {
-                let inside = inside_a_plug(snapshot, (j as f64 + 0.5) * grid.dy, grid.height);
-                for k in 0..grid.nz {
-                    for i in 0..grid.nx {
-                        let cell = grid.cell(i, k, j);
-                        let v = grid.open_volume(cell);
-                        all[0] += v * voidage[cell];
-                        all[1] += v;
-                        if inside {
-                            open[0] += v * voidage[cell];
-                            open[1] += v;
-                        }
-                    }
-                }
-            }
-            let plug = if open[1] > 0.0 {
-                open[0] / open[1]
-            } else {
-                f64::NAN
-            };
-            (plug, all[0] / all[1])
-        },
+        |snapshot| open_volume_voidages(grid, voidage, snapshot),
     )
 }
