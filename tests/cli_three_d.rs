@@ -47,11 +47,12 @@ fn a_short_round_pipe_run_writes_its_folder() {
         "timeseries.csv",
         "summary.json",
         "particles.pvd",
+        "gas.pvd",
     ] {
         assert!(out.join(file).exists(), "{file}");
     }
     let frames = std::fs::read_dir(out.join("vtk")).unwrap().count();
-    assert_eq!(frames, 3, "the start and two frames");
+    assert_eq!(frames, 6, "the start and two frames, spheres and gas");
     let series = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     assert_eq!(
         series.lines().count(),

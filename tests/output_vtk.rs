@@ -489,3 +489,81 @@ fn pvd_collection_lists_every_file_with_its_time_and_each_opens_in_vtk() {
     assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn gas3_vtr_holds_the_3d_cells_in_vtk_order_with_the_round_walls_open_fraction() {
+    use plugflow::grid3d::{Grid3, Shape};
+    use plugflow::output::vtk::{write_gas3_vtr, GasFields3};
+    // 4 x 3 cells across (x, z), 3 along the axis, the round pipe of 0.06 m.
+    let grid = Grid3::new(4, 3, 3, 0.06, 0.9, Shape::Round).unwrap();
+    let (nx, nz, ny) = (4, 3, 3);
+    let mut voidage = vec![0.0; grid.cell_count()];
+    let mut pressure = vec![0.0; grid.cell_count()];
+    let mut u = vec![0.0; grid.x_face_count()];
+    let mut w = vec![0.0; grid.z_face_count()];
+    let mut v = vec![0.0; grid.y_face_count()];
+    // Each value names its place: cells and y-faces 100 j + 10 k + i, x-faces and
+    // z-faces the same with their own i or k.
+    let tag = |i: usize, k: usize, j: usize| (100 * j + 10 * k + i) as f64;
+    for j in 0..ny {
+        for k in 0..nz {
+            for i in 0..nx {
+                voidage[grid.cell(i, k, j)] = 0.001 * tag(i, k, j);
+                pressure[grid.cell(i, k, j)] = -tag(i, k, j);
+                v[grid.y_face(i, k, j)] = tag(i, k, j);
+            }
+            for i in 0..=nx {
+                u[grid.x_face(i, k, j)] = tag(i, k, j);
+            }
+        }
+        for k in 0..=nz {
+            for i in 0..nx {
+                w[grid.z_face(i, k, j)] = tag(i, k, j);
+            }
+        }
+    }
+    let dir = folder("gas3");
+    let path = dir.join("gas.vtr");
+    let fields = GasFields3 {
+        voidage: &voidage,
+        u: &u,
+        w: &w,
+        v: &v,
+        pressure: &pressure,
+    };
+    write_gas3_vtr(&path, &grid, &fields).unwrap();
+    let read = read_one(&path);
+    assert_eq!(read["dimensions"], serde_json::json!([5, 4, 4]));
+    assert_eq!(read["number_of_cells"], 36);
+    assert_eq!(
+        array_names(&read, "cell_data"),
+        ["eps", "gas_velocity", "open_fraction", "pressure"]
+    );
+    assert_eq!(floats(&read["z"]).len(), 4);
+    let eps = array(&read, "cell_data", "eps", 1);
+    let velocity = array(&read, "cell_data", "gas_velocity", 3);
+    let open = array(&read, "cell_data", "open_fraction", 1);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                // VTK's order: x fastest, then y, then z.
+                let c = i + nx * (j + ny * k);
+                assert_eq!(eps[c], voidage[grid.cell(i, k, j)], "eps ({i}, {k}, {j})");
+                let north = (j + 1) % ny;
+                let expected = [
+                    0.5 * (tag(i, k, j) + tag(i + 1, k, j)),
+                    0.5 * (tag(i, k, j) + tag(i, k, north)),
+                    0.5 * (tag(i, k, j) + tag(i, k + 1, j)),
+                ];
+                for (m, e) in expected.iter().enumerate() {
+                    assert!((velocity[3 * c + m] - e).abs() < 1e-12, "({i}, {k}, {j})");
+                }
+                assert_eq!(open[c], grid.open_area_fraction(i, k));
+            }
+        }
+    }
+    // The round wall: the corner cells are cut, the centre ones whole.
+    assert!(open[0] > 0.0 && open[0] < 1.0, "{}", open[0]);
+    assert_eq!(open[1 + nx * ny], 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

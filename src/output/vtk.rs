@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use super::write_atomic;
 use crate::grid::Grid;
+use crate::grid3d::Grid3;
 
 /// The particles of one moment, one entry per particle in every slice. The slice
 /// lies in the `x-y` plane: `z = 0`, `v_z = 0`, and the spin is about `z`.
@@ -282,6 +283,79 @@ pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result
     float_array(&mut xml, "x", 1, (0..=grid.nx).map(|i| i as f64 * grid.dx));
     float_array(&mut xml, "y", 1, (0..=grid.ny).map(|j| j as f64 * grid.dy));
     float_array(&mut xml, "z", 1, std::iter::once(0.0));
+    let _ = writeln!(xml, "      </Coordinates>");
+    let _ = writeln!(xml, "    </Piece>");
+    let _ = writeln!(xml, "  </RectilinearGrid>");
+    let _ = writeln!(xml, "</VTKFile>");
+    write_atomic(path, xml.as_bytes())
+}
+
+/// The 3-D gas of one moment, each field where it lives on [`Grid3`]'s staggered grid.
+#[derive(Debug, Clone, Copy)]
+pub struct GasFields3<'a> {
+    /// Voidage eps \[-\] at the cells, `nx * nz * ny`.
+    pub voidage: &'a [f64],
+    /// Velocity across u [m/s] on the x-faces, w on the z-faces, the axial v on the
+    /// y-faces.
+    pub u: &'a [f64],
+    pub w: &'a [f64],
+    pub v: &'a [f64],
+    /// Periodic pressure p' \[Pa\] at the cells.
+    pub pressure: &'a [f64],
+}
+
+/// Writes the 3-D gas as a VTK XML RectilinearGrid of the `nx x ny x nz` cells in the
+/// spheres' coordinates (`x` and `z` across, `y` along the axis; nodes `i dx`, `j dy`,
+/// `k dz`), cell data: `eps`, `gas_velocity` (each component the mean of the cell's
+/// two faces; the axial one periodic), `pressure` (`p'`) and `open_fraction`, the
+/// cell's open part (1 inside, between 0 and 1 in a cut cell of the round wall, 0
+/// blocked: a threshold on it shows the pipe).
+pub fn write_gas3_vtr(path: &Path, grid: &Grid3, fields: &GasFields3) -> io::Result<()> {
+    check_length("voidage", fields.voidage.len(), grid.cell_count())?;
+    check_length("u", fields.u.len(), grid.x_face_count())?;
+    check_length("w", fields.w.len(), grid.z_face_count())?;
+    check_length("v", fields.v.len(), grid.y_face_count())?;
+    check_length("pressure", fields.pressure.len(), grid.cell_count())?;
+    // VTK's cell order: x fastest, then y, then z.
+    let order: Vec<(usize, usize, usize)> = (0..grid.nz)
+        .flat_map(|k| (0..grid.ny).flat_map(move |j| (0..grid.nx).map(move |i| (i, k, j))))
+        .collect();
+    let velocity = order.iter().flat_map(|&(i, k, j)| {
+        let u = 0.5 * (fields.u[grid.x_face(i, k, j)] + fields.u[grid.x_face(i + 1, k, j)]);
+        let north = grid.y_face(i, k, grid.north(j));
+        let v = 0.5 * (fields.v[grid.y_face(i, k, j)] + fields.v[north]);
+        let w = 0.5 * (fields.w[grid.z_face(i, k, j)] + fields.w[grid.z_face(i, k + 1, j)]);
+        [u, v, w]
+    });
+    let at_cells = |values: &[f64]| -> Vec<f64> {
+        order
+            .iter()
+            .map(|&(i, k, j)| values[grid.cell(i, k, j)])
+            .collect()
+    };
+    let extent = format!("0 {} 0 {} 0 {}", grid.nx, grid.ny, grid.nz);
+    let mut xml = header("RectilinearGrid");
+    let _ = writeln!(xml, "  <RectilinearGrid WholeExtent=\"{extent}\">");
+    let _ = writeln!(xml, "    <Piece Extent=\"{extent}\">");
+    let _ = writeln!(
+        xml,
+        "      <CellData Scalars=\"eps\" Vectors=\"gas_velocity\">"
+    );
+    float_array(&mut xml, "eps", 1, at_cells(fields.voidage).into_iter());
+    float_array(&mut xml, "gas_velocity", 3, velocity);
+    float_array(
+        &mut xml,
+        "pressure",
+        1,
+        at_cells(fields.pressure).into_iter(),
+    );
+    let open = order.iter().map(|&(i, k, _)| grid.open_area_fraction(i, k));
+    float_array(&mut xml, "open_fraction", 1, open);
+    let _ = writeln!(xml, "      </CellData>");
+    let _ = writeln!(xml, "      <Coordinates>");
+    float_array(&mut xml, "x", 1, (0..=grid.nx).map(|i| i as f64 * grid.dx));
+    float_array(&mut xml, "y", 1, (0..=grid.ny).map(|j| j as f64 * grid.dy));
+    float_array(&mut xml, "z", 1, (0..=grid.nz).map(|k| k as f64 * grid.dz));
     let _ = writeln!(xml, "      </Coordinates>");
     let _ = writeln!(xml, "    </Piece>");
     let _ = writeln!(xml, "  </RectilinearGrid>");

@@ -14,7 +14,9 @@ use super::{
 use crate::analysis::conveying::{open_volume_voidages, ConveyingAnalysis};
 use crate::analysis::plugs::PlugSettings;
 use crate::case::Case;
-use crate::output::vtk::{write_spheres_vtp, PvdCollection, SphereFrame};
+use crate::output::vtk::{
+    write_gas3_vtr, write_spheres_vtp, GasFields3, PvdCollection, SphereFrame,
+};
 use crate::output::write_atomic;
 use crate::simulation3::Simulation3;
 
@@ -73,13 +75,14 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
         "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n",
     );
     let mut pvd = PvdCollection::new();
+    let mut gas_pvd = PvdCollection::new();
     let mut analysis = plug_analysis(case, sim.pipe());
     let mut tally = RunTally::default();
     let mut interval = Interval::default();
     let mut shear_sum = 0.0;
     let mass = setup.particles.mass();
     let n = sim.spheres().len();
-    write_frame(&sim, &vtk, 0, &mut pvd, dir)?;
+    write_frame(&sim, &vtk, 0, (&mut pvd, &mut gas_pvd), dir)?;
     let started = Instant::now();
     for step in 1..=total {
         if super::stop_requested() {
@@ -137,7 +140,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
             }
         }
         if step % vtk_every == 0 || step == total {
-            write_frame(&sim, &vtk, step, &mut pvd, dir)?;
+            write_frame(&sim, &vtk, step, (&mut pvd, &mut gas_pvd), dir)?;
         }
     }
     progress.finish();
@@ -192,12 +195,13 @@ impl Interval {
     }
 }
 
-/// `vtk/spheres_<step>.vtp`, added to `particles.pvd` (rewritten).
+/// `vtk/spheres_<step>.vtp` and `vtk/gas_<step>.vtr`, added to `particles.pvd` and
+/// `gas.pvd` (rewritten).
 fn write_frame(
     sim: &Simulation3,
     vtk: &std::path::Path,
     step: u64,
-    pvd: &mut PvdCollection,
+    (pvd, gas_pvd): (&mut PvdCollection, &mut PvdCollection),
     dir: &std::path::Path,
 ) -> Result<(), RunError> {
     let s = sim.spheres();
@@ -216,9 +220,25 @@ fn write_frame(
         id: &id,
     };
     write_spheres_vtp(&path, &frame).map_err(io_error(&path))?;
-    pvd.add(sim.time(), format!("vtk/{name}"));
-    let pvd_path = dir.join("particles.pvd");
-    pvd.write(&pvd_path).map_err(io_error(&pvd_path))
+    let gas = sim.gas();
+    let gas_name = format!("gas_{step:09}.vtr");
+    let gas_path = vtk.join(&gas_name);
+    let fields = GasFields3 {
+        voidage: sim.cell_voidage(),
+        u: &gas.u,
+        w: &gas.w,
+        v: &gas.v,
+        pressure: &gas.pressure,
+    };
+    let grid = sim.gas_solver().grid();
+    write_gas3_vtr(&gas_path, grid, &fields).map_err(io_error(&gas_path))?;
+    let series = [(pvd, name, "particles.pvd"), (gas_pvd, gas_name, "gas.pvd")];
+    for (collection, file, collection_name) in series {
+        collection.add(sim.time(), format!("vtk/{file}"));
+        let path = dir.join(collection_name);
+        collection.write(&path).map_err(io_error(&path))?;
+    }
+    Ok(())
 }
 
 /// Plug detection and tracking in the 3-D pipe (docs/model.md §7 with the 3-D profile
