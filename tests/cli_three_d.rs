@@ -102,6 +102,20 @@ fn a_short_round_pipe_run_writes_its_folder() {
         summary["gas_weight_gradient"].as_f64().unwrap(),
         1.205 * 9.81
     );
+    // Every output's solids profile, for the space-time diagram: bins of about one
+    // diameter over the 0.1 m pipe, each a solids fraction.
+    let profiles = std::fs::read_to_string(out.join("solids_profile.csv")).unwrap();
+    assert_eq!(profiles.lines().count(), 1 + 4);
+    let bins = profiles.lines().next().unwrap().split(',').count() - 1;
+    assert!((30..=34).contains(&bins), "{bins} bins");
+    for line in profiles.lines().skip(1) {
+        let values: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(values.len(), 1 + bins);
+        assert!(
+            values[1..].iter().all(|&f| (0.0..0.75).contains(&f)),
+            "{line}"
+        );
+    }
     // The pictures, drawn at the end and again by `plot` from the run's own files.
     let pictures = [
         "snapshots.png",

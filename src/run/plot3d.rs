@@ -3,7 +3,8 @@
 //! time: a side view of the pipe at several moments (the spheres projected along `z`,
 //! the nearest drawn last, coloured by axial velocity), cross-sections of the last
 //! frame, the space-time diagram of the cross-section solids fraction (exact spherical
-//! segments per bin, [`crate::analysis::plugs`]) and G against time.
+//! segments per bin, [`crate::analysis::plugs`]; at every output from
+//! `solids_profile.csv` when the run wrote it, else at the frames) and G against time.
 
 use std::path::Path;
 
@@ -54,6 +55,9 @@ pub fn plot3d(dir: &Path, case: &Case) -> Result<(), RunError> {
         side_views(dir, &kept, case).map_err(fail)?;
         sections(dir, last, case, pipe.shape == crate::pipe3d::Shape::Round).map_err(fail)?;
     }
+    if let Some((output_times, output_profiles)) = read_profiles(dir)? {
+        (times, profiles) = (output_times, output_profiles);
+    }
     if times.len() >= 2 {
         let diagram = SpaceTime {
             profiles: &profiles,
@@ -65,6 +69,68 @@ pub fn plot3d(dir: &Path, case: &Case) -> Result<(), RunError> {
         space_time_png(&dir.join("spacetime.png"), &diagram, 1000, 600).map_err(fail)?;
     }
     pressure_gradient(dir)
+}
+
+/// The cross-section solids fraction of each output, for the space-time diagram:
+/// `solids_profile.csv`, one row per output (`time`, then each bin from `y = 0` up).
+#[derive(Debug, Default)]
+pub struct Profiles {
+    text: String,
+}
+
+/// The file [`Profiles`] writes.
+const PROFILES: &str = "solids_profile.csv";
+
+impl Profiles {
+    /// One output's profile (bins of one diameter).
+    pub fn add(&mut self, time: f64, profile: &[f64]) {
+        use std::fmt::Write as _;
+        if self.text.is_empty() {
+            self.text.push_str("time");
+            for b in 0..profile.len() {
+                let _ = write!(self.text, ",bin_{b}");
+            }
+            self.text.push('\n');
+        }
+        let _ = write!(self.text, "{time}");
+        for value in profile {
+            let _ = write!(self.text, ",{value:.6}");
+        }
+        self.text.push('\n');
+    }
+
+    /// Rewrites the file (atomically) with every profile so far.
+    pub fn write(&self, dir: &Path) -> Result<(), RunError> {
+        if self.text.is_empty() {
+            return Ok(());
+        }
+        let path = dir.join(PROFILES);
+        crate::output::write_atomic(&path, self.text.as_bytes()).map_err(io_error(&path))
+    }
+}
+
+/// Times and the profiles one after the other.
+type ProfileSeries = (Vec<f64>, Vec<f64>);
+
+/// The profiles of `solids_profile.csv`, if the run wrote one.
+fn read_profiles(dir: &Path) -> Result<Option<ProfileSeries>, RunError> {
+    let path = dir.join(PROFILES);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let bad = |e: &dyn std::fmt::Display| io_error(&path)(std::io::Error::other(e.to_string()));
+    let mut reader = csv::Reader::from_path(&path).map_err(|e| bad(&e))?;
+    let (mut times, mut profiles) = (Vec::new(), Vec::new());
+    for record in reader.records() {
+        let record = record.map_err(|e| bad(&e))?;
+        let mut values = record.iter().map(|v| v.parse::<f64>());
+        let time = values.next().transpose().map_err(|e| bad(&e))?;
+        times.push(time.ok_or_else(|| bad(&"an empty row"))?);
+        for value in values {
+            profiles.push(value.map_err(|e| bad(&e))?);
+        }
+    }
+    Ok(Some((times, profiles)))
 }
 
 /// Indices of the frames of the side views: up to [`VIEWS`], evenly over the run,

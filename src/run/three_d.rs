@@ -78,6 +78,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let mut gas_pvd = PvdCollection::new();
     let mut analysis = plug_analysis(case, sim.pipe());
     let mut tally = RunTally::default();
+    let mut profiles = super::plot3d::Profiles::default();
     let mut interval = Interval::default();
     let mut shear_sum = 0.0;
     let mass = setup.particles.mass();
@@ -109,6 +110,9 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
             let snapshot = analysis
                 .as_mut()
                 .and_then(|a| observe(a, &sim, report.driving_gradient, (wall_force, mean_g)).ok());
+            if let (Some(a), true) = (&analysis, snapshot.is_some()) {
+                profiles.add(sim.time(), a.profile());
+            }
             let (plugs, length) = snapshot.map_or((f64::NAN, f64::NAN), |p| {
                 let count = p.plugs.len();
                 let total: f64 = p.plugs.iter().map(|q| q.length).sum();
@@ -141,6 +145,7 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
         }
         if step % vtk_every == 0 || step == total {
             write_frame(&sim, &vtk, step, (&mut pvd, &mut gas_pvd), dir)?;
+            profiles.write(dir)?;
         }
     }
     progress.finish();
