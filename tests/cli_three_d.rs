@@ -180,8 +180,19 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
     );
     assert_refused(
         "layout",
-        &["pipe.shape=round", "particles.initial=random"],
+        &["pipe.shape=round", "particles.initial=poured"],
         "initial",
+    );
+    // A random start holds at most a solids fraction of 0.3 of the pipe: 60 000
+    // spheres of 3 mm in the 0.06 m x 0.9 m round pipe.
+    assert_refused(
+        "random-too-many",
+        &[
+            "pipe.shape=round",
+            "particles.initial=random",
+            "particles.count=60000",
+        ],
+        "count",
     );
     assert_refused(
         "coupling",

@@ -163,10 +163,11 @@ pub fn pipe3(case: &Case) -> crate::pipe3d::Pipe3 {
 }
 
 /// The coupled 3-D set-up of a checked 3-D case, and its spheres' start (a close
-/// packing from the bottom, velocity components uniform in `+-initial_speed`).
+/// packing from the bottom, or placed at random; velocity components uniform in
+/// `+-initial_speed`).
 pub fn setup3(
     case: &Case,
-) -> Result<(crate::simulation3::Setup3, crate::pipe3d::Spheres), crate::grid3d::Grid3Error> {
+) -> Result<(crate::simulation3::Setup3, crate::pipe3d::Spheres), super::CaseError> {
     let pipe = pipe3(case);
     let grid = crate::grid3d::Grid3::new(
         case.grid.nx,
@@ -175,7 +176,8 @@ pub fn setup3(
         case.pipe.width,
         case.pipe.height,
         pipe.shape,
-    )?;
+    )
+    .map_err(|e| super::CaseError::Parse(format!("[grid]: {e}")))?;
     let gas = gas_setup(case);
     let particles = particle_setup(case);
     let coupling = coupling_setup(case);
@@ -195,18 +197,23 @@ pub fn setup3(
         initial_superficial_velocity: gas.initial_superficial_velocity,
         particle_substeps: case.time.particle_substeps,
     };
-    let mut spheres = crate::pipe3d::particles::close_packed(
-        &pipe,
-        case.particles.diameter,
-        case.particles.count,
-    )
-    .expect("validate checked that the spheres fit");
+    let (d, count) = (case.particles.diameter, case.particles.count);
+    let mut random = crate::particles::Random::new(case.particles.seed);
+    let spheres = match case.particles.initial {
+        InitialLayoutKind::Random => crate::pipe3d::particles::random(&pipe, d, count, &mut random),
+        _ => crate::pipe3d::particles::close_packed(&pipe, d, count),
+    };
+    let Some(mut spheres) = spheres else {
+        return Err(super::CaseError::Invalid {
+            section: "particles",
+            key: "count",
+            value: count.to_string(),
+            allowed: "fewer: the random start found no room for them all".into(),
+        });
+    };
     let speed = case.particles.initial_speed;
     if speed > 0.0 {
-        spheres.give_uniform_velocities(
-            speed,
-            &mut crate::particles::Random::new(case.particles.seed),
-        );
+        spheres.give_uniform_velocities(speed, &mut random);
     }
     Ok((setup, spheres))
 }

@@ -167,12 +167,12 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             not_yet("must be 1"),
         ));
     }
-    if case.particles.initial != InitialLayoutKind::PackedBottom {
+    if case.particles.initial == InitialLayoutKind::Poured {
         return Err(invalid(
             "particles",
             "initial",
-            format!("{:?}", case.particles.initial),
-            not_yet("must be \"packed-bottom\" (a close packing from the bottom)"),
+            "\"poured\"",
+            not_yet("must be \"packed-bottom\" (a close packing from the bottom) or \"random\""),
         ));
     }
     if case.pipe.wall_velocity != 0.0 {
@@ -183,13 +183,25 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             not_yet("must be 0"),
         ));
     }
-    let fits = crate::pipe3d::particles::close_packed_capacity(&super::build::pipe3(case), d);
+    let pipe = super::build::pipe3(case);
+    let (fits, how) = if case.particles.initial == InitialLayoutKind::Random {
+        use crate::pipe3d::particles::RANDOM_VOLUME_FRACTION;
+        let sphere = std::f64::consts::PI * d.powi(3) / 6.0;
+        let fits = (RANDOM_VOLUME_FRACTION * pipe.volume() / sphere).floor() as usize;
+        (
+            fits,
+            format!("placed at random (solids fraction {RANDOM_VOLUME_FRACTION})"),
+        )
+    } else {
+        let fits = crate::pipe3d::particles::close_packed_capacity(&pipe, d);
+        (fits, "as a close packing".to_string())
+    };
     if case.particles.count > fits {
         return Err(invalid(
             "particles",
             "count",
             case.particles.count,
-            format!("at most {fits} spheres fit the {shape} pipe as a close packing"),
+            format!("at most {fits} spheres fit the {shape} pipe {how}"),
         ));
     }
     Ok(())

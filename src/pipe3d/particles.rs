@@ -260,11 +260,132 @@ pub fn close_packed_capacity(pipe: &Pipe3, diameter: f64) -> usize {
     count
 }
 
+/// Largest solids fraction of the pipe's volume that [`random`] is asked to reach
+/// (random sequential addition jams near 0.38 in 3-D and slows well before).
+pub const RANDOM_VOLUME_FRACTION: f64 = 0.3;
+
+/// `count` spheres of `diameter` placed one by one at uniformly random centres in the
+/// pipe (inside its walls by a radius; along a periodic axis anywhere), each kept only
+/// if it overlaps none placed before (random sequential addition), at rest. `None` if
+/// the spheres do not all find room within 1000 tries each on average. The same
+/// generator state gives the same spheres.
+pub fn random(pipe: &Pipe3, diameter: f64, count: usize, random: &mut Random) -> Option<Spheres> {
+    let r = 0.5 * diameter;
+    let (low, high) = (r, pipe.width - r);
+    let (bottom, top) = if pipe.is_periodic() {
+        (0.0, pipe.height)
+    } else {
+        (r, pipe.height - r)
+    };
+    // Cells of at least d along each axis; a candidate meets only the 27 around it.
+    let across = ((pipe.width / diameter).floor() as usize).max(1);
+    let along = ((pipe.height / diameter).floor() as usize).max(1);
+    let cell = |v: f64, length: f64, n: usize| ((v / length * n as f64) as usize).min(n - 1);
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); across * across * along];
+    let mut spheres = Spheres::with_capacity(count);
+    let mut tries = 0usize;
+    while spheres.len() < count {
+        tries += 1;
+        if tries > 1000 * count.max(1) {
+            return None;
+        }
+        let (x, z) = (random.uniform(low, high), random.uniform(low, high));
+        let y = random.uniform(bottom, top);
+        if !pipe.holds(r, x, z, 0.0) {
+            continue;
+        }
+        let (i, k, j) = (
+            cell(x, pipe.width, across),
+            cell(z, pipe.width, across),
+            cell(y, pipe.height, along),
+        );
+        let clear = neighbour_cells(i, k, j, across, along, pipe.is_periodic()).all(|c| {
+            cells[c].iter().all(|&m| {
+                let m = m as usize;
+                let dy = pipe.nearest_image(y - spheres.y[m]);
+                let (dx, dz) = (x - spheres.x[m], z - spheres.z[m]);
+                dx * dx + dy * dy + dz * dz >= diameter * diameter
+            })
+        });
+        if clear {
+            cells[(j * across + k) * across + i].push(spheres.len() as u32);
+            spheres.push(x, y, z);
+        }
+    }
+    Some(spheres)
+}
+
+/// The cells around `(i, k, j)` (itself included) on an `across x across x along`
+/// grid, the axis wrapping when `periodic`.
+fn neighbour_cells(
+    i: usize,
+    k: usize,
+    j: usize,
+    across: usize,
+    along: usize,
+    periodic: bool,
+) -> impl Iterator<Item = usize> {
+    let near = |c: usize, n: usize| c.saturating_sub(1)..(c + 2).min(n);
+    let rows: Vec<usize> = if periodic && along >= 3 {
+        vec![(j + along - 1) % along, j, (j + 1) % along]
+    } else {
+        near(j, along).collect()
+    };
+    let (is, ks) = (near(i, across), near(k, across));
+    rows.into_iter().flat_map(move |j| {
+        let is = is.clone();
+        ks.clone()
+            .flat_map(move |k| is.clone().map(move |i| (j * across + k) * across + i))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::particles::Axial;
     use crate::pipe3d::Shape;
+
+    #[test]
+    fn a_random_start_has_no_overlaps_stays_inside_fills_the_pipe_evenly_and_repeats() {
+        // The paper's loading (solids fraction 0.2356) at random in the round pipe.
+        let d = 0.003;
+        let pipe = Pipe3 {
+            shape: Shape::Round,
+            width: 0.06,
+            height: 0.9,
+            axial: Axial::Periodic,
+        };
+        let s = random(&pipe, d, 42_412, &mut Random::new(7)).unwrap();
+        assert_eq!(s.len(), 42_412);
+        assert!((0..s.len()).all(|k| pipe.holds(0.5 * d, s.x[k], s.z[k], 0.0)));
+        let mut list = crate::pipe3d::neighbours::NeighbourList::default();
+        list.build(&pipe, &s, d, 0.1 * d);
+        let closest = list
+            .pairs()
+            .iter()
+            .map(|&(a, b)| {
+                let (a, b) = (a as usize, b as usize);
+                let dy = pipe.nearest_image(s.y[a] - s.y[b]);
+                ((s.x[a] - s.x[b]).powi(2) + dy * dy + (s.z[a] - s.z[b]).powi(2)).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest >= d, "closest pair {closest}");
+        // Each tenth of the pipe holds a tenth of the spheres: binomial spread
+        // sqrt(0.09 N) = 62, asserted within 5 of it (310).
+        for tenth in 0..10 {
+            let (low, high) = (0.09 * tenth as f64, 0.09 * (tenth + 1) as f64);
+            let here = s.y.iter().filter(|&&y| (low..high).contains(&y)).count();
+            assert!(
+                (here as f64 - 4241.2).abs() < 310.0,
+                "tenth {tenth}: {here}"
+            );
+        }
+        // The same seed, the same spheres; another, others.
+        let again = random(&pipe, d, 42_412, &mut Random::new(7)).unwrap();
+        assert_eq!(again.x, s.x);
+        let other = random(&pipe, d, 42_412, &mut Random::new(8)).unwrap();
+        assert_ne!(other.x, s.x);
+    }
 
     #[test]
     fn the_close_packing_has_no_overlaps_stays_inside_and_is_dense() {

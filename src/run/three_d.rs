@@ -56,8 +56,7 @@ impl Summary3 {
 /// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` with
 /// `vtk/spheres_*.vtp`, `summary.json` and the pictures of [`super::plot3d`].
 pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
-    let (setup, spheres) = crate::case::build::setup3(case)
-        .map_err(|e| RunError::Case(crate::case::CaseError::Parse(format!("[grid]: {e}"))))?;
+    let (setup, spheres) = crate::case::build::setup3(case).map_err(RunError::Case)?;
     let mut sim = Simulation3::new(&setup, spheres)?;
     prepare_folder(options)?;
     let dir = &options.dir;
