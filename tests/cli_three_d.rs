@@ -149,6 +149,37 @@ fn a_short_round_pipe_run_writes_its_folder() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+#[test]
+fn a_3d_run_without_paraview_frames_still_draws_its_space_time_diagram() {
+    // output.vtk_every = 0: no frames (as in the slice), the profiles and G(t) drawn.
+    let out = scratch("no-frames");
+    let status = plugflow()
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .args(["--set", "pipe.shape=square", "--set", "pipe.height=0.1"])
+        .args(["--set", "grid.ny=5", "--set", "particles.count=2000"])
+        .args([
+            "--set",
+            "time.duration=0.001",
+            "--set",
+            "output.every=0.0005",
+        ])
+        .args(["--set", "output.vtk_every=0"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(!out.join("vtk").exists() && !out.join("particles.pvd").exists());
+    for file in [
+        "spacetime.png",
+        "pressure_gradient.png",
+        "solids_profile.csv",
+    ] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    assert!(!out.join("snapshots.png").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 fn assert_refused(name: &str, sets: &[&str], key: &str) {
     let out = scratch(name);
     let mut command = plugflow();

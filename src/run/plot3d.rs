@@ -26,7 +26,11 @@ const SECTIONS: usize = 5;
 /// `pressure_gradient.png` into the run folder `dir` of the 3-D case `case`.
 pub fn plot3d(dir: &Path, case: &Case) -> Result<(), RunError> {
     let pvd_path = dir.join("particles.pvd");
-    let pvd = read_pvd(&pvd_path).map_err(io_error(&pvd_path))?;
+    let pvd = if pvd_path.exists() {
+        read_pvd(&pvd_path).map_err(io_error(&pvd_path))?
+    } else {
+        crate::output::vtk::PvdCollection::new() // a run without ParaView frames
+    };
     let pipe = crate::case::build::pipe3(case);
     let d = case.particles.diameter;
     let mut detector = PlugDetector::for_spheres(

@@ -63,12 +63,14 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let case_path = dir.join("case.toml");
     write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
     let vtk = dir.join("vtk");
-    std::fs::create_dir_all(&vtk).map_err(io_error(&vtk))?;
 
     let dt = case.time.step;
     let total = (case.time.duration / dt).round() as u64;
     let every = ((case.output.every / dt).round() as u64).max(1);
-    let vtk_every = ((case.output.vtk_every / dt).round() as u64).max(1);
+    // `output.vtk_every = 0`: no ParaView frames (as in the slice), so no side views
+    // or cross-sections either.
+    let vtk_every =
+        (case.output.vtk_every > 0.0).then(|| ((case.output.vtk_every / dt).round() as u64).max(1));
     let progress = Progress::new(options.progress, total);
     let mut series = String::from(
         "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n",
@@ -82,7 +84,10 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let mut shear_sum = 0.0;
     let mass = setup.particles.mass();
     let n = sim.spheres().len();
-    write_frame(&sim, &vtk, 0, (&mut pvd, &mut gas_pvd), dir)?;
+    if vtk_every.is_some() {
+        std::fs::create_dir_all(&vtk).map_err(io_error(&vtk))?;
+        write_frame(&sim, &vtk, 0, (&mut pvd, &mut gas_pvd), dir)?;
+    }
     let started = Instant::now();
     for step in 1..=total {
         if super::stop_requested() {
@@ -142,8 +147,10 @@ pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
                 ));
             }
         }
-        if step % vtk_every == 0 || step == total {
+        if vtk_every.is_some_and(|every| step % every == 0 || step == total) {
             write_frame(&sim, &vtk, step, (&mut pvd, &mut gas_pvd), dir)?;
+            profiles.write(dir)?;
+        } else if step == total {
             profiles.write(dir)?;
         }
     }
