@@ -53,8 +53,9 @@ impl Summary3 {
 }
 
 /// Runs a checked 3-D case to the end and writes its run folder: `case.toml`,
-/// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` with
-/// `vtk/spheres_*.vtp`, `summary.json` and the pictures of [`super::plot3d`].
+/// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` and
+/// `gas.pvd` with `vtk/`, `solids_profile.csv`, `summary.json` and its pictures
+/// (docs/running.md, "Three dimensions").
 pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
     let (setup, spheres) = crate::case::build::setup3(case).map_err(RunError::Case)?;
     let mut sim = Simulation3::new(&setup, spheres)?;
