@@ -265,8 +265,28 @@ pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result
 
     let (u, v) = to_cell_centres(grid, fields.u, fields.v);
     let (source_x, source_y) = to_cell_centres(grid, fields.source_x, fields.source_y);
-    let extent = format!("0 {} 0 {} 0 0", grid.nx, grid.ny);
+    let nodes = [
+        (0..=grid.nx).map(|i| i as f64 * grid.dx).collect(),
+        (0..=grid.ny).map(|j| j as f64 * grid.dy).collect(),
+        vec![0.0],
+    ];
+    write_rectilinear_grid(path, nodes, |xml| {
+        float_array(xml, "eps", 1, fields.voidage.iter().copied());
+        float_array(xml, "gas_velocity", 3, interleave3(&u, &v));
+        float_array(xml, "pressure", 1, fields.pressure.iter().copied());
+        float_array(xml, "S_p", 2, interleave2(&source_x, &source_y));
+    })
+}
 
+/// A RectilinearGrid file of the cells between `nodes` (x, y, z), its cell data
+/// written by `cell_data` (`eps` the scalars, `gas_velocity` the vectors).
+fn write_rectilinear_grid(
+    path: &Path,
+    nodes: [Vec<f64>; 3],
+    cell_data: impl FnOnce(&mut String),
+) -> io::Result<()> {
+    let cells = |k: usize| nodes[k].len().saturating_sub(1);
+    let extent = format!("0 {} 0 {} 0 {}", cells(0), cells(1), cells(2));
     let mut xml = header("RectilinearGrid");
     let _ = writeln!(xml, "  <RectilinearGrid WholeExtent=\"{extent}\">");
     let _ = writeln!(xml, "    <Piece Extent=\"{extent}\">");
@@ -274,15 +294,12 @@ pub fn write_gas_vtr(path: &Path, grid: &Grid, fields: &GasFields) -> io::Result
         xml,
         "      <CellData Scalars=\"eps\" Vectors=\"gas_velocity\">"
     );
-    float_array(&mut xml, "eps", 1, fields.voidage.iter().copied());
-    float_array(&mut xml, "gas_velocity", 3, interleave3(&u, &v));
-    float_array(&mut xml, "pressure", 1, fields.pressure.iter().copied());
-    float_array(&mut xml, "S_p", 2, interleave2(&source_x, &source_y));
+    cell_data(&mut xml);
     let _ = writeln!(xml, "      </CellData>");
     let _ = writeln!(xml, "      <Coordinates>");
-    float_array(&mut xml, "x", 1, (0..=grid.nx).map(|i| i as f64 * grid.dx));
-    float_array(&mut xml, "y", 1, (0..=grid.ny).map(|j| j as f64 * grid.dy));
-    float_array(&mut xml, "z", 1, std::iter::once(0.0));
+    for (name, values) in ["x", "y", "z"].into_iter().zip(&nodes) {
+        float_array(&mut xml, name, 1, values.iter().copied());
+    }
     let _ = writeln!(xml, "      </Coordinates>");
     let _ = writeln!(xml, "    </Piece>");
     let _ = writeln!(xml, "  </RectilinearGrid>");
@@ -333,34 +350,18 @@ pub fn write_gas3_vtr(path: &Path, grid: &Grid3, fields: &GasFields3) -> io::Res
             .map(|&(i, k, j)| values[grid.cell(i, k, j)])
             .collect()
     };
-    let extent = format!("0 {} 0 {} 0 {}", grid.nx, grid.ny, grid.nz);
-    let mut xml = header("RectilinearGrid");
-    let _ = writeln!(xml, "  <RectilinearGrid WholeExtent=\"{extent}\">");
-    let _ = writeln!(xml, "    <Piece Extent=\"{extent}\">");
-    let _ = writeln!(
-        xml,
-        "      <CellData Scalars=\"eps\" Vectors=\"gas_velocity\">"
-    );
-    float_array(&mut xml, "eps", 1, at_cells(fields.voidage).into_iter());
-    float_array(&mut xml, "gas_velocity", 3, velocity);
-    float_array(
-        &mut xml,
-        "pressure",
-        1,
-        at_cells(fields.pressure).into_iter(),
-    );
-    let open = order.iter().map(|&(i, k, _)| grid.open_area_fraction(i, k));
-    float_array(&mut xml, "open_fraction", 1, open);
-    let _ = writeln!(xml, "      </CellData>");
-    let _ = writeln!(xml, "      <Coordinates>");
-    float_array(&mut xml, "x", 1, (0..=grid.nx).map(|i| i as f64 * grid.dx));
-    float_array(&mut xml, "y", 1, (0..=grid.ny).map(|j| j as f64 * grid.dy));
-    float_array(&mut xml, "z", 1, (0..=grid.nz).map(|k| k as f64 * grid.dz));
-    let _ = writeln!(xml, "      </Coordinates>");
-    let _ = writeln!(xml, "    </Piece>");
-    let _ = writeln!(xml, "  </RectilinearGrid>");
-    let _ = writeln!(xml, "</VTKFile>");
-    write_atomic(path, xml.as_bytes())
+    let nodes = [
+        (0..=grid.nx).map(|i| i as f64 * grid.dx).collect(),
+        (0..=grid.ny).map(|j| j as f64 * grid.dy).collect(),
+        (0..=grid.nz).map(|k| k as f64 * grid.dz).collect(),
+    ];
+    write_rectilinear_grid(path, nodes, |xml| {
+        float_array(xml, "eps", 1, at_cells(fields.voidage).into_iter());
+        float_array(xml, "gas_velocity", 3, velocity);
+        float_array(xml, "pressure", 1, at_cells(fields.pressure).into_iter());
+        let open = order.iter().map(|&(i, k, _)| grid.open_area_fraction(i, k));
+        float_array(xml, "open_fraction", 1, open);
+    })
 }
 
 /// One entry of a `.pvd` collection.
