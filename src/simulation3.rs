@@ -8,8 +8,9 @@
 //!    face sums `K_f`, `M_f`;
 //! 4. **gas**: one step of [`GasSolver3`] with the implicit drag;
 //! 5. **forces**: drag at the new gas velocity with the same weights (so the gas loses
-//!    exactly what the spheres gain), `-V_p grad p` (with the mean gradient `-G`) and
-//!    gravity, as accelerations;
+//!    exactly what the spheres gain), the pressure force (the mean gradient `G` on
+//!    `V_p`, and `p'` on each sphere's share of the cells' solid volume) and gravity, as
+//!    accelerations;
 //! 6. **spheres**: [`Stepper3`] with those accelerations.
 //!
 //! With `particle_substeps = k > 1`, stages 1-5 run at the first of every `k` steps with
@@ -26,7 +27,7 @@ use crate::gas::{Drive, GasError, GasProperties, SolverSettings};
 use crate::gas3d::{GasSolver3, GasState3, GasStepReport3, ParticleSource3};
 use crate::grid3d::Grid3;
 use crate::particles::ParticleProperties;
-use crate::pipe3d::{Forcing3, Pipe3, Settings3, Spheres, Stats3, Stepper3};
+use crate::pipe3d::{Forcing3, Pipe3, Settings3, Spheres, Stats3, Stepper3, Stepper3State};
 
 /// What a coupled 3-D simulation is built from.
 #[derive(Debug, Clone)]
@@ -62,14 +63,42 @@ pub enum Simulation3Error {
     /// The gas solver failed.
     #[error("gas at t = {time} s: {source}")]
     Gas { time: f64, source: GasError },
+    /// A saved state that does not fit the case.
+    #[error("the saved state does not fit the case: {0}")]
+    StateMismatch(String),
+}
+
+/// Everything a [`Simulation3`] carries from one step to the next: with the case it
+/// was built from, enough to continue bit for bit (a checkpoint's simulation).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Simulation3State {
+    /// The spheres, in their storage order.
+    pub spheres: Spheres,
+    /// The gas.
+    pub gas: GasState3,
+    /// The gas solver's response to a unit G, its next first guess.
+    pub drive_response: Vec<f64>,
+    /// Cell voidage of the last coupling step.
+    pub cell_voidage: Vec<f64>,
+    /// The collision step's neighbour list and common motion.
+    pub stepper: Stepper3State,
+    /// The spheres' accelerations, held between gas steps [m/s^2].
+    pub acceleration: [Vec<f64>; 3],
+    /// Time \[s\].
+    pub time: f64,
+    /// Particle steps taken.
+    pub steps: u64,
+    /// The last gas step's report and budget.
+    pub last: Option<(GasStepReport3, AxialBudget3)>,
 }
 
 /// The axial forces of a coupled step \[N\]: on the gas and on the spheres.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct AxialBudget3 {
     /// Drag the spheres felt (sum of `F_drag,y`).
     pub particle_drag: f64,
-    /// `-V_p dp/dy` summed over the spheres (the mean gradient included).
+    /// The axial pressure force on the spheres, summed (the mean gradient `G` on `N V_p`
+    /// included).
     pub particle_pressure: f64,
     /// The spheres' weight along the axis.
     pub particle_gravity: f64,
@@ -94,7 +123,10 @@ pub struct Simulation3 {
     drag: PreparedDrag,
     spheres: Spheres,
     stepper: Stepper3,
+    /// `p'` gradients on the x-, y- and z-faces [Pa/m].
     gradient: [Vec<f64>; 3],
+    /// The `p'` gradients the solid in each cell feels, per axis [Pa/m].
+    cell_gradient: [Vec<f64>; 3],
     drag_force: Vec<[f64; 3]>,
     acceleration: [Vec<f64>; 3],
     /// Reordering workspace.
@@ -139,6 +171,11 @@ impl Simulation3 {
                 vec![0.0; grid.y_face_count()],
                 vec![0.0; grid.z_face_count()],
             ],
+            cell_gradient: [
+                vec![0.0; grid.cell_count()],
+                vec![0.0; grid.cell_count()],
+                vec![0.0; grid.cell_count()],
+            ],
             drag: PreparedDrag::new(setup.drag, d, setup.gas.density, setup.gas.viscosity),
             stepper: Stepper3::new(pipe, setup.particles, setup.collisions),
             solver,
@@ -155,6 +192,67 @@ impl Simulation3 {
             particle_substeps: setup.particle_substeps.max(1),
             last: None,
         })
+    }
+
+    /// The state to continue from ([`Self::restore`]).
+    pub fn state(&self) -> Simulation3State {
+        Simulation3State {
+            spheres: self.spheres.clone(),
+            gas: self.state.clone(),
+            drive_response: self.solver.drive_response().to_vec(),
+            cell_voidage: self.cell_voidage.clone(),
+            stepper: self.stepper.state(),
+            acceleration: self.acceleration.clone(),
+            time: self.time,
+            steps: self.steps,
+            last: self.last,
+        }
+    }
+
+    /// The simulation of `setup` continued from `saved`; refuses a state whose sizes do
+    /// not fit the setup's grid.
+    pub fn restore(
+        setup: &Setup3,
+        saved: Simulation3State,
+    ) -> Result<Simulation3, Simulation3Error> {
+        let grid = &setup.grid;
+        let n = saved.spheres.len();
+        let sizes = [
+            ("u", saved.gas.u.len(), grid.x_face_count()),
+            ("w", saved.gas.w.len(), grid.z_face_count()),
+            ("v", saved.gas.v.len(), grid.y_face_count()),
+            ("p'", saved.gas.pressure.len(), grid.cell_count()),
+            (
+                "drive response",
+                saved.drive_response.len(),
+                grid.y_face_count(),
+            ),
+            ("gas voidage", saved.gas.voidage.len(), grid.cell_count()),
+            ("cell voidage", saved.cell_voidage.len(), grid.cell_count()),
+            ("a_x", saved.acceleration[0].len(), n),
+            ("a_y", saved.acceleration[1].len(), n),
+            ("a_z", saved.acceleration[2].len(), n),
+        ];
+        if let Some((what, found, expected)) = sizes.iter().find(|(_, f, e)| f != e) {
+            return Err(Simulation3Error::StateMismatch(format!(
+                "{what} has {found} values, the case needs {expected}"
+            )));
+        }
+        let mut sim = Simulation3::new(setup, saved.spheres)?;
+        sim.state = saved.gas;
+        sim.solver.restore_drive_response(&saved.drive_response);
+        sim.cell_voidage = saved.cell_voidage;
+        sim.stepper.restore(saved.stepper);
+        sim.acceleration = saved.acceleration;
+        sim.time = saved.time;
+        sim.steps = saved.steps;
+        sim.last = saved.last;
+        Ok(sim)
+    }
+
+    /// Particle steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     /// The spheres.
@@ -285,9 +383,23 @@ impl Simulation3 {
 
     /// Stage 5: each sphere's acceleration from drag, pressure gradient and gravity;
     /// their axial sums.
+    ///
+    /// The pressure force on sphere `k` is `-sum_c V_kc q_c + V_p G e_y`: `V_kc` its
+    /// volume in cell `c` (the split of stage 1) and `q_c` the gradient of `p'` at the
+    /// cell ([`solid_pressure_gradients`]). So the spheres in a cell take the `p'` force
+    /// on the solid part `(1 - eps_f) V_f` of each face's control volume, as the gas
+    /// takes it on `eps_f V_f`: along each periodic column the two together telescope to
+    /// zero, and the axial balance holds to round-off (docs/model.md §10.4).
     fn particle_forces(&mut self) -> AxialBudget3 {
         let grid = self.solver.grid();
-        pressure_gradients(grid, &self.state, self.hydrostatic_x, &mut self.gradient);
+        face_pressure_gradients(grid, &self.state, self.hydrostatic_x, &mut self.gradient);
+        solid_pressure_gradients(
+            grid,
+            &self.gradient,
+            &self.cell_voidage,
+            self.voidage.solid_volume(),
+            &mut self.cell_gradient,
+        );
         let s = &self.spheres;
         let fields = GasFields3 {
             u: &self.state.u,
@@ -300,14 +412,18 @@ impl Simulation3 {
         self.exchange
             .drag(&self.weights, fields, velocity, &mut self.drag_force);
         let (volume, mass) = (self.properties.volume(), self.properties.mass());
+        let driving = volume * self.state.driving_gradient;
         let mut budget = AxialBudget3::default();
-        let [gx, gy, gz] = &self.gradient;
-        for (k, stencils) in self.weights.all().iter().enumerate() {
-            let pressure = [
-                -volume * stencils.x_face.apply(gx),
-                -volume * stencils.y_face.apply(gy),
-                -volume * stencils.z_face.apply(gz),
-            ];
+        let [qx, qy, qz] = &self.cell_gradient;
+        for (k, shares) in self.voidage.shares().iter().enumerate() {
+            let mut pressure = [0.0, driving, 0.0];
+            for (&c, &v) in shares.cells.iter().zip(&shares.volumes) {
+                if v != 0.0 {
+                    pressure[0] -= v * qx[c];
+                    pressure[1] -= v * qy[c];
+                    pressure[2] -= v * qz[c];
+                }
+            }
             let f = self.drag_force[k];
             for axis in 0..3 {
                 self.acceleration[axis][k] = (f[axis] + pressure[axis]) / mass + self.gravity[axis];
@@ -320,11 +436,11 @@ impl Simulation3 {
     }
 }
 
-/// Pressure gradients at the faces [Pa/m]: `dp/dx` on the x-faces, `dp/dy - G` on the
-/// y-faces, `dp/dz` on the z-faces. On a wall face, or a face next to a blocked cell,
-/// the gas is at rest: the hydrostatic gradient across (`-rho_g g_x` on x-faces, 0 on
-/// z-faces).
-fn pressure_gradients(
+/// Gradients of `p'` at the faces [Pa/m]: `dp'/dx` on the x-faces, `dp'/dy` on the
+/// y-faces (the mean gradient `-G` apart), `dp'/dz` on the z-faces. On a wall face, or a
+/// face next to a blocked cell, the gas is at rest: the hydrostatic gradient across
+/// (`-rho_g g_x` on x-faces, 0 on z-faces), 0 along the axis.
+fn face_pressure_gradients(
     grid: &Grid3,
     state: &GasState3,
     hydrostatic_x: f64,
@@ -360,10 +476,46 @@ fn pressure_gradients(
             for i in 0..nx {
                 let (n, s) = (grid.cell(i, k, j), grid.cell(i, k, js));
                 gy[grid.y_face(i, k, j)] = if blocked(i, k) {
-                    -state.driving_gradient
+                    0.0
                 } else {
-                    (p[n] - p[s]) / grid.dy - state.driving_gradient
+                    (p[n] - p[s]) / grid.dy
                 };
+            }
+        }
+    }
+}
+
+/// The `p'` gradient the solid in each cell feels, `q_c = s_c (g_low + g_high) / 2` on
+/// each axis: the mean of the cell's two face gradients, scaled by `s_c = (1 - eps_c)
+/// V_open / V_solid` (1 but where `eps` is floored at `eps_m`, 0 in blocked cells).
+///
+/// Summed over the spheres, `sum_c V_solid,c q_c = sum_f (1 - eps_f) V_f g_f` with the
+/// gas's face voidage `eps_f = (eps_low + eps_high) / 2`: the solid complement of the
+/// gas's `eps_f V_f g_f` on every face along the axis.
+fn solid_pressure_gradients(
+    grid: &Grid3,
+    face: &[Vec<f64>; 3],
+    voidage: &[f64],
+    solid_volume: &[f64],
+    out: &mut [Vec<f64>; 3],
+) {
+    let [gx, gy, gz] = face;
+    let [qx, qy, qz] = out;
+    for j in 0..grid.ny {
+        let jn = grid.north(j);
+        for k in 0..grid.nz {
+            for i in 0..grid.nx {
+                let c = grid.cell(i, k, j);
+                let solid = solid_volume[c];
+                let scale = if grid.is_blocked(c) || solid == 0.0 {
+                    0.0
+                } else {
+                    (1.0 - voidage[c]) * grid.open_volume(c) / solid
+                };
+                let half = 0.5 * scale;
+                qx[c] = half * (gx[grid.x_face(i, k, j)] + gx[grid.x_face(i + 1, k, j)]);
+                qz[c] = half * (gz[grid.z_face(i, k, j)] + gz[grid.z_face(i, k + 1, j)]);
+                qy[c] = half * (gy[grid.y_face(i, k, j)] + gy[grid.y_face(i, k, jn)]);
             }
         }
     }

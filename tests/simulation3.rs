@@ -147,3 +147,73 @@ fn with_a_gas_step_of_ten_particle_steps_the_held_forces_follow_their_spheres() 
         "{checked} reorders between gas steps"
     );
 }
+
+#[test]
+fn the_perturbation_pressure_on_gas_and_spheres_together_telescopes_along_the_axis() {
+    // The spheres take p' on the solid part of each face's control volume, the gas on
+    // the rest: summed over a periodic column the axial forces cancel, at the bed's top
+    // and bottom included, so the pressure drop carries the weight exactly.
+    let (height, count) = (0.18, 6000);
+    for shape in [Shape::Square, Shape::Round] {
+        let mut sim =
+            Simulation3::new(&setup(shape, height, 9), block(shape, height, count)).unwrap();
+        let volume = ParticleProperties::paper().volume();
+        for _ in 0..20 {
+            let (report, _, budget) = sim.step(DT).unwrap();
+            let on_spheres = budget.particle_pressure
+                - sim.spheres().len() as f64 * volume * report.driving_gradient;
+            let on_gas = budget.gas.pressure_voidage;
+            // p' is a sizeable force on each phase: the bed's ends hold a pressure jump.
+            assert!(
+                on_gas.abs() > 0.01 * budget.particle_gravity.abs(),
+                "{shape:?}: p' on the gas {on_gas}, weight {}",
+                budget.particle_gravity
+            );
+            assert!(
+                (on_spheres + on_gas).abs() < 1e-10 * on_gas.abs(),
+                "{shape:?}: p' on the spheres {on_spheres}, on the gas {on_gas}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_simulation_restored_from_its_saved_state_goes_on_bit_for_bit() {
+    // k = 3 and a checkpoint between two gas steps: the held forces, the gas's
+    // extrapolation history, the neighbour list and the last-collision times all
+    // carry over. The dense bed's collisions are chaotic: one lost bit would show.
+    let (height, count) = (0.18, 6000);
+    let mut case = setup(Shape::Round, height, 9);
+    case.particle_substeps = 3;
+    let start = block(Shape::Round, height, count);
+    let mut straight = Simulation3::new(&case, start.clone()).unwrap();
+    let mut stopped = Simulation3::new(&case, start).unwrap();
+    for _ in 0..200 {
+        straight.step(DT).unwrap();
+        stopped.step(DT).unwrap();
+    }
+    let bytes = plugflow::output::binary::to_bytes(&stopped.state()).unwrap();
+    drop(stopped);
+    let saved = plugflow::output::binary::from_bytes(&bytes).unwrap();
+    let mut resumed = Simulation3::restore(&case, saved).unwrap();
+    let mut reorders = 0;
+    for _ in 0..300 {
+        let (a, sa, _) = straight.step(DT).unwrap();
+        let (b, _, _) = resumed.step(DT).unwrap();
+        assert_eq!(a.driving_gradient.to_bits(), b.driving_gradient.to_bits());
+        reorders += sa.reordered as u32;
+    }
+    assert!(reorders > 0, "the storage was reordered after the restore");
+    assert!(
+        straight.state() == resumed.state(),
+        "the two runs part after the restore"
+    );
+    // A state of another grid is refused, naming what does not fit.
+    let other = setup(Shape::Round, height, 12);
+    let err = Simulation3::restore(&other, resumed.state()).err().unwrap();
+    assert!(
+        err.to_string()
+            .contains("u has 378 values, the case needs 504"),
+        "{err}"
+    );
+}

@@ -364,6 +364,8 @@ pub struct Voidage3dCalculator {
     solid_volume: Vec<f64>,
     /// `1 / V_open` of each cross-section cell, 0 where blocked [1/m^3].
     inverse_open_volume: Vec<f64>,
+    /// Each sphere's split of the last update.
+    shares: Vec<SphereShares>,
 }
 
 impl Voidage3dCalculator {
@@ -400,6 +402,7 @@ impl Voidage3dCalculator {
             minimum_voidage,
             solid_volume: vec![0.0; grid.cell_count()],
             inverse_open_volume,
+            shares: Vec::new(),
         })
     }
 
@@ -420,9 +423,15 @@ impl Voidage3dCalculator {
         &self.solid_volume
     }
 
-    /// Recomputes the solid volume and writes every cell's voidage, `eps = max(eps_m,
+    /// Each sphere's split over its cells from the last [`update`](Self::update), in the
+    /// order of the positions it was given.
+    pub fn shares(&self) -> &[SphereShares] {
+        &self.shares
+    }
+
+    /// Recomputes the solid volume and the spheres' shares, and writes every cell's voidage, `eps = max(eps_m,
     /// 1 - V_solid / V_open)`, 1 in blocked cells (`voidage.len() ==
-    /// grid.cell_count()`, one `x`, `y`, `z` per particle). No allocation.
+    /// grid.cell_count()`, one `x`, `y`, `z` per particle). No allocation once sized.
     pub fn update(&mut self, grid: &Grid3, x: &[f64], y: &[f64], z: &[f64], voidage: &mut [f64]) {
         assert!(
             x.len() == y.len() && y.len() == z.len(),
@@ -431,7 +440,8 @@ impl Voidage3dCalculator {
         assert_eq!(voidage.len(), grid.cell_count(), "one voidage per cell");
         assert_eq!(self.solid_volume.len(), grid.cell_count(), "grid changed");
         self.solid_volume.fill(0.0);
-        for ((&xk, &yk), &zk) in x.iter().zip(y).zip(z) {
+        self.shares.resize(x.len(), SphereShares::default());
+        for (((&xk, &yk), &zk), slot) in x.iter().zip(y).zip(z).zip(&mut self.shares) {
             let shares = split_sphere_volume(grid, [xk, yk, zk], self.radius);
             // Slots with no volume add exactly 0: skipped.
             for (&cell, &volume) in shares.cells.iter().zip(&shares.volumes) {
@@ -439,6 +449,7 @@ impl Voidage3dCalculator {
                     self.solid_volume[cell] += volume;
                 }
             }
+            *slot = shares;
         }
         let section = grid.section_cell_count();
         let floor = self.minimum_voidage;

@@ -598,6 +598,18 @@ impl GasSolver3 {
         Ok(total)
     }
 
+    /// The v system's response to a unit G of the last step: the next step's first
+    /// guess, so a checkpoint carries it.
+    pub fn drive_response(&self) -> &[f64] {
+        &self.velocity_response
+    }
+
+    /// Sets the first guess of the next response (from a checkpoint; one value per
+    /// y-face).
+    pub fn restore_drive_response(&mut self, response: &[f64]) {
+        self.velocity_response.copy_from_slice(response);
+    }
+
     /// Solves `A_v v_G = eps_f V_f` (the v system's response to a unit G), from the
     /// last one.
     fn solve_velocity_response(&mut self) -> Result<usize, GasError> {

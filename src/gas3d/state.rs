@@ -1,9 +1,10 @@
 //! Inputs, state and step report of the 3-D gas.
 
 use crate::grid3d::Grid3;
+use serde::{Deserialize, Serialize};
 
 /// Everything the 3-D gas carries from one step to the next.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GasState3 {
     /// Velocity u across the pipe (x) on the x-faces [m/s] (walls and closed faces 0).
     pub u: Vec<f64>,
@@ -26,7 +27,7 @@ pub struct GasState3 {
 }
 
 /// The gas one step back: `u, w, v` [m/s] and G [Pa/m].
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Previous3 {
     pub u: Vec<f64>,
     pub w: Vec<f64>,
@@ -77,7 +78,7 @@ impl ParticleSource3 {
 }
 
 /// What one 3-D gas step did.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GasStepReport3 {
     /// SIMPLER iterations.
     pub outer_iterations: usize,
@@ -103,7 +104,7 @@ pub struct GasStepReport3 {
 }
 
 /// Axial forces on the gas \[N\] over the whole pipe (docs/model.md §10.4).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct AxialForces3 {
     /// Driving gradient, `G sum eps_f V_f` over the y-faces' open volumes.
     pub driving: f64,

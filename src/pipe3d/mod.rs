@@ -15,4 +15,4 @@ pub mod stepper;
 
 pub use geometry::{Pipe3, Shape};
 pub use particles::{lattice, Spheres};
-pub use stepper::{Forcing3, Settings3, Stats3, Stepper3};
+pub use stepper::{Forcing3, Settings3, Stats3, Stepper3, Stepper3State};

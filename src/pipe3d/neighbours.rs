@@ -15,7 +15,7 @@ use super::geometry::Pipe3;
 use super::particles::Spheres;
 
 /// The pairs within reach, and the positions they were found at.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
     /// The pairs, `pairs[..pair_count]`; the buffer only grows (no zeroing per build).
     pairs: Vec<(u32, u32)>,

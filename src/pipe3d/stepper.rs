@@ -171,7 +171,31 @@ pub struct Stepper3 {
     scratch: Vec<f64>,
 }
 
+/// What a [`Stepper3`] carries from one step to the next (for checkpoints); the rest
+/// is workspace, overwritten before it is read.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stepper3State {
+    /// The neighbour list with its build positions and displacement tracking.
+    neighbours: NeighbourList,
+    /// Mean velocity after the last drift [m/s].
+    mean_velocity: [f64; 3],
+}
+
 impl Stepper3 {
+    /// What the next step depends on besides the spheres.
+    pub fn state(&self) -> Stepper3State {
+        Stepper3State {
+            neighbours: self.neighbours.clone(),
+            mean_velocity: self.mean_velocity,
+        }
+    }
+
+    /// Continues from `state` (of a stepper of the same pipe and spheres).
+    pub fn restore(&mut self, state: Stepper3State) {
+        self.neighbours = state.neighbours;
+        self.mean_velocity = state.mean_velocity;
+    }
+
     /// A stepper for spheres of `properties` in `pipe`.
     pub fn new(pipe: Pipe3, properties: ParticleProperties, settings: Settings3) -> Self {
         Stepper3 {
