@@ -207,15 +207,22 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
-        Command::Resume { dir, quiet } => match run::resume(&dir, !quiet) {
-            Ok(summary) => {
-                if !quiet {
-                    println!("{}", summary.brief());
+        Command::Resume { dir, quiet } => {
+            let brief = if run::folder_is_three_d(&dir) {
+                run::resume3d(&dir, !quiet).map(|summary| summary.brief())
+            } else {
+                run::resume(&dir, !quiet).map(|summary| summary.brief())
+            };
+            match brief {
+                Ok(brief) => {
+                    if !quiet {
+                        println!("{brief}");
+                    }
+                    ExitCode::SUCCESS
                 }
-                ExitCode::SUCCESS
+                Err(e) => fail(&e),
             }
-            Err(e) => fail(&e),
-        },
+        }
         Command::Paper {
             case,
             overrides,

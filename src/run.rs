@@ -24,7 +24,7 @@ mod resume;
 mod session;
 mod three_d;
 
-pub use three_d::{run3d, Summary3};
+pub use three_d::{resume3d, run3d, run3d_until, Run3State, Summary3};
 
 pub use inspect::{analyze, plot};
 pub use resume::{resume, resume_with_bar};
@@ -304,7 +304,7 @@ fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunErr
     Session::start(case, dir, simulation, analysis)
 }
 
-/// A 3-D run folder has no checkpoints yet: `what` (resume, plot, analyze) needs one.
+/// The slice's `what` (its resume, as sweeps call it) refuses a 3-D run folder.
 fn refuse_three_d(case: &Case, what: &str) -> Result<(), RunError> {
     if case.pipe.shape.solid().is_none() {
         return Ok(());
@@ -314,10 +314,16 @@ fn refuse_three_d(case: &Case, what: &str) -> Result<(), RunError> {
         key: "shape",
         value: format!("{:?}", case.pipe.shape).to_lowercase(),
         allowed: format!(
-            "a 3-D run writes no checkpoints yet, which {what} need: its results are \
-             timeseries.csv, summary.json and particles.pvd"
+            "the slice's {what} takes `slice` runs; a 3-D run resumes with `plugflow resume DIR`"
         ),
     }))
+}
+
+/// Whether the run folder `dir` holds a 3-D run (its `case.toml` reads and names a
+/// 3-D shape).
+pub fn folder_is_three_d(dir: &Path) -> bool {
+    Case::load(Some(&dir.join("case.toml")), &[])
+        .is_ok_and(|case| case.pipe.shape.solid().is_some())
 }
 
 /// Steps of a whole run of `case`.

@@ -1,6 +1,7 @@
-//! Ctrl-C (SIGINT) stops a run at the next step with a checkpoint of that step (exit
-//! status 130), and `plugflow resume` then ends exactly as the run never stopped; a
-//! sweep stopped the same way continues when started again.
+//! Ctrl-C (SIGINT) stops a run, of the slice or in 3-D, at the next step with a
+//! checkpoint of that step (exit status 130), and `plugflow resume` then ends exactly
+//! as the run never stopped; a sweep stopped the same way continues when started
+//! again.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
@@ -57,6 +58,7 @@ fn summary_physics(dir: &Path) -> serde_json::Value {
     let map = s.as_object_mut().unwrap();
     map.remove("wall_time");
     map.remove("particle_steps_per_second");
+    map.remove("wall_seconds_per_simulated_second");
     s
 }
 
@@ -66,24 +68,57 @@ fn checkpoints(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn ctrl_c_saves_a_checkpoint_of_the_step_and_resume_ends_as_if_never_stopped() {
-    let reference = scratch("reference");
+    stop_and_resume("slice", &SETTINGS, "step-000000020000.ckpt", 20);
+}
+
+/// 3000 spheres in a 0.1 m round pipe over 10 ms, a row every 0.2 ms, no periodic
+/// checkpoint.
+const SETTINGS_3D: [&str; 16] = [
+    "--set",
+    "pipe.shape=round",
+    "--set",
+    "pipe.height=0.1",
+    "--set",
+    "grid.ny=5",
+    "--set",
+    "particles.count=3000",
+    "--set",
+    "time.duration=0.01",
+    "--set",
+    "output.vtk_every=0",
+    "--set",
+    "output.checkpoint_every=0",
+    "--set",
+    "output.every=0.0002",
+];
+
+#[test]
+fn ctrl_c_stops_a_3d_run_with_a_checkpoint_and_resume_ends_as_if_never_stopped() {
+    stop_and_resume("3d", &SETTINGS_3D, "step-000000001000.ckpt", 10);
+}
+
+/// Runs `settings` whole, and again stopped with SIGINT after `rows` time-series
+/// lines and resumed: the same time series and summary. `end` names the last step's
+/// checkpoint, which the stop's must not be.
+fn stop_and_resume(name: &str, settings: &[&str], end: &str, rows: usize) {
+    let reference = scratch(&format!("{name}-reference"));
     let status = plugflow()
         .args(["run", "--quiet", "--out"])
         .arg(&reference)
-        .args(SETTINGS)
+        .args(settings)
         .status()
         .unwrap();
     assert!(status.success());
 
-    let stopped = scratch("stopped");
+    let stopped = scratch(&format!("{name}-stopped"));
     let mut child = plugflow()
         .args(["run", "--quiet", "--out"])
         .arg(&stopped)
-        .args(SETTINGS)
+        .args(settings)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    interrupt_after(&mut child, std::slice::from_ref(&stopped), 20);
+    interrupt_after(&mut child, std::slice::from_ref(&stopped), rows);
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(130), "{stderr}");
@@ -91,11 +126,8 @@ fn ctrl_c_saves_a_checkpoint_of_the_step_and_resume_ends_as_if_never_stopped() {
     assert!(!stopped.join("summary.json").exists());
     let saved = checkpoints(&stopped);
     assert_eq!(saved.len(), 1, "the stop's checkpoint alone");
-    let name = saved[0].file_name().unwrap().to_string_lossy().to_string();
-    assert_ne!(
-        name, "step-000000020000.ckpt",
-        "a checkpoint before the end"
-    );
+    let file = saved[0].file_name().unwrap().to_string_lossy().to_string();
+    assert_ne!(file, end, "a checkpoint before the end");
 
     let resume = plugflow()
         .args(["resume", "--quiet"])

@@ -136,16 +136,21 @@ fn a_short_round_pipe_run_writes_its_folder() {
     for picture in pictures {
         assert!(out.join(picture).exists(), "plot: {picture}");
     }
-    // Resume and analyze need a checkpoint, which a 3-D run does not write yet.
-    for command in ["resume", "analyze"] {
-        let result = plugflow().arg(command).arg(&out).output().unwrap();
-        let stderr = String::from_utf8_lossy(&result.stderr);
-        assert_eq!(result.status.code(), Some(2), "{command}: {stderr}");
-        assert!(
-            stderr.contains("3-D run writes no checkpoints"),
-            "{command}: {stderr}"
-        );
-    }
+    // The run ends with a checkpoint: resume finds nothing left to run and writes the
+    // same summary again.
+    let before = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let result = plugflow().arg("resume").arg(&out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "resume: {stderr}");
+    let after = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert_eq!(before, after, "a finished run's series is kept as it is");
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(again["steps"], 200);
+    assert_eq!(
+        again["mean_pressure_gradient"],
+        summary["mean_pressure_gradient"]
+    );
     std::fs::remove_dir_all(&out).unwrap();
 }
 

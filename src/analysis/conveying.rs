@@ -103,6 +103,23 @@ impl ConveyingAnalysis {
         }
     }
 
+    /// Continues this analysis (new, of the same pipe and particles) from a saved
+    /// state; refuses one made with other settings.
+    pub fn restore(&mut self, state: ConveyingAnalysisState) -> Result<(), AnalysisError> {
+        let settings = self.detector.settings();
+        if state.settings != settings {
+            return Err(AnalysisError::SettingsChanged(format!(
+                "saved {:?}, now {settings:?}",
+                state.settings
+            )));
+        }
+        self.tracker = state.tracker;
+        self.times = state.times;
+        self.gas = state.gas;
+        self.outputs = state.outputs;
+        Ok(())
+    }
+
     /// Continues an analysis from a saved state, for the same pipe and particles.
     pub fn from_state(
         width: f64,

@@ -26,6 +26,9 @@ pub enum AnalysisError {
     /// Snapshots must be recorded in increasing time.
     #[error("snapshot at t = {time} s is not after the previous one at t = {previous} s")]
     TimeNotIncreasing { time: f64, previous: f64 },
+    /// A saved analysis made with other settings than the case's.
+    #[error("the saved plug analysis has other settings than the case ({0})")]
+    SettingsChanged(String),
     /// Not enough data for the requested statistics.
     #[error("no plug statistics in the window {start} s to {end} s: {reason}")]
     NotEnoughData {

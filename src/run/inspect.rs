@@ -64,8 +64,23 @@ pub fn analyze(
     window: Option<(f64, f64)>,
     threshold: Option<f64>,
 ) -> Result<ConveyingStatistics, RunError> {
-    let (case, state) = load(dir)?;
-    let mut analysis = analysis_of(&case, &state).ok_or_else(|| RunError::Analysis {
+    let case = Case::load(Some(&dir.join("case.toml")), &[])?;
+    let three_d = case.pipe.shape.solid().is_some();
+    let analysis = if three_d {
+        if let Some(t) = threshold {
+            return Err(RunError::Analysis {
+                reason: format!(
+                    "--threshold {t}: detecting a 3-D run's plugs again at another threshold \
+                     is not there yet (the window is)"
+                ),
+            });
+        }
+        super::three_d::analysis_of_checkpoint(dir, &case)?
+    } else {
+        let (_, state) = load(dir)?;
+        analysis_of(&case, &state)
+    };
+    let mut analysis = analysis.ok_or_else(|| RunError::Analysis {
         reason: "this run has no plug analysis (it needs particles in a periodic pipe)".into(),
     })?;
     if let Some(t) = threshold {

@@ -77,7 +77,7 @@ pub fn plot3d(dir: &Path, case: &Case) -> Result<(), RunError> {
 
 /// The cross-section solids fraction of each output, for the space-time diagram:
 /// `solids_profile.csv`, one row per output (`time`, then each bin from `y = 0` up).
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Profiles {
     text: String,
 }

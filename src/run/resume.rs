@@ -53,6 +53,18 @@ pub(super) fn newest_valid_state(
     case: &Case,
     case_path: &Path,
 ) -> Result<RunState, RunError> {
+    newest_valid(dir, case, case_path, |state: &RunState| {
+        state.simulation.steps
+    })
+}
+
+/// [`newest_valid_state`] for any run's state `T`, whose step count `steps_of` gives.
+pub(super) fn newest_valid<T: serde::de::DeserializeOwned>(
+    dir: &Path,
+    case: &Case,
+    case_path: &Path,
+    steps_of: fn(&T) -> u64,
+) -> Result<T, RunError> {
     let folder = checkpoint::folder(dir);
     let files = checkpoint::list(dir).map_err(|source| CheckpointError::Io {
         path: folder.clone(),
@@ -61,7 +73,7 @@ pub(super) fn newest_valid_state(
     let case_toml = case.to_toml();
     let mut first_error = None;
     for path in files {
-        match read_state(&path, &case_toml, case_path) {
+        match read_state(&path, &case_toml, case_path, steps_of) {
             Ok(state) => {
                 if let Some(e) = &first_error {
                     eprintln!("plugflow: warning: skipped a newer checkpoint: {e}");
@@ -78,18 +90,23 @@ pub(super) fn newest_valid_state(
         .into())
 }
 
-fn read_state(path: &Path, case_toml: &str, case_path: &Path) -> Result<RunState, CheckpointError> {
+fn read_state<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    case_toml: &str,
+    case_path: &Path,
+    steps_of: fn(&T) -> u64,
+) -> Result<T, CheckpointError> {
     let Checkpoint { step, payload, .. } = checkpoint::read(path, case_toml, case_path)?;
     let corrupted = |reason: String| CheckpointError::Corrupted {
         path: path.to_path_buf(),
         reason,
     };
-    let state: RunState = binary::from_bytes(&payload)
+    let state: T = binary::from_bytes(&payload)
         .map_err(|e| corrupted(format!("payload does not decode: {e}")))?;
-    if state.simulation.steps != step {
+    if steps_of(&state) != step {
         return Err(corrupted(format!(
             "header says step {step}, payload step {}",
-            state.simulation.steps
+            steps_of(&state)
         )));
     }
     Ok(state)
@@ -116,7 +133,7 @@ fn check_series(path: &Path, length: u64) -> Result<(), RunError> {
 }
 
 /// Half-written files of a killed run (`.name.tmpPID`, see `write_atomic`).
-fn remove_stale_temporaries(dir: &Path) {
+pub(super) fn remove_stale_temporaries(dir: &Path) {
     let folders: [PathBuf; 3] = [dir.to_path_buf(), checkpoint::folder(dir), dir.join("vtk")];
     for folder in folders {
         let Ok(entries) = std::fs::read_dir(&folder) else {

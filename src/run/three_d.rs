@@ -1,24 +1,27 @@
 //! A run of a 3-D case (`pipe.shape = "square"` or `"round"`): the coupled 3-D step
 //! from a close-packed start, with a time series, ParaView files of the spheres and a
-//! summary with the slice's plug figures, and pictures (docs/running.md, "Three
-//! dimensions"). Checkpoints are not there yet.
+//! summary with the slice's plug figures, pictures, and checkpoints to resume from
+//! (docs/running.md, "Three dimensions").
 
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::resume::newest_valid;
 use super::{
     io_error, prepare_folder, summarise, Progress, RunEnd, RunError, RunOptions, RunTally, Summary,
 };
-use crate::analysis::conveying::{open_volume_voidages, ConveyingAnalysis};
+use crate::analysis::conveying::{open_volume_voidages, ConveyingAnalysis, ConveyingAnalysisState};
 use crate::analysis::plugs::PlugSettings;
 use crate::case::Case;
+use crate::output::checkpoint::{self, Checkpoint};
 use crate::output::vtk::{
     write_gas3_vtr, write_spheres_vtp, GasFields3, PvdCollection, SphereFrame,
 };
-use crate::output::write_atomic;
-use crate::simulation3::Simulation3;
+use crate::output::{binary, write_atomic};
+use crate::simulation3::{Simulation3, Simulation3Error, Simulation3State};
 
 /// `summary.json` of a 3-D run: the slice's figures ([`Summary`], the same names, the
 /// pipe's own volume and open cross-section in every average), with the shape and
@@ -52,138 +55,410 @@ impl Summary3 {
     }
 }
 
+/// What a 3-D checkpoint holds besides the case: enough to continue the run and write
+/// the same files as a run that was never stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Run3State {
+    simulation: Simulation3State,
+    analysis: Option<ConveyingAnalysisState>,
+    tally: RunTally,
+    profiles: super::plot3d::Profiles,
+    interval: Interval,
+    /// Sum over the steps of the gas's axial wall shear \[N\].
+    shear_sum: f64,
+    /// `timeseries.csv` as written so far.
+    series: String,
+    pvd: PvdCollection,
+    gas_pvd: PvdCollection,
+    /// Wall time spent on the run so far \[s\].
+    wall_time: f64,
+}
+
+/// Step counts of a 3-D case's time loop.
+#[derive(Debug, Clone, Copy)]
+struct Schedule3 {
+    dt: f64,
+    total: u64,
+    every: u64,
+    /// `output.vtk_every = 0`: no ParaView frames (as in the slice), so no side views
+    /// or cross-sections either.
+    vtk_every: Option<u64>,
+    /// `output.checkpoint_every = 0`: a checkpoint at the end only.
+    checkpoint_every: Option<u64>,
+}
+
+impl Schedule3 {
+    fn of(case: &Case) -> Schedule3 {
+        let dt = case.time.step;
+        let steps = |interval: f64| ((interval / dt).round() as u64).max(1);
+        let positive = |interval: f64| (interval > 0.0).then(|| steps(interval));
+        Schedule3 {
+            dt,
+            total: (case.time.duration / dt).round() as u64,
+            every: steps(case.output.every),
+            vtk_every: positive(case.output.vtk_every),
+            checkpoint_every: positive(case.output.checkpoint_every),
+        }
+    }
+
+    fn due(every: Option<u64>, step: u64, total: u64) -> bool {
+        every.is_some_and(|every| step.is_multiple_of(every) || step == total)
+    }
+}
+
+/// A 3-D run between its first and last step.
+struct Run3<'a> {
+    case: &'a Case,
+    dir: PathBuf,
+    schedule: Schedule3,
+    mass: f64,
+    sim: Simulation3,
+    analysis: Option<ConveyingAnalysis>,
+    tally: RunTally,
+    profiles: super::plot3d::Profiles,
+    interval: Interval,
+    shear_sum: f64,
+    series: String,
+    pvd: PvdCollection,
+    gas_pvd: PvdCollection,
+    earlier_wall_time: f64,
+    started: Instant,
+    /// Step of the last checkpoint written.
+    checkpointed: Option<u64>,
+}
+
+const SERIES_HEADER: &str = "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n";
+
 /// Runs a checked 3-D case to the end and writes its run folder: `case.toml`,
 /// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` and
-/// `gas.pvd` with `vtk/`, `solids_profile.csv`, `summary.json` and its pictures
-/// (docs/running.md, "Three dimensions").
+/// `gas.pvd` with `vtk/`, `solids_profile.csv`, checkpoints, `summary.json` and its
+/// pictures (docs/running.md, "Three dimensions").
 pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
-    let (setup, spheres) = crate::case::build::setup3(case).map_err(RunError::Case)?;
-    let mut sim = Simulation3::new(&setup, spheres)?;
-    prepare_folder(options)?;
-    let dir = &options.dir;
-    let case_path = dir.join("case.toml");
-    write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
-    let vtk = dir.join("vtk");
-
-    let dt = case.time.step;
-    let total = (case.time.duration / dt).round() as u64;
-    let every = ((case.output.every / dt).round() as u64).max(1);
-    // `output.vtk_every = 0`: no ParaView frames (as in the slice), so no side views
-    // or cross-sections either.
-    let vtk_every =
-        (case.output.vtk_every > 0.0).then(|| ((case.output.vtk_every / dt).round() as u64).max(1));
-    let progress = Progress::new(options.progress, total);
-    let mut series = String::from(
-        "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n",
-    );
-    let mut pvd = PvdCollection::new();
-    let mut gas_pvd = PvdCollection::new();
-    let mut analysis = plug_analysis(case, sim.pipe());
-    let mut tally = RunTally::default();
-    let mut profiles = super::plot3d::Profiles::default();
-    let mut interval = Interval::default();
-    let mut shear_sum = 0.0;
-    let mass = setup.particles.mass();
-    let n = sim.spheres().len();
-    if vtk_every.is_some() {
-        std::fs::create_dir_all(&vtk).map_err(io_error(&vtk))?;
-        write_frame(&sim, &vtk, 0, (&mut pvd, &mut gas_pvd), dir)?;
-    }
-    let started = Instant::now();
-    for step in 1..=total {
-        if super::stop_requested() {
-            return Err(RunError::Stopped {
-                dir: dir.clone(),
-                time: sim.time(),
-            });
-        }
-        let (report, stats, budget) = sim.step(dt)?;
-        interval.add(report.driving_gradient, budget.gas.wall_shear, &stats);
-        shear_sum += budget.gas.wall_shear;
-        if step % every == 0 || step == total {
-            let mean_vy = sim.spheres().momentum()[1] / n as f64;
-            let wall_force = mass * interval.side_wall_axial / (interval.steps as f64 * dt);
-            let mean_g = interval.g_sum / interval.steps as f64;
-            let shear = interval.shear_sum / interval.steps as f64;
-            tally.add_figures(
-                report.driving_gradient,
-                wall_force,
-                mean_g,
-                interval.pairs + interval.walls,
-                interval.max_overlap,
-            );
-            let snapshot = analysis
-                .as_mut()
-                .and_then(|a| observe(a, &sim, report.driving_gradient, (wall_force, mean_g)).ok());
-            if let (Some(a), true) = (&analysis, snapshot.is_some()) {
-                profiles.add(sim.time(), a.profile());
-            }
-            let (plugs, length) = snapshot.map_or((f64::NAN, f64::NAN), |p| {
-                let count = p.plugs.len();
-                let total: f64 = p.plugs.iter().map(|q| q.length).sum();
-                (
-                    count as f64,
-                    if count > 0 { total / count as f64 } else { 0.0 },
-                )
-            });
-            let _ = writeln!(
-                series,
-                "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{}",
-                sim.time(),
-                report.driving_gradient,
-                report.superficial_velocity,
-                interval.pairs,
-                interval.walls,
-                interval.max_overlap
-            );
-            interval = Interval::default();
-            let path = dir.join("timeseries.csv");
-            write_atomic(&path, series.as_bytes()).map_err(io_error(&path))?;
-            if let Some(bar) = &progress.bar {
-                bar.set_position(step);
-                bar.set_message(format!(
-                    "t = {:.3} s, G = {:.0} Pa/m, <v_p> = {mean_vy:.3} m/s",
-                    sim.time(),
-                    report.driving_gradient
-                ));
-            }
-        }
-        if vtk_every.is_some_and(|every| step % every == 0 || step == total) {
-            write_frame(&sim, &vtk, step, (&mut pvd, &mut gas_pvd), dir)?;
-            profiles.write(dir)?;
-        } else if step == total {
-            profiles.write(dir)?;
-        }
-    }
+    let mut run = Run3::start(case, options)?;
+    let progress = Progress::new(options.progress, run.schedule.total);
+    let advanced = run.advance(run.schedule.total, &progress);
     progress.finish();
-    let wall_seconds = started.elapsed().as_secs_f64();
-    let duration = sim.time();
-    let volume = sim.pipe().volume();
-    let end = RunEnd {
-        simulated_time: duration,
-        steps: total,
-        volume,
-        final_kinetic_energy: mass * sim.spheres().kinetic_energy(sim.diameter() / 2.0).0,
-        wall_time: wall_seconds,
+    advanced?;
+    run.finish()
+}
+
+/// Runs a checked 3-D case up to step `stop` only and leaves a checkpoint there, as a
+/// run stopped at that moment would (continue it with [`resume3d`]).
+pub fn run3d_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), RunError> {
+    let mut run = Run3::start(case, options)?;
+    let progress = Progress::new(options.progress, run.schedule.total);
+    run.advance(stop, &progress)?;
+    progress.finish();
+    run.save_checkpoint()
+}
+
+/// Continues the 3-D run in `dir` from its newest valid checkpoint to the end of its
+/// case. Everything is checked before anything in the folder changes.
+pub fn resume3d(dir: &Path, progress: bool) -> Result<Summary3, RunError> {
+    let case_path = dir.join("case.toml");
+    let case = Case::load(Some(&case_path), &[])?;
+    let state = newest_valid(dir, &case, &case_path, |s: &Run3State| s.simulation.steps)?;
+    let mut run = Run3::restore(&case, dir, state)?;
+    super::resume::remove_stale_temporaries(dir);
+    let bar = Progress::new(progress, run.schedule.total);
+    bar.start_at(run.sim.steps());
+    let advanced = run.advance(run.schedule.total, &bar);
+    bar.finish();
+    advanced?;
+    run.finish()
+}
+
+/// The plug analysis of a 3-D run's newest checkpoint (for `plugflow analyze`).
+pub(super) fn analysis_of_checkpoint(
+    dir: &Path,
+    case: &Case,
+) -> Result<Option<ConveyingAnalysis>, RunError> {
+    let case_path = dir.join("case.toml");
+    let state = newest_valid(dir, case, &case_path, |s: &Run3State| s.simulation.steps)?;
+    restored_analysis(case, state.analysis)
+}
+
+fn restored_analysis(
+    case: &Case,
+    saved: Option<ConveyingAnalysisState>,
+) -> Result<Option<ConveyingAnalysis>, RunError> {
+    let (setup, _) = crate::case::build::setup3(case).map_err(RunError::Case)?;
+    let pipe = crate::pipe3d::Pipe3 {
+        shape: setup.grid.shape,
+        width: setup.grid.width,
+        height: setup.grid.height,
+        axial: crate::particles::Axial::Periodic,
     };
-    let figures = summarise(case, analysis.as_ref(), &tally, end);
-    let (axial_gravity, _) = case.pipe.gravity_components();
-    let summary = Summary3 {
-        shape: format!("{:?}", sim.pipe().shape).to_lowercase(),
-        figures,
-        gas_wall_shear_gradient: -shear_sum / total.max(1) as f64 / volume,
-        gas_weight_gradient: case.gas.density * axial_gravity,
-        wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
+    let mismatch = |what: String| {
+        RunError::Simulation3(Simulation3Error::StateMismatch(format!(
+            "plug analysis: {what}"
+        )))
     };
-    let path = dir.join("summary.json");
-    let json = serde_json::to_string_pretty(&summary).expect("a summary serialises");
-    write_atomic(&path, json.as_bytes()).map_err(io_error(&path))?;
-    super::plot3d::plot3d(dir, case)?;
-    Ok(summary)
+    match (plug_analysis(case, &pipe), saved) {
+        (Some(mut fresh), Some(saved)) => {
+            fresh.restore(saved).map_err(|e| mismatch(e.to_string()))?;
+            Ok(Some(fresh))
+        }
+        (None, None) => Ok(None),
+        _ => Err(mismatch(
+            "present in one of checkpoint and case only".into(),
+        )),
+    }
+}
+
+impl<'a> Run3<'a> {
+    /// A new run: builds everything, then clears the folder's old checkpoints and
+    /// summary, writes `case.toml`, the first frame and (with checkpoints on the way)
+    /// a checkpoint of the start.
+    fn start(case: &'a Case, options: &RunOptions) -> Result<Run3<'a>, RunError> {
+        let (setup, spheres) = crate::case::build::setup3(case).map_err(RunError::Case)?;
+        let sim = Simulation3::new(&setup, spheres)?;
+        prepare_folder(options)?;
+        let dir = &options.dir;
+        let folder = checkpoint::folder(dir);
+        checkpoint::remove_all(dir).map_err(io_error(&folder))?;
+        let summary = dir.join("summary.json");
+        if summary.exists() {
+            std::fs::remove_file(&summary).map_err(io_error(&summary))?;
+        }
+        let case_path = dir.join("case.toml");
+        write_atomic(&case_path, case.to_toml().as_bytes()).map_err(io_error(&case_path))?;
+        let analysis = plug_analysis(case, sim.pipe());
+        let mut run = Run3 {
+            case,
+            dir: dir.clone(),
+            schedule: Schedule3::of(case),
+            mass: setup.particles.mass(),
+            sim,
+            analysis,
+            tally: RunTally::default(),
+            profiles: super::plot3d::Profiles::default(),
+            interval: Interval::default(),
+            shear_sum: 0.0,
+            series: String::from(SERIES_HEADER),
+            pvd: PvdCollection::new(),
+            gas_pvd: PvdCollection::new(),
+            earlier_wall_time: 0.0,
+            started: Instant::now(),
+            checkpointed: None,
+        };
+        if run.schedule.vtk_every.is_some() {
+            let vtk = run.dir.join("vtk");
+            std::fs::create_dir_all(&vtk).map_err(io_error(&vtk))?;
+            run.write_frame(0)?;
+        }
+        if run.schedule.checkpoint_every.is_some() {
+            run.save_checkpoint()?;
+        }
+        Ok(run)
+    }
+
+    /// A run rebuilt from a checkpoint's state, touching no file.
+    fn restore(case: &'a Case, dir: &Path, state: Run3State) -> Result<Run3<'a>, RunError> {
+        let (setup, _) = crate::case::build::setup3(case).map_err(RunError::Case)?;
+        let sim = Simulation3::restore(&setup, state.simulation)?;
+        let analysis = restored_analysis(case, state.analysis)?;
+        Ok(Run3 {
+            case,
+            dir: dir.to_path_buf(),
+            schedule: Schedule3::of(case),
+            mass: setup.particles.mass(),
+            checkpointed: Some(sim.steps()),
+            sim,
+            analysis,
+            tally: state.tally,
+            profiles: state.profiles,
+            interval: state.interval,
+            shear_sum: state.shear_sum,
+            series: state.series,
+            pvd: state.pvd,
+            gas_pvd: state.gas_pvd,
+            earlier_wall_time: state.wall_time,
+            started: Instant::now(),
+        })
+    }
+
+    fn wall_time(&self) -> f64 {
+        self.earlier_wall_time + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Steps to `stop` (at most the end), writing outputs, frames and checkpoints as
+    /// due; on a stop request, a checkpoint of the step reached and [`RunError::Stopped`].
+    fn advance(&mut self, stop: u64, progress: &Progress) -> Result<(), RunError> {
+        let Schedule3 { dt, total, .. } = self.schedule;
+        let stop = stop.min(total);
+        while self.sim.steps() < stop {
+            let (report, stats, budget) = self.sim.step(dt)?;
+            let step = self.sim.steps();
+            self.interval
+                .add(report.driving_gradient, budget.gas.wall_shear, &stats);
+            self.shear_sum += budget.gas.wall_shear;
+            if step.is_multiple_of(self.schedule.every) || step == total {
+                self.output(&report, step, progress)?;
+            }
+            if Schedule3::due(self.schedule.vtk_every, step, total) {
+                self.write_frame(step)?;
+                self.profiles.write(&self.dir)?;
+            } else if step == total {
+                self.profiles.write(&self.dir)?;
+            }
+            if Schedule3::due(self.schedule.checkpoint_every, step, total) && step != total {
+                self.save_checkpoint()?;
+            }
+            if super::stop_requested() && step < stop {
+                self.save_checkpoint()?;
+                return Err(RunError::Stopped {
+                    dir: self.dir.clone(),
+                    time: self.sim.time(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// One output: the analysis, a time-series row (the file rewritten whole).
+    fn output(
+        &mut self,
+        report: &crate::gas3d::GasStepReport3,
+        step: u64,
+        progress: &Progress,
+    ) -> Result<(), RunError> {
+        let (dt, n) = (self.schedule.dt, self.sim.spheres().len());
+        let interval = std::mem::take(&mut self.interval);
+        let mean_vy = self.sim.spheres().momentum()[1] / n as f64;
+        let wall_force = self.mass * interval.side_wall_axial / (interval.steps as f64 * dt);
+        let mean_g = interval.g_sum / interval.steps as f64;
+        let shear = interval.shear_sum / interval.steps as f64;
+        self.tally.add_figures(
+            report.driving_gradient,
+            wall_force,
+            mean_g,
+            interval.pairs + interval.walls,
+            interval.max_overlap,
+        );
+        let sim = &self.sim;
+        let snapshot = self
+            .analysis
+            .as_mut()
+            .and_then(|a| observe(a, sim, report.driving_gradient, (wall_force, mean_g)).ok());
+        if let (Some(a), true) = (&self.analysis, snapshot.is_some()) {
+            self.profiles.add(sim.time(), a.profile());
+        }
+        let (plugs, length) = snapshot.map_or((f64::NAN, f64::NAN), |p| {
+            let count = p.plugs.len();
+            let total: f64 = p.plugs.iter().map(|q| q.length).sum();
+            (
+                count as f64,
+                if count > 0 { total / count as f64 } else { 0.0 },
+            )
+        });
+        let _ = writeln!(
+            self.series,
+            "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{}",
+            sim.time(),
+            report.driving_gradient,
+            report.superficial_velocity,
+            interval.pairs,
+            interval.walls,
+            interval.max_overlap
+        );
+        let path = self.dir.join("timeseries.csv");
+        write_atomic(&path, self.series.as_bytes()).map_err(io_error(&path))?;
+        if let Some(bar) = &progress.bar {
+            bar.set_position(step);
+            bar.set_message(format!(
+                "t = {:.3} s, G = {:.0} Pa/m, <v_p> = {mean_vy:.3} m/s",
+                sim.time(),
+                report.driving_gradient
+            ));
+        }
+        Ok(())
+    }
+
+    /// The state a checkpoint holds now.
+    fn state(&self) -> Run3State {
+        Run3State {
+            simulation: self.sim.state(),
+            analysis: self.analysis.as_ref().map(|a| a.state()),
+            tally: self.tally.clone(),
+            profiles: self.profiles.clone(),
+            interval: self.interval.clone(),
+            shear_sum: self.shear_sum,
+            series: self.series.clone(),
+            pvd: self.pvd.clone(),
+            gas_pvd: self.gas_pvd.clone(),
+            wall_time: self.wall_time(),
+        }
+    }
+
+    /// Writes a checkpoint of now (once per step) and keeps the newest ones.
+    fn save_checkpoint(&mut self) -> Result<(), RunError> {
+        let step = self.sim.steps();
+        if self.checkpointed == Some(step) {
+            return Ok(());
+        }
+        let folder = checkpoint::folder(&self.dir);
+        let payload = binary::to_bytes(&self.state()).map_err(|e| RunError::Io {
+            path: folder.clone(),
+            source: std::io::Error::other(e),
+        })?;
+        let file = Checkpoint {
+            case: self.case.to_toml(),
+            step,
+            payload,
+        };
+        checkpoint::save(&self.dir, &file).map_err(io_error(&folder))?;
+        self.checkpointed = Some(step);
+        Ok(())
+    }
+
+    /// The end: the last checkpoint, `summary.json`, the pictures.
+    fn finish(mut self) -> Result<Summary3, RunError> {
+        self.save_checkpoint()?;
+        let (case, dir) = (self.case, self.dir.clone());
+        let wall_seconds = self.wall_time();
+        let sim = &self.sim;
+        let duration = sim.time();
+        let volume = sim.pipe().volume();
+        let end = RunEnd {
+            simulated_time: duration,
+            steps: sim.steps(),
+            volume,
+            final_kinetic_energy: self.mass * sim.spheres().kinetic_energy(sim.diameter() / 2.0).0,
+            wall_time: wall_seconds,
+        };
+        let figures = summarise(case, self.analysis.as_ref(), &self.tally, end);
+        let (axial_gravity, _) = case.pipe.gravity_components();
+        let summary = Summary3 {
+            shape: format!("{:?}", sim.pipe().shape).to_lowercase(),
+            figures,
+            gas_wall_shear_gradient: -self.shear_sum / sim.steps().max(1) as f64 / volume,
+            gas_weight_gradient: case.gas.density * axial_gravity,
+            wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
+        };
+        let path = dir.join("summary.json");
+        let json = serde_json::to_string_pretty(&summary).expect("a summary serialises");
+        write_atomic(&path, json.as_bytes()).map_err(io_error(&path))?;
+        super::plot3d::plot3d(&dir, case)?;
+        Ok(summary)
+    }
+
+    /// `vtk/spheres_<step>.vtp` and `vtk/gas_<step>.vtr`, added to `particles.pvd` and
+    /// `gas.pvd` (rewritten).
+    fn write_frame(&mut self, step: u64) -> Result<(), RunError> {
+        let vtk = self.dir.join("vtk");
+        write_frame(
+            &self.sim,
+            &vtk,
+            step,
+            (&mut self.pvd, &mut self.gas_pvd),
+            &self.dir,
+        )
+    }
 }
 
 /// What the steps of one output interval add up to.
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct Interval {
     steps: u64,
     g_sum: f64,

@@ -1,0 +1,150 @@
+//! A 3-D run stopped at a checkpoint and resumed ends with the same files, bit for
+//! bit, as a run never stopped (issue 16, "what to build": checkpoints in 3-D).
+//!
+//! The dense bed's collisions and the gas's iteration are chaotic in their inputs:
+//! a resumed run that matches after hundreds of steps carries the whole state.
+
+use plugflow::case::Case;
+use plugflow::run::{self, RunOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plugflow-ckpt3-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// 3000 spheres close-packed in a 0.1 m round pipe, gas at 2.9 m/s, 4 ms (400
+/// steps), a gas step of three particle steps.
+fn small_case() -> Case {
+    let set: Vec<String> = [
+        "pipe.shape=round",
+        "pipe.height=0.1",
+        "grid.ny=5",
+        "particles.count=3000",
+        "time.duration=0.004",
+        "time.particle_substeps=3",
+        "output.every=0.0005",
+        "output.vtk_every=0.001",
+        "output.checkpoint_every=0.0013",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    Case::from_toml_with_overrides("", &set).unwrap()
+}
+
+fn options(dir: &Path) -> RunOptions {
+    RunOptions {
+        dir: dir.to_path_buf(),
+        overwrite: false,
+        progress: false,
+    }
+}
+
+/// Every file of the folder but the checkpoints and pictures, by name (the summary
+/// without its timing figures).
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = Vec::new();
+    for folder in [dir.to_path_buf(), dir.join("vtk")] {
+        for entry in std::fs::read_dir(&folder).unwrap().flatten() {
+            let path = entry.path();
+            let name = path.strip_prefix(dir).unwrap().display().to_string();
+            if path.is_dir() || name.ends_with(".png") {
+                continue;
+            }
+            let mut bytes = std::fs::read(&path).unwrap();
+            if name == "summary.json" {
+                let mut s: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                let map = s.as_object_mut().unwrap();
+                for timing in [
+                    "wall_time",
+                    "particle_steps_per_second",
+                    "wall_seconds_per_simulated_second",
+                ] {
+                    assert!(map.remove(timing).is_some(), "{timing}");
+                }
+                bytes = serde_json::to_vec(&s).unwrap();
+            }
+            files.push((name, bytes));
+        }
+    }
+    files.sort();
+    files
+}
+
+#[test]
+fn a_3d_run_resumed_from_its_checkpoint_writes_the_same_files() {
+    let case = small_case();
+    let straight = scratch("straight");
+    run::run3d(&case, &options(&straight)).unwrap();
+    // Stopped at step 170: inside an output interval (every 50 steps) and between
+    // two gas steps (every 3).
+    let stopped = scratch("stopped");
+    run::run3d_until(&case, &options(&stopped), 170).unwrap();
+    let checkpoints = std::fs::read_dir(stopped.join("checkpoints"))
+        .unwrap()
+        .count();
+    assert_eq!(checkpoints, 2, "the newest two: steps 130 and 170");
+    let summary = run::resume3d(&stopped, false).unwrap();
+    assert_eq!(summary.figures.steps, 400);
+    let (a, b) = (outputs(&straight), outputs(&stopped));
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{name} differs after the resume");
+    }
+    assert!(a.len() > 10, "{} files compared", a.len());
+}
+
+#[test]
+fn plugflow_resume_and_analyze_take_a_3d_run_folder() {
+    let case = small_case();
+    let dir = scratch("cli");
+    run::run3d_until(&case, &options(&dir), 250).unwrap();
+    let plugflow = || Command::new(env!("CARGO_BIN_EXE_plugflow"));
+    let status = plugflow()
+        .args(["resume", "--quiet"])
+        .arg(&dir)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 400);
+    assert_eq!(summary["shape"], "round");
+    // analyze reads the analysis from the newest checkpoint (the end's): over the
+    // summary's own window it gives the summary's figures.
+    let window = summary["analysis_window"].as_array().unwrap().clone();
+    let (t0, t1) = (window[0].as_f64().unwrap(), window[1].as_f64().unwrap());
+    let out = plugflow()
+        .args(["analyze"])
+        .arg(&dir)
+        .args(["--window", &t0.to_string(), &t1.to_string()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for figure in [
+        "plug_velocity",
+        "plug_length",
+        "plug_voidage",
+        "mean_voidage",
+    ] {
+        assert!(summary[figure].is_f64(), "{figure}: {}", summary[figure]);
+        assert_eq!(stats[figure], summary[figure], "{figure}");
+    }
+    // Another threshold is refused for a 3-D run, naming it.
+    let out = plugflow()
+        .args(["analyze"])
+        .arg(&dir)
+        .args(["--threshold", "0.4"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("--threshold 0.4"), "{text}");
+}
