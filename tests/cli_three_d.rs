@@ -212,7 +212,7 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
             "pipe.shape=round",
             "collisions.resting_contacts=contact-solve",
         ],
-        "resting_contacts",
+        "sleep",
     );
     assert_refused(
         "layout",

@@ -190,6 +190,9 @@ pub fn setup3(
         collisions: crate::pipe3d::Settings3 {
             contact_time: case.collisions.contact_time,
             separate_overlaps: case.collisions.separate_overlaps,
+            contact_solve: case.collisions.resting_contacts
+                == super::RestingContactsKind::ContactSolve,
+            contact_sweeps: case.collisions.contact_sweeps,
             ..crate::pipe3d::Settings3::default()
         },
         drag: coupling.drag,

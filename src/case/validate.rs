@@ -143,12 +143,12 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             not_yet("must be \"simplified\""),
         ));
     }
-    if c.resting_contacts != RestingContactsKind::Impulses {
+    if c.resting_contacts == RestingContactsKind::ContactSolve && c.sleep {
         return Err(invalid(
             "collisions",
-            "resting_contacts",
-            "\"contact-solve\"",
-            not_yet("must be \"impulses\""),
+            "sleep",
+            "true",
+            not_yet("must be false with the contact solve (islands do not sleep in 3-D yet)"),
         ));
     }
     if c.flight != FlightKind::KickDrift {

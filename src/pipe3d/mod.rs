@@ -11,6 +11,7 @@
 pub mod geometry;
 pub mod neighbours;
 pub mod particles;
+pub mod resting;
 pub mod stepper;
 
 pub use geometry::{Pipe3, Shape};

@@ -102,6 +102,12 @@ impl NeighbourList {
         }
     }
 
+    /// Counts a move of up to `distance` \[m\] of some spheres since the last
+    /// [`Self::track`] (a position correction) in the largest displacement.
+    pub fn widen(&mut self, distance: f64) {
+        self.largest_displacement += distance;
+    }
+
     /// Rebuilds the list of pairs closer than `diameter + skin` \[m\].
     pub fn build(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         self.sort(pipe, s, diameter, skin);

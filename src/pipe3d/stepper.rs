@@ -21,6 +21,7 @@
 use super::geometry::{Pipe3, FLOOR, LID};
 use super::neighbours::NeighbourList;
 use super::particles::Spheres;
+use super::resting::{ContactImpulse3, ContactSolver3, Solve, NEAR};
 use crate::collisions::{frictional_impulse, Partner, Solid};
 use crate::particles::{ContactLaw, ParticleProperties};
 
@@ -36,6 +37,11 @@ pub struct Settings3 {
     /// Put the storage in the order of the list's cells at each build (neighbours
     /// close in memory). Results do not depend on it: collisions are ordered by id.
     pub spatial_order: bool,
+    /// Resting contacts by the contact solve ([`super::resting`]) instead of impulses
+    /// alone.
+    pub contact_solve: bool,
+    /// Sweep bound of the contact solve and of its position correction.
+    pub contact_sweeps: u32,
 }
 
 impl Default for Settings3 {
@@ -45,6 +51,8 @@ impl Default for Settings3 {
             separate_overlaps: true,
             skin: 0.15,
             spatial_order: true,
+            contact_solve: false,
+            contact_sweeps: 50,
         }
     }
 }
@@ -87,6 +95,12 @@ pub struct Stats3 {
     pub side_wall_axial: f64,
     /// Axial momentum the floor gave the spheres, per unit particle mass [m/s].
     pub floor_axial: f64,
+    /// Contacts in the contact solve.
+    pub resting_contacts: u64,
+    /// Its Gauss-Seidel sweeps.
+    pub contact_sweeps: u64,
+    /// Solves whose velocity changes were scaled back to keep the energy bound.
+    pub contact_restarts: u64,
 }
 
 /// A candidate collision: sorted by time, then by the spheres' ids (not their slots,
@@ -102,7 +116,7 @@ struct Candidate {
 }
 
 /// Partner ids at and above this are walls (`WALL + id`).
-const WALL: u32 = u32::MAX - 8;
+pub(super) const WALL: u32 = u32::MAX - 8;
 
 impl Candidate {
     /// Sphere in slot `a` (id `id_a`) with slot `b` (id `id_b`) or wall `WALL + w`.
@@ -169,6 +183,8 @@ pub struct Stepper3 {
     /// The last reordering: new slot `m` took old slot `permutation[m]`.
     permutation: Vec<u32>,
     scratch: Vec<f64>,
+    /// The contact solve's workspaces and warm start.
+    resting: ContactSolver3,
 }
 
 /// What a [`Stepper3`] carries from one step to the next (for checkpoints); the rest
@@ -179,6 +195,8 @@ pub struct Stepper3State {
     neighbours: NeighbourList,
     /// Mean velocity after the last drift [m/s].
     mean_velocity: [f64; 3],
+    /// The contact solve's impulses of the last step (its warm start).
+    resting: Vec<ContactImpulse3>,
 }
 
 impl Stepper3 {
@@ -187,6 +205,7 @@ impl Stepper3 {
         Stepper3State {
             neighbours: self.neighbours.clone(),
             mean_velocity: self.mean_velocity,
+            resting: self.resting.previous.clone(),
         }
     }
 
@@ -194,6 +213,7 @@ impl Stepper3 {
     pub fn restore(&mut self, state: Stepper3State) {
         self.neighbours = state.neighbours;
         self.mean_velocity = state.mean_velocity;
+        self.resting.previous = state.resting;
     }
 
     /// A stepper for spheres of `properties` in `pipe`.
@@ -215,6 +235,7 @@ impl Stepper3 {
             mean_velocity: [0.0; 3],
             permutation: Vec::new(),
             scratch: Vec::new(),
+            resting: ContactSolver3::default(),
         }
     }
 
@@ -256,37 +277,104 @@ impl Stepper3 {
     pub fn step(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64, time: f64) -> Stats3 {
         let n = s.len();
         self.used.resize(n, false);
-        let (fastest, relative) = kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
+        let (mut fastest, mut relative) =
+            kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
         self.packed_fresh = true;
         let d = self.properties.diameter;
+        let mut stats = Stats3::default();
+        if self.settings.contact_solve {
+            (fastest, relative) = self.solve_contacts(s, forcing, dt, &mut stats);
+        }
         // Two spheres close in by at most 2 fastest h per sub-step: keep it under d/4.
         let substeps = ((8.0 * fastest * dt / d).ceil()).clamp(1.0, 1.0e6) as u32;
         let h = dt / substeps as f64;
         // How far two spheres close in within a sub-step: 2 h max|v - u|, any u.
         let reach = 2.0 * relative * h;
-        let mut stats = Stats3 {
-            substeps,
-            ..Stats3::default()
-        };
+        stats.substeps = substeps;
         for sub in 0..substeps {
-            if !self.neighbours.holds(&self.pipe, n, reach, fastest * h) {
-                let skin = (self.settings.skin * d).max(2.0 * reach);
-                if self.settings.spatial_order {
-                    let order = self.neighbours.spatial_order(&self.pipe, s, d, skin);
-                    s.permute(order, &mut self.scratch);
-                    self.permutation.clear();
-                    self.permutation.extend_from_slice(order);
-                    stats.reordered = true;
-                    self.packed_fresh = false;
-                    self.neighbours.build_reordered(&self.pipe, s, d, skin);
-                } else {
-                    self.neighbours.build(&self.pipe, s, d, skin);
-                }
-                stats.list_builds += 1;
-            }
+            self.refresh_list(s, reach, fastest * h, &mut stats);
             self.substep(s, h, time + sub as f64 * h, &mut stats);
         }
+        if self.settings.contact_solve {
+            let near = (NEAR - 1.0) * d;
+            self.refresh_list(s, near, near, &mut stats);
+            let sweeps = self.settings.contact_sweeps;
+            let moved =
+                (self.resting).correct_positions(s, &self.pipe, &self.neighbours, d, sweeps);
+            self.neighbours.widen(moved);
+        }
         stats
+    }
+
+    /// Rebuilds the neighbour list unless it holds every pair within `reach` and every
+    /// wall within `wall_reach` \[m\]; puts the storage in the list's order when so set
+    /// (the step's [`Self::permutation`] composed over its rebuilds).
+    fn refresh_list(&mut self, s: &mut Spheres, reach: f64, wall_reach: f64, stats: &mut Stats3) {
+        if self
+            .neighbours
+            .holds(&self.pipe, s.len(), reach, wall_reach)
+        {
+            return;
+        }
+        let d = self.properties.diameter;
+        let skin = (self.settings.skin * d).max(2.0 * reach);
+        if self.settings.spatial_order {
+            let order = self.neighbours.spatial_order(&self.pipe, s, d, skin);
+            s.permute(order, &mut self.scratch);
+            if stats.reordered {
+                // Slot m now holds what slot order[m] held, which held permutation[.].
+                let before = std::mem::take(&mut self.permutation);
+                self.permutation
+                    .extend(order.iter().map(|&m| before[m as usize]));
+            } else {
+                self.permutation.clear();
+                self.permutation.extend_from_slice(order);
+            }
+            stats.reordered = true;
+            self.packed_fresh = false;
+            self.neighbours.build_reordered(&self.pipe, s, d, skin);
+        } else {
+            self.neighbours.build(&self.pipe, s, d, skin);
+        }
+        stats.list_builds += 1;
+    }
+
+    /// The contact solve after the kick ([`super::resting`]); returns the fastest and
+    /// relative speeds after it, as [`kick`] does.
+    fn solve_contacts(
+        &mut self,
+        s: &mut Spheres,
+        forcing: Forcing3<'_>,
+        dt: f64,
+        stats: &mut Stats3,
+    ) -> (f64, f64) {
+        let d = self.properties.diameter;
+        let near = (NEAR - 1.0) * d;
+        self.refresh_list(s, near, near, stats);
+        let n = s.len();
+        let kick = &mut self.resting.kick;
+        kick.clear();
+        match forcing {
+            Forcing3::Uniform(a) => kick.resize(n, (a[0].abs() + a[1].abs() + a[2].abs()) * dt),
+            Forcing3::PerParticle { ax, ay, az } => {
+                kick.extend((0..n).map(|k| (ax[k].abs() + ay[k].abs() + az[k].abs()) * dt))
+            }
+        }
+        let law = Solve {
+            diameter: d,
+            pair_friction: self.pair_law.friction,
+            wall_friction: self.wall_law.friction,
+            sweeps: self.settings.contact_sweeps,
+            dt,
+        };
+        let report = self.resting.solve(s, &self.pipe, &self.neighbours, law);
+        stats.resting_contacts += report.contacts;
+        stats.contact_sweeps += report.sweeps;
+        stats.contact_restarts += report.restarts;
+        stats.side_wall_axial += report.side_wall_axial;
+        stats.floor_axial += report.floor_axial;
+        self.packed_fresh = false;
+        speeds(s, self.mean_velocity)
     }
 
     fn substep(&mut self, s: &mut Spheres, h: f64, start: f64, stats: &mut Stats3) {
@@ -968,6 +1056,20 @@ fn kick(
             (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
         );
         packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
+    }
+    (fastest, relative)
+}
+
+/// The largest `|v|_1` and `|v - u|_1` [m/s] (as [`kick`] returns them).
+fn speeds(s: &Spheres, u: [f64; 3]) -> (f64, f64) {
+    let (mut fastest, mut relative) = (0.0f64, 0.0f64);
+    for k in 0..s.len() {
+        let v = [s.vx[k], s.vy[k], s.vz[k]];
+        fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
+        relative = larger(
+            relative,
+            (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
+        );
     }
     (fastest, relative)
 }
