@@ -215,9 +215,13 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
         "sleep",
     );
     assert_refused(
-        "layout",
-        &["pipe.shape=round", "particles.initial=poured"],
-        "initial",
+        "poured-too-many",
+        &[
+            "pipe.shape=round",
+            "particles.initial=poured",
+            "particles.count=60000",
+        ],
+        "count",
     );
     // A random start holds at most a solids fraction of 0.3 of the pipe: 60 000
     // spheres of 3 mm in the 0.06 m x 0.9 m round pipe.

@@ -146,3 +146,49 @@ fn a_stepper_restored_from_its_state_goes_on_bit_for_bit_with_the_contact_solve(
     assert!(w.sweeps > 1_000, "the solve worked: {} sweeps", w.sweeps);
     assert!(s == copy, "the restored stepper parted");
 }
+
+#[test]
+fn a_pour_settles_a_random_bed_on_the_floor_the_same_each_time() {
+    // 300 spheres placed at random in a closed round pipe 3 cm wide and 0.1 m high,
+    // poured with mu = 0.3: they land and rest, nowhere overlapping, as a bed whose
+    // solids fraction lies between random loose and random close packing.
+    use plugflow::pipe3d::particles::random;
+    use plugflow::pipe3d::pour::{mean_speed, pour};
+    let pipe = Pipe3 {
+        shape: Shape::Round,
+        width: 0.03,
+        height: 0.1,
+        axial: Axial::Closed,
+    };
+    let p = rough(0.3);
+    let (d, r) = (p.diameter, p.radius());
+    let poured = || {
+        let mut s = random(&pipe, d, 300, &mut Random::new(3)).unwrap();
+        let report = pour(&mut s, p, pipe, Settings3::default(), [0.0, -9.81, 0.0], DT);
+        (s, report)
+    };
+    let (s, report) = poured();
+    eprintln!("{report:?}");
+    assert!(report.rested, "{report:?}");
+    assert!(mean_speed(&s) == 0.0, "velocities cleared");
+    let mut closest = f64::INFINITY;
+    for a in 0..s.len() {
+        assert!(pipe.holds(r, s.x[a], s.z[a], 1e-12), "{a} left");
+        for b in a + 1..s.len() {
+            let (pa, pb) = (s.position(a), s.position(b));
+            let k = [pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]];
+            closest = closest.min((k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt());
+        }
+    }
+    assert!(closest > (1.0 - 1e-3) * d, "overlap {}", 1.0 - closest / d);
+    // The bed's solids fraction below its 9th-decile height.
+    let mut heights: Vec<f64> = s.y.clone();
+    heights.sort_by(f64::total_cmp);
+    let top = heights[270];
+    let area = std::f64::consts::PI * 0.015f64.powi(2);
+    let fraction = 270.0 * p.volume() / (area * top);
+    eprintln!("solids fraction {fraction:.3} below {top:.4} m");
+    assert!((0.5..0.66).contains(&fraction), "{fraction}");
+    let (again, _) = poured();
+    assert!(s == again, "the same pour twice");
+}

@@ -203,7 +203,9 @@ pub fn setup3(
     let (d, count) = (case.particles.diameter, case.particles.count);
     let mut random = crate::particles::Random::new(case.particles.seed);
     let spheres = match case.particles.initial {
-        InitialLayoutKind::Random => crate::pipe3d::particles::random(&pipe, d, count, &mut random),
+        InitialLayoutKind::Random | InitialLayoutKind::Poured => {
+            crate::pipe3d::particles::random(&pipe, d, count, &mut random)
+        }
         _ => crate::pipe3d::particles::close_packed(&pipe, d, count),
     };
     let Some(mut spheres) = spheres else {
@@ -214,6 +216,17 @@ pub fn setup3(
             allowed: "fewer: the random start found no room for them all".into(),
         });
     };
+    if case.particles.initial == InitialLayoutKind::Poured {
+        let gravity = [-setup.gas.cross_gravity, -setup.gas.gravity, 0.0];
+        crate::pipe3d::pour::pour(
+            &mut spheres,
+            setup.particles,
+            pipe,
+            setup.collisions,
+            gravity,
+            case.time.step,
+        );
+    }
     let speed = case.particles.initial_speed;
     if speed > 0.0 {
         spheres.give_uniform_velocities(speed, &mut random);

@@ -167,14 +167,6 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             not_yet("must be 1"),
         ));
     }
-    if case.particles.initial == InitialLayoutKind::Poured {
-        return Err(invalid(
-            "particles",
-            "initial",
-            "\"poured\"",
-            not_yet("must be \"packed-bottom\" (a close packing from the bottom) or \"random\""),
-        ));
-    }
     if case.pipe.wall_velocity != 0.0 {
         return Err(invalid(
             "pipe",
@@ -184,7 +176,11 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
         ));
     }
     let pipe = super::build::pipe3(case);
-    let (fits, how) = if case.particles.initial == InitialLayoutKind::Random {
+    let scattered = matches!(
+        case.particles.initial,
+        InitialLayoutKind::Random | InitialLayoutKind::Poured
+    );
+    let (fits, how) = if scattered {
         use crate::pipe3d::particles::RANDOM_VOLUME_FRACTION;
         let sphere = std::f64::consts::PI * d.powi(3) / 6.0;
         let fits = (RANDOM_VOLUME_FRACTION * pipe.volume() / sphere).floor() as usize;

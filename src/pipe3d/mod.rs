@@ -11,6 +11,7 @@
 pub mod geometry;
 pub mod neighbours;
 pub mod particles;
+pub mod pour;
 pub mod resting;
 pub mod stepper;
 

@@ -1,0 +1,98 @@
+//! A disordered bed made by pouring in 3-D (`particles.initial = "poured"`): the
+//! spheres start at rest at random, non-overlapping places in the pipe
+//! ([`super::particles::random`]), fall under the case's gravity onto the floor at
+//! `y = 0` (the pipe closed for the pour, whatever the run's axis) and settle with the
+//! contact solve ([`super::resting`]) and the case's friction until at rest. The pour
+//! is not part of the run's simulated time and is reproducible from the seed; as the
+//! slice's (`collisions/pour.rs`), with rest judged by speed (3-D has no sleep yet).
+
+use super::geometry::Pipe3;
+use super::particles::Spheres;
+use super::stepper::{Forcing3, Settings3, Stepper3};
+use crate::particles::{Axial, ParticleProperties, NEVER_COLLIDED};
+
+/// Longest pour \[s\]: a bed still moving then is stopped where it is.
+pub const LONGEST_POUR: f64 = 5.0;
+/// At rest: the mean speed below this times `sqrt(g d_p)`.
+pub const AT_REST: f64 = 0.01;
+
+/// What the pour took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PourReport3 {
+    /// Time step of the pour \[s\].
+    pub time_step: f64,
+    /// Pour time until the bed rested (or [`LONGEST_POUR`]) \[s\].
+    pub time: f64,
+    /// Steps of the pour.
+    pub steps: u64,
+    /// Mean speed when it stopped [m/s].
+    pub mean_speed: f64,
+    /// Whether the bed came to rest (else it was stopped at [`LONGEST_POUR`]).
+    pub rested: bool,
+}
+
+/// Pours `spheres` (at rest at their start) onto the floor of `pipe` under `gravity`
+/// [m/s^2] with the case's collision `settings` (the contact solve imposed). The time
+/// step is the largest that keeps the fastest fall, from the top of the pipe, below a
+/// tenth of a diameter per step, `0.1 d_p / sqrt(2 g H)`, and never below
+/// `run_time_step`. Velocities, spins and collision times are cleared at the end.
+pub fn pour(
+    spheres: &mut Spheres,
+    properties: ParticleProperties,
+    pipe: Pipe3,
+    settings: Settings3,
+    gravity: [f64; 3],
+    run_time_step: f64,
+) -> PourReport3 {
+    let g = (gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2]).sqrt();
+    let closed = Pipe3 {
+        axial: Axial::Closed,
+        ..pipe
+    };
+    let settings = Settings3 {
+        contact_solve: true,
+        ..settings
+    };
+    let d = properties.diameter;
+    let dt = (0.1 * d / (2.0 * g * pipe.height).sqrt()).max(run_time_step);
+    let rest = AT_REST * (g * d).sqrt();
+    let mut stepper = Stepper3::new(closed, properties, settings);
+    let (mut time, mut steps) = (0.0, 0u64);
+    let mut speed = f64::INFINITY;
+    // The fall first: no bed is at rest before its top sphere can have landed.
+    let fall = (2.0 * pipe.height / g).sqrt();
+    while time < LONGEST_POUR {
+        stepper.step(spheres, Forcing3::Uniform(gravity), dt, time);
+        time += dt;
+        steps += 1;
+        if time > fall && steps.is_multiple_of(10) {
+            speed = mean_speed(spheres);
+            if speed < rest {
+                break;
+            }
+        }
+    }
+    for k in 0..spheres.len() {
+        (spheres.vx[k], spheres.vy[k], spheres.vz[k]) = (0.0, 0.0, 0.0);
+        (spheres.wx[k], spheres.wy[k], spheres.wz[k]) = (0.0, 0.0, 0.0);
+        spheres.last_collision[k] = NEVER_COLLIDED;
+    }
+    PourReport3 {
+        time_step: dt,
+        time,
+        steps,
+        mean_speed: speed,
+        rested: speed < rest,
+    }
+}
+
+/// Mean speed of the spheres [m/s].
+pub fn mean_speed(s: &Spheres) -> f64 {
+    let sum: f64 = (0..s.len())
+        .map(|k| {
+            let v = s.velocity(k);
+            (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+        })
+        .sum();
+    sum / s.len().max(1) as f64
+}
