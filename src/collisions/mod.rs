@@ -55,6 +55,7 @@ mod stepper;
 pub use crate::particles::{ContactLaw, INERTIA_FACTOR};
 pub use law::{frictional_impulse, Impulse, Linear, Partner, Plane, Solid, Space};
 pub use resting::ContactImpulse;
+pub(crate) use resting::{height_key, speculative};
 pub use rule::{collide_pair, pair_contact_time, wall_bounce, wall_contact_time};
 pub use settings::{CollisionScheme, CollisionSettings, Flight, RestingContacts, SettingsError};
 pub use sleep::SleepState;

@@ -201,7 +201,7 @@ fn row_key(row: usize, x: f64) -> u64 {
 
 /// Order-preserving key of a height (as `f64::total_cmp`).
 #[inline]
-fn height_key(y: f64) -> u64 {
+pub(crate) fn height_key(y: f64) -> u64 {
     let bits = y.to_bits();
     if bits >> 63 == 1 {
         !bits
@@ -589,7 +589,7 @@ impl ContactSolver {
 /// wider one may close by half within the step, so that the step's impacts never meet
 /// it (its contact time lies beyond the step).
 #[inline]
-fn speculative(gap: f64, touching: f64, dt: f64) -> f64 {
+pub(crate) fn speculative(gap: f64, touching: f64, dt: f64) -> f64 {
     if gap <= touching {
         0.0
     } else {

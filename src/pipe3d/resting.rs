@@ -35,6 +35,7 @@ use super::geometry::{Pipe3, Shape, FLOOR, LID};
 use super::neighbours::NeighbourList;
 use super::particles::Spheres;
 use super::stepper::WALL;
+use crate::collisions::{height_key, speculative};
 use crate::particles::INERTIA_FACTOR;
 use serde::{Deserialize, Serialize};
 
@@ -110,17 +111,6 @@ pub(super) struct ContactSolver3 {
     near: Vec<(u64, u64, u32, u32)>,
 }
 
-/// Order-preserving key of a height (as `f64::total_cmp`).
-#[inline]
-fn height_key(y: f64) -> u64 {
-    let bits = y.to_bits();
-    if bits >> 63 == 1 {
-        !bits
-    } else {
-        bits | 1 << 63
-    }
-}
-
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -133,16 +123,6 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
-}
-
-/// The bound `b` of a contact with gap `s`: 0 touching, else the gap may close by half.
-#[inline]
-fn speculative(gap: f64, touching: f64, dt: f64) -> f64 {
-    if gap <= touching {
-        0.0
-    } else {
-        -0.5 * gap / dt
-    }
 }
 
 /// The walls within `reach` of a sphere centred at `p`: `(wall, gap, inward normal)`.
@@ -299,14 +279,8 @@ impl ContactSolver3 {
                 tangential,
             });
         };
-        for &(p, q) in list.pairs() {
-            let (p, q) = (p as usize, q as usize);
-            let (a, b) = if s.id[p] < s.id[q] { (p, q) } else { (q, p) };
-            let k = [
-                s.x[a] - s.x[b],
-                pipe.nearest_image(s.y[a] - s.y[b]),
-                s.z[a] - s.z[b],
-            ];
+        for &pair in list.pairs() {
+            let (a, b, k) = by_id(s, pipe, pair);
             let distance = dot(k, k).sqrt();
             if distance - d > reach || distance == 0.0 {
                 continue;
@@ -452,14 +426,8 @@ impl ContactSolver3 {
         let r = 0.5 * d;
         let near2 = (NEAR * d) * (NEAR * d);
         self.near.clear();
-        for &(p, q) in list.pairs() {
-            let (p, q) = (p as usize, q as usize);
-            let (a, b) = if s.id[p] < s.id[q] { (p, q) } else { (q, p) };
-            let k = [
-                s.x[a] - s.x[b],
-                pipe.nearest_image(s.y[a] - s.y[b]),
-                s.z[a] - s.z[b],
-            ];
+        for &pair in list.pairs() {
+            let (a, b, k) = by_id(s, pipe, pair);
             if dot(k, k) < near2 {
                 let key = (s.id[a] as u64) << 32 | s.id[b] as u64;
                 self.near
@@ -518,6 +486,20 @@ impl ContactSolver3 {
             m.max((dx * dx + dy * dy + dz * dz).sqrt())
         })
     }
+}
+
+/// A pair of the list as `(a, b, x_a - x_b)`, `a` the smaller id (the nearest image
+/// along a periodic axis).
+#[inline]
+fn by_id(s: &Spheres, pipe: &Pipe3, (p, q): (u32, u32)) -> (usize, usize, [f64; 3]) {
+    let (p, q) = (p as usize, q as usize);
+    let (a, b) = if s.id[p] < s.id[q] { (p, q) } else { (q, p) };
+    let k = [
+        s.x[a] - s.x[b],
+        pipe.nearest_image(s.y[a] - s.y[b]),
+        s.z[a] - s.z[b],
+    ];
+    (a, b, k)
 }
 
 /// `[v, w]` of sphere `k`.

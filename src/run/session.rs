@@ -267,17 +267,7 @@ impl<'a> Session<'a> {
         if self.checkpointed == Some(step) {
             return Ok(());
         }
-        let folder = checkpoint::folder(&self.dir);
-        let payload = binary::to_bytes(&self.state()).map_err(|e| RunError::Io {
-            path: folder.clone(),
-            source: std::io::Error::other(e),
-        })?;
-        let file = Checkpoint {
-            case: self.case.to_toml(),
-            step,
-            payload,
-        };
-        checkpoint::save(&self.dir, &file).map_err(io_error(&folder))?;
+        write_checkpoint(&self.dir, self.case, step, &self.state())?;
         self.checkpointed = Some(step);
         Ok(())
     }
@@ -316,6 +306,28 @@ impl<'a> Session<'a> {
         write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
         Ok(summary)
     }
+}
+
+/// Writes the checkpoint of `state` at `step` into the run folder `dir` and keeps the
+/// newest ones ([`checkpoint::save`]).
+pub(super) fn write_checkpoint<T: Serialize>(
+    dir: &Path,
+    case: &Case,
+    step: u64,
+    state: &T,
+) -> Result<(), RunError> {
+    let folder = checkpoint::folder(dir);
+    let payload = binary::to_bytes(state).map_err(|e| RunError::Io {
+        path: folder.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    let file = Checkpoint {
+        case: case.to_toml(),
+        step,
+        payload,
+    };
+    checkpoint::save(dir, &file).map_err(io_error(&folder))?;
+    Ok(())
 }
 
 /// A session rebuilt from a checkpoint, before any file of the folder is touched.

@@ -16,11 +16,11 @@ use super::{
 use crate::analysis::conveying::{open_volume_voidages, ConveyingAnalysis, ConveyingAnalysisState};
 use crate::analysis::plugs::PlugSettings;
 use crate::case::Case;
-use crate::output::checkpoint::{self, Checkpoint};
+use crate::output::checkpoint;
 use crate::output::vtk::{
     write_gas3_vtr, write_spheres_vtp, GasFields3, PvdCollection, SphereFrame,
 };
-use crate::output::{binary, write_atomic};
+use crate::output::write_atomic;
 use crate::simulation3::{Simulation3, Simulation3Error, Simulation3State};
 
 /// `summary.json` of a 3-D run: the slice's figures ([`Summary`], the same names, the
@@ -61,6 +61,14 @@ impl Summary3 {
 pub struct Run3State {
     simulation: Simulation3State,
     analysis: Option<ConveyingAnalysisState>,
+    outputs: Outputs3,
+    /// Wall time spent on the run so far \[s\].
+    wall_time: f64,
+}
+
+/// What a 3-D run has gathered for its files so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Outputs3 {
     tally: RunTally,
     profiles: super::plot3d::Profiles,
     interval: Interval,
@@ -70,8 +78,6 @@ pub struct Run3State {
     series: String,
     pvd: PvdCollection,
     gas_pvd: PvdCollection,
-    /// Wall time spent on the run so far \[s\].
-    wall_time: f64,
 }
 
 /// Step counts of a 3-D case's time loop.
@@ -114,13 +120,7 @@ struct Run3<'a> {
     mass: f64,
     sim: Simulation3,
     analysis: Option<ConveyingAnalysis>,
-    tally: RunTally,
-    profiles: super::plot3d::Profiles,
-    interval: Interval,
-    shear_sum: f64,
-    series: String,
-    pvd: PvdCollection,
-    gas_pvd: PvdCollection,
+    out: Outputs3,
     earlier_wall_time: f64,
     started: Instant,
     /// Step of the last checkpoint written.
@@ -231,13 +231,15 @@ impl<'a> Run3<'a> {
             mass: setup.particles.mass(),
             sim,
             analysis,
-            tally: RunTally::default(),
-            profiles: super::plot3d::Profiles::default(),
-            interval: Interval::default(),
-            shear_sum: 0.0,
-            series: String::from(SERIES_HEADER),
-            pvd: PvdCollection::new(),
-            gas_pvd: PvdCollection::new(),
+            out: Outputs3 {
+                tally: RunTally::default(),
+                profiles: super::plot3d::Profiles::default(),
+                interval: Interval::default(),
+                shear_sum: 0.0,
+                series: String::from(SERIES_HEADER),
+                pvd: PvdCollection::new(),
+                gas_pvd: PvdCollection::new(),
+            },
             earlier_wall_time: 0.0,
             started: Instant::now(),
             checkpointed: None,
@@ -266,13 +268,7 @@ impl<'a> Run3<'a> {
             checkpointed: Some(sim.steps()),
             sim,
             analysis,
-            tally: state.tally,
-            profiles: state.profiles,
-            interval: state.interval,
-            shear_sum: state.shear_sum,
-            series: state.series,
-            pvd: state.pvd,
-            gas_pvd: state.gas_pvd,
+            out: state.outputs,
             earlier_wall_time: state.wall_time,
             started: Instant::now(),
         })
@@ -290,17 +286,18 @@ impl<'a> Run3<'a> {
         while self.sim.steps() < stop {
             let (report, stats, budget) = self.sim.step(dt)?;
             let step = self.sim.steps();
-            self.interval
+            self.out
+                .interval
                 .add(report.driving_gradient, budget.gas.wall_shear, &stats);
-            self.shear_sum += budget.gas.wall_shear;
+            self.out.shear_sum += budget.gas.wall_shear;
             if step.is_multiple_of(self.schedule.every) || step == total {
                 self.output(&report, step, progress)?;
             }
             if Schedule3::due(self.schedule.vtk_every, step, total) {
                 self.write_frame(step)?;
-                self.profiles.write(&self.dir)?;
+                self.out.profiles.write(&self.dir)?;
             } else if step == total {
-                self.profiles.write(&self.dir)?;
+                self.out.profiles.write(&self.dir)?;
             }
             if Schedule3::due(self.schedule.checkpoint_every, step, total) && step != total {
                 self.save_checkpoint()?;
@@ -324,12 +321,12 @@ impl<'a> Run3<'a> {
         progress: &Progress,
     ) -> Result<(), RunError> {
         let (dt, n) = (self.schedule.dt, self.sim.spheres().len());
-        let interval = std::mem::take(&mut self.interval);
+        let interval = std::mem::take(&mut self.out.interval);
         let mean_vy = self.sim.spheres().momentum()[1] / n as f64;
         let wall_force = self.mass * interval.side_wall_axial / (interval.steps as f64 * dt);
         let mean_g = interval.g_sum / interval.steps as f64;
         let shear = interval.shear_sum / interval.steps as f64;
-        self.tally.add_figures(
+        self.out.tally.add_figures(
             report.driving_gradient,
             wall_force,
             mean_g,
@@ -342,7 +339,7 @@ impl<'a> Run3<'a> {
             .as_mut()
             .and_then(|a| observe(a, sim, report.driving_gradient, (wall_force, mean_g)).ok());
         if let (Some(a), true) = (&self.analysis, snapshot.is_some()) {
-            self.profiles.add(sim.time(), a.profile());
+            self.out.profiles.add(sim.time(), a.profile());
         }
         let (plugs, length) = snapshot.map_or((f64::NAN, f64::NAN), |p| {
             let count = p.plugs.len();
@@ -353,7 +350,7 @@ impl<'a> Run3<'a> {
             )
         });
         let _ = writeln!(
-            self.series,
+            self.out.series,
             "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{}",
             sim.time(),
             report.driving_gradient,
@@ -363,7 +360,7 @@ impl<'a> Run3<'a> {
             interval.max_overlap
         );
         let path = self.dir.join("timeseries.csv");
-        write_atomic(&path, self.series.as_bytes()).map_err(io_error(&path))?;
+        write_atomic(&path, self.out.series.as_bytes()).map_err(io_error(&path))?;
         if let Some(bar) = &progress.bar {
             bar.set_position(step);
             bar.set_message(format!(
@@ -380,13 +377,7 @@ impl<'a> Run3<'a> {
         Run3State {
             simulation: self.sim.state(),
             analysis: self.analysis.as_ref().map(|a| a.state()),
-            tally: self.tally.clone(),
-            profiles: self.profiles.clone(),
-            interval: self.interval.clone(),
-            shear_sum: self.shear_sum,
-            series: self.series.clone(),
-            pvd: self.pvd.clone(),
-            gas_pvd: self.gas_pvd.clone(),
+            outputs: self.out.clone(),
             wall_time: self.wall_time(),
         }
     }
@@ -397,17 +388,7 @@ impl<'a> Run3<'a> {
         if self.checkpointed == Some(step) {
             return Ok(());
         }
-        let folder = checkpoint::folder(&self.dir);
-        let payload = binary::to_bytes(&self.state()).map_err(|e| RunError::Io {
-            path: folder.clone(),
-            source: std::io::Error::other(e),
-        })?;
-        let file = Checkpoint {
-            case: self.case.to_toml(),
-            step,
-            payload,
-        };
-        checkpoint::save(&self.dir, &file).map_err(io_error(&folder))?;
+        super::session::write_checkpoint(&self.dir, self.case, step, &self.state())?;
         self.checkpointed = Some(step);
         Ok(())
     }
@@ -427,12 +408,12 @@ impl<'a> Run3<'a> {
             final_kinetic_energy: self.mass * sim.spheres().kinetic_energy(sim.diameter() / 2.0).0,
             wall_time: wall_seconds,
         };
-        let figures = summarise(case, self.analysis.as_ref(), &self.tally, end);
+        let figures = summarise(case, self.analysis.as_ref(), &self.out.tally, end);
         let (axial_gravity, _) = case.pipe.gravity_components();
         let summary = Summary3 {
             shape: format!("{:?}", sim.pipe().shape).to_lowercase(),
             figures,
-            gas_wall_shear_gradient: -self.shear_sum / sim.steps().max(1) as f64 / volume,
+            gas_wall_shear_gradient: -self.out.shear_sum / sim.steps().max(1) as f64 / volume,
             gas_weight_gradient: case.gas.density * axial_gravity,
             wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
         };
@@ -451,7 +432,7 @@ impl<'a> Run3<'a> {
             &self.sim,
             &vtk,
             step,
-            (&mut self.pvd, &mut self.gas_pvd),
+            (&mut self.out.pvd, &mut self.out.gas_pvd),
             &self.dir,
         )
     }
