@@ -247,6 +247,11 @@ pub fn run_with_bar(
     bar: indicatif::ProgressBar,
     label: &str,
 ) -> Result<Summary, RunError> {
+    if case.pipe.shape.solid().is_some() {
+        // A 3-D run in a sweep: its summary's slice figures make the sweep's row.
+        let summary = three_d::run3d_with(case, options, |total| Progress::on(bar, total, label))?;
+        return Ok(summary.figures);
+    }
     run_to_end(case, options, |total| Progress::on(bar, total, label))
 }
 
@@ -284,7 +289,7 @@ fn start<'a>(case: &'a Case, options: &RunOptions) -> Result<Session<'a>, RunErr
             section: "pipe",
             key: "shape",
             value: format!("{:?}", case.pipe.shape).to_lowercase(),
-            allowed: "sweeps, the paper's cases and resume run the slice only so far; `plugflow run` runs the 3-D shapes".into(),
+            allowed: "the slice's session runs `slice` cases; a 3-D case runs with `run3d` (as `plugflow run` and sweeps call it)".into(),
         }));
     }
     // Build everything before touching the folder: a case that cannot start writes nothing.

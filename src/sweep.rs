@@ -299,17 +299,6 @@ pub fn grid(
 /// (its initial layout is built, as the run would build it, then dropped).
 pub(crate) fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepError> {
     for (i, run) in runs.iter().enumerate() {
-        if run.case.pipe.shape.solid().is_some() {
-            return Err(SweepError::RunCase {
-                label: run.label.clone(),
-                source: CaseError::Invalid {
-                    section: "pipe",
-                    key: "shape",
-                    value: format!("{:?}", run.case.pipe.shape).to_lowercase(),
-                    allowed: "sweeps and the paper's cases run the slice only so far; `plugflow run` runs the 3-D shapes".into(),
-                },
-            });
-        }
         let twin = runs[..i]
             .iter()
             .find(|r| r.case == run.case || r.label.eq_ignore_ascii_case(&run.label));
@@ -318,6 +307,11 @@ pub(crate) fn check_runs(runs: Vec<SweepRun>) -> Result<Vec<SweepRun>, SweepErro
                 argument: run.label.clone(),
                 reason: format!("is the same run as {} (one folder, one case)", twin.label),
             });
+        }
+        if run.case.pipe.shape.solid().is_some() {
+            // A 3-D case is checked whole by its validation (the sizes, the count
+            // that fits); its start is not built here (a pour would run).
+            continue;
         }
         crate::simulation::Simulation::check(&crate::case::build::setup(&run.case)).map_err(
             |source| SweepError::RunStart {

@@ -250,21 +250,57 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
 }
 
 #[test]
-fn a_sweep_of_a_3d_case_is_refused() {
+fn a_sweep_runs_3d_cases_and_tabulates_them() {
+    // Two short round-pipe runs at two gas velocities, one per core: sweep.csv has
+    // both, each with its own summary's pressure gradient, the faster gas the larger.
     let out = scratch("sweep");
     let result = plugflow()
-        .args([
-            "sweep",
-            "--set",
-            "pipe.shape=round",
-            "--vary",
-            "gas.superficial_velocity=2.1,2.9",
-            "--out",
-        ])
+        .args(["sweep", "--quiet", "--out"])
         .arg(&out)
+        .args(["--set", "pipe.shape=round", "--set", "pipe.height=0.1"])
+        .args(["--set", "grid.ny=5", "--set", "particles.count=3000"])
+        .args([
+            "--set",
+            "time.duration=0.001",
+            "--set",
+            "output.every=0.0005",
+        ])
+        .args(["--set", "output.vtk_every=0"])
+        .args(["--vary", "gas.superficial_velocity=2.1,2.9"])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&result.stderr);
-    assert_eq!(result.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("shape"), "{stderr}");
+    assert!(result.status.success(), "{stderr}");
+    let table = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut rows = csv_rows(&table);
+    assert_eq!(rows.len(), 2, "{table}");
+    let g: Vec<f64> = rows
+        .iter_mut()
+        .map(|row| row["pressure_gradient"].parse().unwrap())
+        .collect();
+    for (row, g) in rows.iter().zip(&g) {
+        let folder = out.join(&row["run"]);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["shape"], "round");
+        assert_eq!(summary["pressure_gradient"].as_f64().unwrap(), *g);
+    }
+    assert!(g[1] > g[0], "{g:?}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The rows of a CSV table as maps from its header.
+fn csv_rows(table: &str) -> Vec<std::collections::HashMap<String, String>> {
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|line| {
+            header
+                .iter()
+                .zip(line.split(','))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
 }

@@ -21,6 +21,10 @@ pub fn resume_with_bar(
     bar: indicatif::ProgressBar,
     label: &str,
 ) -> Result<Summary, RunError> {
+    if super::folder_is_three_d(dir) {
+        let summary = super::three_d::resume3d_with(dir, |total| Progress::on(bar, total, label))?;
+        return Ok(summary.figures);
+    }
     resume_to_end(dir, |total| Progress::on(bar, total, label))
 }
 

@@ -134,8 +134,19 @@ const SERIES_HEADER: &str = "time,pressure_gradient,mean_pressure_gradient,gas_s
 /// `gas.pvd` with `vtk/`, `solids_profile.csv`, checkpoints, `summary.json` and its
 /// pictures (docs/running.md, "Three dimensions").
 pub fn run3d(case: &Case, options: &RunOptions) -> Result<Summary3, RunError> {
+    run3d_with(case, options, |total| {
+        Progress::new(options.progress, total)
+    })
+}
+
+/// [`run3d`] with its progress shown by `progress(total steps)`.
+pub(super) fn run3d_with(
+    case: &Case,
+    options: &RunOptions,
+    progress: impl FnOnce(u64) -> Progress,
+) -> Result<Summary3, RunError> {
     let mut run = Run3::start(case, options)?;
-    let progress = Progress::new(options.progress, run.schedule.total);
+    let progress = progress(run.schedule.total);
     let advanced = run.advance(run.schedule.total, &progress);
     progress.finish();
     advanced?;
@@ -155,12 +166,20 @@ pub fn run3d_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), R
 /// Continues the 3-D run in `dir` from its newest valid checkpoint to the end of its
 /// case. Everything is checked before anything in the folder changes.
 pub fn resume3d(dir: &Path, progress: bool) -> Result<Summary3, RunError> {
+    resume3d_with(dir, |total| Progress::new(progress, total))
+}
+
+/// [`resume3d`] with its progress shown by `progress(total steps)`.
+pub(super) fn resume3d_with(
+    dir: &Path,
+    progress: impl FnOnce(u64) -> Progress,
+) -> Result<Summary3, RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
     let state = newest_valid(dir, &case, &case_path, |s: &Run3State| s.simulation.steps)?;
     let mut run = Run3::restore(&case, dir, state)?;
     super::resume::remove_stale_temporaries(dir);
-    let bar = Progress::new(progress, run.schedule.total);
+    let bar = progress(run.schedule.total);
     bar.start_at(run.sim.steps());
     let advanced = run.advance(run.schedule.total, &bar);
     bar.finish();
