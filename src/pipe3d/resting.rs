@@ -109,6 +109,8 @@ pub(super) struct ContactSolver3 {
     pub kick: Vec<f64>,
     /// Position correction: (height key, pair key, a, b).
     near: Vec<(u64, u64, u32, u32)>,
+    /// Positions of the near pairs' spheres before the correction.
+    start: Vec<[f64; 3]>,
 }
 
 #[inline]
@@ -435,12 +437,10 @@ impl ContactSolver3 {
             }
         }
         self.near.sort_unstable();
-        let start: Vec<[f64; 3]> = self
-            .near
-            .iter()
-            .flat_map(|&(_, _, a, b)| [a, b])
-            .map(|k| [s.x[k as usize], s.y[k as usize], s.z[k as usize]])
-            .collect();
+        self.start.clear();
+        let partners = self.near.iter().flat_map(|&(_, _, a, b)| [a, b]);
+        (self.start).extend(partners.map(|k| [s.x[k as usize], s.y[k as usize], s.z[k as usize]]));
+        let start = &self.start;
         let tolerance = POSITION_TOLERANCE * d;
         for _ in 0..sweeps {
             let mut worst = 0.0f64;
@@ -474,11 +474,7 @@ impl ContactSolver3 {
                 break;
             }
         }
-        let moved = self
-            .near
-            .iter()
-            .flat_map(|&(_, _, a, b)| [a, b])
-            .zip(&start);
+        let moved = self.near.iter().flat_map(|&(_, _, a, b)| [a, b]).zip(start);
         moved.fold(0.0f64, |m, (k, p)| {
             let k = k as usize;
             let dy = pipe.nearest_image(s.y[k] - p[1]);
