@@ -17,6 +17,11 @@
 //! the gas step `k dt`, and the spheres take the other steps under the forces of stage
 //! 5 held (docs/model.md §5.2); when the collision step puts the storage in a new order,
 //! the held forces follow their spheres.
+//!
+//! As in the slice ([`Coupling3`]): one-way, the gas is solved alone (voidage 1, no
+//! source) and moves the spheres by the same stage 5; particles alone (granular DEM),
+//! stages 1-5 are left out and the spheres fall under gravity in a periodic or closed
+//! pipe; with no spheres, the gas alone.
 
 use crate::coupling::drag::{DragLaw, PreparedDrag};
 use crate::coupling::exchange3d::{GasFields3, MomentumExchange3};
@@ -29,9 +34,28 @@ use crate::grid3d::Grid3;
 use crate::particles::ParticleProperties;
 use crate::pipe3d::{Forcing3, Pipe3, Settings3, Spheres, Stats3, Stepper3, Stepper3State};
 
+/// How the gas and the spheres of a 3-D run see each other (the slice's
+/// `gas.coupling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Coupling3 {
+    /// Gas and spheres exchange momentum (Newton's third law).
+    #[default]
+    TwoWay,
+    /// The gas moves the spheres but does not feel them: it is solved with voidage 1
+    /// and no source.
+    OneWay,
+    /// The spheres alone under gravity (granular DEM); no gas is solved.
+    ParticlesAlone,
+}
+
 /// What a coupled 3-D simulation is built from.
 #[derive(Debug, Clone)]
 pub struct Setup3 {
+    /// Gas and spheres both ways, one way, or the spheres alone.
+    pub coupling: Coupling3,
+    /// Periodic along the axis or closed by a floor and a lid (the spheres alone only:
+    /// the gas is periodic).
+    pub axial: crate::particles::Axial,
     /// The gas grid; its shape, width and length are the pipe's.
     pub grid: Grid3,
     /// Gas properties (gravity along the axis and across, as the spheres').
@@ -108,6 +132,7 @@ pub struct AxialBudget3 {
 
 /// A coupled 3-D gas-sphere simulation.
 pub struct Simulation3 {
+    coupling: Coupling3,
     pipe: Pipe3,
     properties: ParticleProperties,
     gravity: [f64; 3],
@@ -137,6 +162,8 @@ pub struct Simulation3 {
     particle_substeps: u32,
     /// The last gas step's report and the budget of its forces (held over the k steps).
     last: Option<(GasStepReport3, AxialBudget3)>,
+    /// Voidage 1 in every cell: what the gas sees one-way.
+    unit_voidage: Vec<f64>,
 }
 
 impl Simulation3 {
@@ -147,19 +174,27 @@ impl Simulation3 {
             shape: grid.shape,
             width: grid.width,
             height: grid.height,
-            axial: crate::particles::Axial::Periodic,
+            axial: setup.axial,
         };
         let mut voidage =
             Voidage3dCalculator::new(&grid, setup.particles.diameter, setup.minimum_voidage)?;
-        let mut cell_voidage = vec![1.0; grid.cell_count()];
-        voidage.update(&grid, &spheres.x, &spheres.y, &spheres.z, &mut cell_voidage);
+        let unit_voidage = vec![1.0; grid.cell_count()];
+        let mut cell_voidage = unit_voidage.clone();
+        if setup.coupling != Coupling3::ParticlesAlone {
+            voidage.update(&grid, &spheres.x, &spheres.y, &spheres.z, &mut cell_voidage);
+        }
+        let gas_voidage = match setup.coupling {
+            Coupling3::TwoWay => &cell_voidage,
+            Coupling3::OneWay | Coupling3::ParticlesAlone => &unit_voidage,
+        };
         let mut solver = GasSolver3::new(grid.clone(), setup.gas, setup.drive, setup.solver);
         let state = solver
-            .initial_state(&cell_voidage, setup.initial_superficial_velocity)
+            .initial_state(gas_voidage, setup.initial_superficial_velocity)
             .map_err(|source| Simulation3Error::Gas { time: 0.0, source })?;
         let n = spheres.len();
         let d = setup.particles.diameter;
         Ok(Simulation3 {
+            coupling: setup.coupling,
             pipe,
             properties: setup.particles,
             gravity: [-setup.gas.cross_gravity, -setup.gas.gravity, 0.0],
@@ -191,6 +226,7 @@ impl Simulation3 {
             steps: 0,
             particle_substeps: setup.particle_substeps.max(1),
             last: None,
+            unit_voidage,
         })
     }
 
@@ -298,11 +334,15 @@ impl Simulation3 {
     }
 
     /// One coupled step of `dt` \[s\]; returns the gas report, the collision statistics
-    /// and the axial budget.
+    /// and the axial budget. With the spheres alone the report is all NaN (no gas) and
+    /// the budget holds only their weight.
     pub fn step(
         &mut self,
         dt: f64,
     ) -> Result<(GasStepReport3, Stats3, AxialBudget3), Simulation3Error> {
+        if self.coupling == Coupling3::ParticlesAlone {
+            return Ok(self.step_particles_alone(dt));
+        }
         let k = self.particle_substeps;
         let coupled = match self.last {
             Some(last) if !self.steps.is_multiple_of(k as u64) => last,
@@ -329,8 +369,38 @@ impl Simulation3 {
         Ok((coupled.0, stats, coupled.1))
     }
 
+    /// A step of the spheres alone under gravity.
+    fn step_particles_alone(&mut self, dt: f64) -> (GasStepReport3, Stats3, AxialBudget3) {
+        let forcing = Forcing3::Uniform(self.gravity);
+        let stats = self.stepper.step(&mut self.spheres, forcing, dt, self.time);
+        self.time += dt;
+        self.steps += 1;
+        let nan = f64::NAN;
+        let report = GasStepReport3 {
+            outer_iterations: 0,
+            linear_iterations: 0,
+            mass_residual: nan,
+            superficial_velocity: nan,
+            mean_axial_velocity: nan,
+            driving_gradient: nan,
+            removed_imbalance: nan,
+            deferred_faces: 0,
+        };
+        let budget = AxialBudget3 {
+            particle_gravity: self.spheres.len() as f64 * self.properties.mass() * self.gravity[1],
+            ..AxialBudget3::default()
+        };
+        (report, stats, budget)
+    }
+
+    /// Whether a gas is solved (not the spheres alone).
+    pub fn gas_is_solved(&self) -> bool {
+        self.coupling != Coupling3::ParticlesAlone
+    }
+
     /// Stages 1-5 over the gas step `dt` \[s\]: voidage, weights, exchange, gas, the
-    /// spheres' accelerations; the gas report and the budget.
+    /// spheres' accelerations; the gas report and the budget. One-way, the gas takes
+    /// voidage 1 and no source; the spheres the same forces.
     fn couple(&mut self, dt: f64) -> Result<(GasStepReport3, AxialBudget3), Simulation3Error> {
         // The grid is the solver's; borrowed field by field (no copy in the time loop).
         let grid = self.solver.grid();
@@ -351,10 +421,15 @@ impl Simulation3 {
             .accumulate_at_slip(&self.weights, fields, velocity, |eps, slip| {
                 volume * law.beta_over_solids(eps, slip)
             });
-        self.fill_source();
+        let (gas_voidage, source) = if self.coupling == Coupling3::TwoWay {
+            self.fill_source();
+            (&self.cell_voidage, &self.source)
+        } else {
+            (&self.unit_voidage, &self.source)
+        };
         let report = self
             .solver
-            .step(&mut self.state, &self.cell_voidage, &self.source, dt)
+            .step(&mut self.state, gas_voidage, source, dt)
             .map_err(|source| Simulation3Error::Gas {
                 time: self.time,
                 source,

@@ -185,3 +185,28 @@ fn a_poured_3d_run_resumed_from_its_checkpoint_writes_the_same_files() {
     assert_eq!(summary.figures.steps, 60);
     assert_same_files(&straight, &stopped);
 }
+
+#[test]
+fn a_3d_run_of_the_spheres_alone_resumed_from_its_checkpoint_writes_the_same_files() {
+    // 300 spheres at random falling onto the floor of a closed 3 cm column, gas off
+    // (no gas state in the checkpoint to carry; the floor's load in the series).
+    let text = "[pipe]\nshape = \"round\"\nwidth = 0.03\nheight = 0.05\naxial = \"closed\"\n\
+         [grid]\nnx = 3\nny = 3\n\
+         [gas]\ncoupling = \"none\"\n\
+         [particles]\ncount = 300\ninitial = \"random\"\nfriction = 0.3\nwall_friction = 0.3\n\
+         [time]\nstep = 0.0001\nduration = 0.03\n\
+         [output]\nevery = 0.002\nvtk_every = 0.01\ncheckpoint_every = 0.007\n";
+    let case = Case::from_toml_with_overrides(text, &[]).expect("a valid case");
+    let straight = scratch("alone-straight");
+    run::run3d(&case, &options(&straight)).unwrap();
+    let stopped = scratch("alone-stopped");
+    run::run3d_until(&case, &options(&stopped), 155).unwrap();
+    let summary = run::resume3d(&stopped, false).unwrap();
+    assert_eq!(summary.figures.steps, 300);
+    let compared = assert_same_files(&straight, &stopped);
+    assert!(compared > 5, "{compared} files compared");
+    let series = std::fs::read_to_string(straight.join("timeseries.csv")).unwrap();
+    let last = series.lines().last().unwrap();
+    let floor: f64 = last.rsplit(',').next().unwrap().parse().unwrap();
+    assert!(floor > 0.0, "the spheres have landed on the floor: {last}");
+}

@@ -231,10 +231,21 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
         ],
         "count",
     );
+    // The spheres alone run in 3-D, but their walls stay at rest; a closed pipe has
+    // no gas.
     assert_refused(
-        "coupling",
-        &["pipe.shape=round", "gas.coupling=none"],
-        "coupling",
+        "sliding-wall",
+        &[
+            "pipe.shape=round",
+            "gas.coupling=none",
+            "pipe.wall_velocity=0.1",
+        ],
+        "wall_velocity",
+    );
+    assert_refused(
+        "closed-gas",
+        &["pipe.shape=round", "pipe.axial=closed"],
+        "axial",
     );
     assert_refused(
         "too-many",

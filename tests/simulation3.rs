@@ -7,12 +7,14 @@ use plugflow::gas::{Drive, GasProperties, SolverSettings};
 use plugflow::grid3d::{Grid3, Shape};
 use plugflow::particles::{Axial, ParticleProperties, Random};
 use plugflow::pipe3d::{lattice, Pipe3, Settings3};
-use plugflow::simulation3::{Setup3, Simulation3};
+use plugflow::simulation3::{Coupling3, Setup3, Simulation3};
 
 const DT: f64 = 1e-5;
 
 fn setup(shape: Shape, height: f64, cells_along: usize) -> Setup3 {
     Setup3 {
+        coupling: Coupling3::TwoWay,
+        axial: Axial::Periodic,
         grid: Grid3::new(6, 6, cells_along, 0.06, height, shape).unwrap(),
         gas: GasProperties {
             gravity: 9.81,

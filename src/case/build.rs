@@ -190,6 +190,15 @@ pub fn simulation_setup3(case: &Case) -> Result<crate::simulation3::Setup3, supe
     let particles = particle_setup(case);
     let coupling = coupling_setup(case);
     let setup = crate::simulation3::Setup3 {
+        coupling: match case.gas.coupling {
+            CouplingMode::TwoWay => crate::simulation3::Coupling3::TwoWay,
+            CouplingMode::OneWay => crate::simulation3::Coupling3::OneWay,
+            CouplingMode::None if case.particles.count == 0 => {
+                crate::simulation3::Coupling3::TwoWay // the gas alone
+            }
+            CouplingMode::None => crate::simulation3::Coupling3::ParticlesAlone,
+        },
+        axial: pipe3(case).axial,
         grid,
         gas: gas.properties,
         drive: gas.drive,

@@ -2,10 +2,7 @@
 //!
 //! Each refusal names the section, the key, the value and what is allowed.
 
-use super::{
-    AxialBoundary, Case, CaseError, CouplingMode, FlightKind, InitialLayoutKind,
-    RestingContactsKind,
-};
+use super::{AxialBoundary, Case, CaseError, FlightKind, InitialLayoutKind, RestingContactsKind};
 
 /// Most particle steps per gas step (`time.particle_substeps`).
 const MAX_PARTICLE_SUBSTEPS: u32 = 1000;
@@ -90,8 +87,9 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
 }
 
 /// What the 3-D shapes (`pipe.shape = "square"` or `"round"`) run so far
-/// (docs/model.md §10): the coupled step at one particle step per gas step, the
-/// simplified or event-driven scheme with kick-drift flight (no ballistic flight).
+/// (docs/model.md §10): the step of every coupling (two-way, one-way, the spheres or
+/// the gas alone), the simplified or event-driven scheme with kick-drift flight (no
+/// ballistic flight), walls at rest.
 fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
     let shape = match case.pipe.shape {
         super::PipeShape::Slice => {
@@ -122,22 +120,6 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             "nz",
             nz,
             format!("cells would be {dz:.3e} m across z, smaller than a particle (d_p = {d} m)"),
-        ));
-    }
-    if case.gas.coupling != CouplingMode::TwoWay {
-        return Err(invalid(
-            "gas",
-            "coupling",
-            format!("{:?}", case.gas.coupling),
-            not_yet("must be \"two-way\""),
-        ));
-    }
-    if case.particles.count == 0 {
-        return Err(invalid(
-            "particles",
-            "count",
-            0,
-            not_yet("must be at least 1"),
         ));
     }
     let c = &case.collisions;

@@ -28,7 +28,9 @@ use std::path::{Path, PathBuf};
 /// 4: the sleeping islands keep each sleeper's forcing along z (in the slice 0), and
 /// the 3-D stepper holds its islands.
 /// 5: a 3-D contact's kept impulses include its rolling resistance's (warm start).
-pub const FORMAT_VERSION: u32 = 5;
+/// 6: a 3-D run's output interval sums its floor's axial impulse (the time series'
+/// `floor_force`, for closed pipes).
+pub const FORMAT_VERSION: u32 = 6;
 /// Checkpoints kept in a run folder (the newest ones).
 pub const KEPT: usize = 2;
 const MAGIC: &str = "plugflow checkpoint";

@@ -242,7 +242,14 @@ fn pressure_gradient(dir: &Path) -> Result<(), RunError> {
             values: &vs,
         },
     ];
-    line_plot_png(&dir.join("pressure_gradient.png"), &curves, 1000, 500)
+    // No gas (the spheres alone) or no spheres (the gas alone): that curve is NaN.
+    let drawn: Vec<Curve> = (curves.into_iter())
+        .filter(|c| c.values.iter().any(|v| v.is_finite()))
+        .collect();
+    if drawn.is_empty() {
+        return Ok(());
+    }
+    line_plot_png(&dir.join("pressure_gradient.png"), &drawn, 1000, 500)
         .map_err(|e| picture_error(dir, e))?;
     Ok(())
 }

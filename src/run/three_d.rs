@@ -35,10 +35,11 @@ pub struct Summary3 {
     pub figures: Summary,
     /// Minus the walls' mean axial shear on the gas over the pipe's volume [Pa/m]
     /// (the whole run): the rest of `G` beside the spheres' weight, the walls' share
-    /// and the gas's weight `rho_g g`.
-    pub gas_wall_shear_gradient: f64,
-    /// The gas's weight along the pipe, `rho_g g cos(theta)` [Pa/m].
-    pub gas_weight_gradient: f64,
+    /// and the gas's weight `rho_g g`. Absent with the spheres alone (no gas).
+    pub gas_wall_shear_gradient: Option<f64>,
+    /// The gas's weight along the pipe, `rho_g g cos(theta)` [Pa/m]; absent with the
+    /// spheres alone.
+    pub gas_weight_gradient: Option<f64>,
     /// Wall time per simulated second.
     pub wall_seconds_per_simulated_second: f64,
     /// With `drive = "superficial-velocity"`: the void-weighted mean gas velocity
@@ -152,7 +153,7 @@ struct Run3<'a> {
     warned_fast: bool,
 }
 
-const SERIES_HEADER: &str = "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap\n";
+const SERIES_HEADER: &str = "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap,floor_force\n";
 
 /// Runs a checked 3-D case to the end and writes its run folder: `case.toml`,
 /// `timeseries.csv` (rewritten whole at each output, atomically), `particles.pvd` and
@@ -226,13 +227,7 @@ fn restored_analysis(
     case: &Case,
     saved: Option<ConveyingAnalysisState>,
 ) -> Result<Option<ConveyingAnalysis>, RunError> {
-    let setup = crate::case::build::simulation_setup3(case).map_err(RunError::Case)?;
-    let pipe = crate::pipe3d::Pipe3 {
-        shape: setup.grid.shape,
-        width: setup.grid.width,
-        height: setup.grid.height,
-        axial: crate::particles::Axial::Periodic,
-    };
+    let pipe = crate::case::build::pipe3(case);
     let mismatch = |what: String| {
         RunError::Simulation3(Simulation3Error::StateMismatch(format!(
             "plug analysis: {what}"
@@ -372,8 +367,17 @@ impl<'a> Run3<'a> {
         let interval = std::mem::take(&mut self.out.interval);
         let mean_vy = self.sim.spheres().momentum()[1] / n as f64;
         let wall_force = self.mass * interval.side_wall_axial / (interval.steps as f64 * dt);
+        // A closed pipe's floor: the axial force it gave the spheres [N].
+        let floor_force = if self.sim.pipe().is_periodic() {
+            f64::NAN
+        } else {
+            self.mass * interval.floor_axial / (interval.steps as f64 * dt)
+        };
         let mean_g = interval.g_sum / interval.steps as f64;
-        let shear = interval.shear_sum / interval.steps as f64;
+        let shear = match self.sim.gas_is_solved() {
+            true => interval.shear_sum / interval.steps as f64,
+            false => f64::NAN,
+        };
         self.out.tally.add_figures(
             report.driving_gradient,
             wall_force,
@@ -399,7 +403,7 @@ impl<'a> Run3<'a> {
         });
         let _ = writeln!(
             self.out.series,
-            "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{}",
+            "{},{},{mean_g},{},{mean_vy},{wall_force},{shear},{plugs},{length},{},{},{},{floor_force}",
             sim.time(),
             report.driving_gradient,
             report.superficial_velocity,
@@ -494,8 +498,9 @@ impl<'a> Run3<'a> {
         let summary = Summary3 {
             shape: format!("{:?}", sim.pipe().shape).to_lowercase(),
             figures,
-            gas_wall_shear_gradient: -self.out.shear_sum / sim.steps().max(1) as f64 / volume,
-            gas_weight_gradient: case.gas.density * axial_gravity,
+            gas_wall_shear_gradient: (sim.gas_is_solved())
+                .then(|| -self.out.shear_sum / sim.steps().max(1) as f64 / volume),
+            gas_weight_gradient: (sim.gas_is_solved()).then_some(case.gas.density * axial_gravity),
             wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
             gas_interstitial_velocity: interstitial_velocity(case, volume),
             slug: slugs::statistics(&self.out.slugs, case.pipe.height, window),
@@ -522,12 +527,17 @@ impl<'a> Run3<'a> {
 }
 
 /// `U_g / (1 - N V_p / V)` for a run held at the superficial velocity `U_g` in a pipe
-/// of volume `volume`.
+/// of volume `volume` (`U_g` one-way or with no spheres).
 fn interstitial_velocity(case: &Case, volume: f64) -> Option<f64> {
     let p = &case.particles;
-    let solids_fraction = p.count as f64 * std::f64::consts::PI / 6.0 * p.diameter.powi(3) / volume;
-    let held =
-        case.gas.drive == DriveKind::SuperficialVelocity && case.gas.coupling != CouplingMode::None;
+    // One-way the gas fills the pipe (voidage 1).
+    let seen = if case.gas.coupling == CouplingMode::TwoWay {
+        p.count as f64
+    } else {
+        0.0
+    };
+    let solids_fraction = seen * std::f64::consts::PI / 6.0 * p.diameter.powi(3) / volume;
+    let held = case.gas.drive == DriveKind::SuperficialVelocity && case.gas_is_solved();
     held.then(|| case.gas.superficial_velocity / (1.0 - solids_fraction))
 }
 
@@ -539,6 +549,9 @@ struct Interval {
     shear_sum: f64,
     /// Axial momentum the side walls gave the spheres, per unit sphere mass [m/s].
     side_wall_axial: f64,
+    /// Axial momentum a closed pipe's floor gave the spheres, per unit sphere mass
+    /// [m/s].
+    floor_axial: f64,
     pairs: u64,
     walls: u64,
     max_overlap: f64,
@@ -550,6 +563,7 @@ impl Interval {
         self.g_sum += g;
         self.shear_sum += shear;
         self.side_wall_axial += stats.side_wall_axial;
+        self.floor_axial += stats.floor_axial;
         self.pairs += stats.pair_collisions;
         self.walls += stats.wall_collisions;
         self.max_overlap = self.max_overlap.max(stats.max_overlap);
@@ -581,6 +595,12 @@ fn write_frame(
         id: &id,
     };
     write_spheres_vtp(&path, &frame).map_err(io_error(&path))?;
+    pvd.add(sim.time(), format!("vtk/{name}"));
+    let path = dir.join("particles.pvd");
+    pvd.write(&path).map_err(io_error(&path))?;
+    if !sim.gas_is_solved() {
+        return Ok(()); // the spheres alone: no gas to write
+    }
     let gas = sim.gas();
     let gas_name = format!("gas_{step:09}.vtr");
     let gas_path = vtk.join(&gas_name);
@@ -593,13 +613,9 @@ fn write_frame(
     };
     let grid = sim.gas_solver().grid();
     write_gas3_vtr(&gas_path, grid, &fields).map_err(io_error(&gas_path))?;
-    let series = [(pvd, name, "particles.pvd"), (gas_pvd, gas_name, "gas.pvd")];
-    for (collection, file, collection_name) in series {
-        collection.add(sim.time(), format!("vtk/{file}"));
-        let path = dir.join(collection_name);
-        collection.write(&path).map_err(io_error(&path))?;
-    }
-    Ok(())
+    gas_pvd.add(sim.time(), format!("vtk/{gas_name}"));
+    let path = dir.join("gas.pvd");
+    gas_pvd.write(&path).map_err(io_error(&path))
 }
 
 /// The pipe in which a horizontal 3-D run measures its slug (`None` under
@@ -642,6 +658,9 @@ fn slugs_csv(records: &[SlugRecord]) -> String {
 /// slab one diameter thick (`V_p = (2/3) A_p d_p`), so the same key means the same
 /// packing in both.
 fn plug_analysis(case: &Case, pipe: &crate::pipe3d::Pipe3) -> Option<ConveyingAnalysis> {
+    if case.particles.count == 0 || !pipe.is_periodic() {
+        return None; // as in the slice: plugs travel through a periodic pipe
+    }
     let d = case.particles.diameter;
     let mut settings = PlugSettings::for_particle_diameter(d);
     settings.threshold = case.analysis.threshold * 2.0 / 3.0;
@@ -658,11 +677,15 @@ fn observe(
 ) -> Result<crate::analysis::plugs::PlugSnapshot, crate::analysis::AnalysisError> {
     let s = sim.spheres();
     let (grid, voidage) = (sim.gas_solver().grid(), sim.cell_voidage());
+    let solved = sim.gas_is_solved();
     analysis.record_spheres(
         sim.time(),
         (&s.y, &s.vy),
         pressure_gradient,
         means,
-        |snapshot| open_volume_voidages(grid, voidage, snapshot),
+        |snapshot| match solved {
+            true => open_volume_voidages(grid, voidage, snapshot),
+            false => (f64::NAN, f64::NAN),
+        },
     )
 }
