@@ -231,14 +231,15 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
         ],
         "count",
     );
-    // The spheres alone run in 3-D, but their walls stay at rest; a closed pipe has
-    // no gas.
+    // The spheres alone slide their walls in 3-D under impulses only; a closed pipe
+    // has no gas.
     assert_refused(
         "sliding-wall",
         &[
             "pipe.shape=round",
             "gas.coupling=none",
             "pipe.wall_velocity=0.1",
+            "collisions.resting_contacts=contact-solve",
         ],
         "wall_velocity",
     );

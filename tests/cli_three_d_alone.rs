@@ -231,3 +231,47 @@ fn the_spheres_alone_in_a_closed_column_rest_on_its_floor_and_walls() {
         assert!(!dir.join("gas.pvd").exists(), "{name}: no gas written");
     }
 }
+
+#[test]
+fn a_sliding_wall_sets_a_sphere_lying_on_it_rolling_at_two_sevenths_of_its_speed() {
+    // One sphere dropped onto the lower wall of a horizontal square duct whose side
+    // walls slide along the axis at V = 0.1 m/s (the spheres alone, impulses, both
+    // schemes). Each impulse acts at the contact point, so the sphere's angular
+    // momentum about it, m R v - I w = 0 from rest, is kept; when it stops slipping,
+    // v + R w = V, so v = K V / (1 + K) = 2 V / 7 (K = 2/5), and the wall pushes no
+    // more along the axis.
+    for scheme in ["simplified", "event-driven"] {
+        let scheme_set = format!("collisions.scheme={scheme}");
+        let dir = run(
+            &format!("sliding-{scheme}"),
+            &[
+                "pipe.shape=square",
+                "pipe.width=0.03",
+                "pipe.height=0.03",
+                "pipe.inclination=90",
+                "pipe.wall_velocity=0.1",
+                "grid.nx=3",
+                "grid.ny=3",
+                "gas.coupling=none",
+                "particles.count=1",
+                "particles.initial=random",
+                "particles.friction=0.3",
+                "particles.wall_friction=0.3",
+                "particles.wall_restitution=0.3",
+                &scheme_set,
+                "time.step=1e-4",
+                "time.duration=0.5",
+                "output.every=0.1",
+                "output.vtk_every=0",
+            ],
+        );
+        let rows = series(&dir);
+        let last = &rows[rows.len() - 1];
+        let rolling = 2.0 / 7.0 * 0.1;
+        assert!(
+            (last["mean_particle_vy"] - rolling).abs() < 1e-12,
+            "{scheme}: {last:?}"
+        );
+        assert_eq!(last["wall_axial_force"], 0.0, "{scheme}");
+    }
+}

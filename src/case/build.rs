@@ -219,6 +219,7 @@ pub fn simulation_setup3(case: &Case) -> Result<crate::simulation3::Setup3, supe
             sleep: case.collisions.sleep,
             rolling_resistance: case.particles.rolling_resistance,
             up: case.pipe.up(),
+            wall_velocity: case.pipe.wall_velocity,
             ..crate::pipe3d::Settings3::default()
         },
         drag: coupling.drag,

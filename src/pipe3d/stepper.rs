@@ -69,6 +69,9 @@ pub struct Settings3 {
     /// go through the contacts from the bottom up along it (`y`, `[0, 1, 0]`, in a
     /// vertical pipe).
     pub up: [f64; 3],
+    /// Axial velocity of the side walls [m/s]: they slide past the spheres (impulses
+    /// only; the floor and the lid of a closed pipe stay at rest).
+    pub wall_velocity: f64,
 }
 
 impl Default for Settings3 {
@@ -86,6 +89,7 @@ impl Default for Settings3 {
             sleep: false,
             rolling_resistance: 0.0,
             up: [0.0, 1.0, 0.0],
+            wall_velocity: 0.0,
         }
     }
 }
@@ -825,7 +829,10 @@ impl Stepper3 {
         stats: &mut Stats3,
     ) -> bool {
         let n = self.wall_normal(s, a, wall, tau);
-        let v = s.velocity(a);
+        let mut v = s.velocity(a);
+        if wall != FLOOR && wall != LID {
+            v[1] -= self.settings.wall_velocity; // relative to a sliding side wall
+        }
         let normal_velocity = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
         if normal_velocity >= 0.0 {
             return false;
