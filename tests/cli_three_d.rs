@@ -231,16 +231,10 @@ fn what_the_3d_path_cannot_run_yet_is_refused() {
         ],
         "count",
     );
-    // The spheres alone slide their walls in 3-D under impulses only; a closed pipe
-    // has no gas.
+    // Walls slide for the spheres alone; a closed pipe has no gas.
     assert_refused(
         "sliding-wall",
-        &[
-            "pipe.shape=round",
-            "gas.coupling=none",
-            "pipe.wall_velocity=0.1",
-            "collisions.resting_contacts=contact-solve",
-        ],
+        &["pipe.shape=round", "pipe.wall_velocity=0.1"],
         "wall_velocity",
     );
     assert_refused(

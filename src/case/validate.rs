@@ -89,7 +89,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
 /// What the 3-D shapes (`pipe.shape = "square"` or `"round"`) run so far
 /// (docs/model.md §10): the step of every coupling (two-way, one-way, the spheres or
 /// the gas alone), the simplified or event-driven scheme with kick-drift flight (no
-/// ballistic flight), side walls that slide under impulses only.
+/// ballistic flight), side walls that slide with the spheres alone.
 fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
     let shape = match case.pipe.shape {
         super::PipeShape::Slice => {
@@ -139,14 +139,6 @@ fn check_three_dimensions(case: &Case) -> Result<(), CaseError> {
             "rolling_resistance",
             case.particles.rolling_resistance,
             "acts in the contact solve's enduring contacts: set collisions.resting_contacts = \"contact-solve\", or 0",
-        ));
-    }
-    if case.pipe.wall_velocity != 0.0 && c.resting_contacts == RestingContactsKind::ContactSolve {
-        return Err(invalid(
-            "pipe",
-            "wall_velocity",
-            case.pipe.wall_velocity,
-            "must be 0 with the contact solve in 3-D (its walls are at rest): set collisions.resting_contacts = \"impulses\" to slide them",
         ));
     }
     check_pour_region(case)?;

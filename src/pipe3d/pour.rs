@@ -64,6 +64,7 @@ pub fn pour(
     };
     let settings = Settings3 {
         contact_solve: true,
+        wall_velocity: 0.0, // poured between walls at rest; the run slides them
         up: if g > 0.0 {
             gravity.map(|a| -a / g)
         } else {

@@ -74,6 +74,8 @@ struct Contact {
     rolling: [f64; 3],
     /// The lower partner's height along `up`, as a key: the sweeps' order.
     lower: u64,
+    /// The partner's axial velocity [m/s]: a sliding side wall's, else 0.
+    partner_axial: f64,
 }
 
 /// A contact's impulses of the last step, its warm start (part of a checkpoint).
@@ -124,6 +126,8 @@ pub(super) struct Solve {
     pub rolling: f64,
     /// Unit vector against gravity: the sweeps' order is bottom-up along it.
     pub up: [f64; 3],
+    /// Axial velocity of the side walls [m/s] (the floor and the lid stay at rest).
+    pub wall_velocity: f64,
 }
 
 /// The height of `p` along `up`, as an order key.
@@ -320,7 +324,8 @@ impl ContactSolver3 {
                        approach: f64,
                        resting: f64,
                        friction: f64,
-                       held: u8| {
+                       held: u8,
+                       partner_axial: f64| {
             let saved = memory(key);
             if -approach > resting && saved.is_none() {
                 return;
@@ -354,6 +359,7 @@ impl ContactSolver3 {
                 } else {
                     height(a).min(height(b as usize))
                 },
+                partner_axial,
             });
         };
         for &pair in list.pairs() {
@@ -380,6 +386,7 @@ impl ContactSolver3 {
                 resting,
                 law.pair_friction,
                 held,
+                0.0,
             );
         }
         for &k in list.near_walls() {
@@ -391,6 +398,11 @@ impl ContactSolver3 {
             let resting = 2.0 * RESTING_STEPS * kick[k];
             walls_near(pipe, r, [s.x[k], s.y[k], s.z[k]], reach, |w, gap, n| {
                 let key = (s.id[k] as u64) << 32 | (WALL + w) as u64;
+                let sliding = if w == FLOOR || w == LID {
+                    0.0
+                } else {
+                    law.wall_velocity
+                };
                 add(
                     k,
                     WALL + w,
@@ -401,6 +413,7 @@ impl ContactSolver3 {
                     resting,
                     law.wall_friction,
                     0,
+                    sliding,
                 );
             });
         }
@@ -608,11 +621,14 @@ fn state(s: &Spheres, k: usize) -> [f64; 6] {
 }
 
 /// Relative velocity at the contact point, `u = v_a - v_b - R (w_a + w_b) x n` (a
-/// wall at rest: `v_a - R w_a x n`).
+/// wall: `v_a - V_w e_y - R w_a x n`, `V_w` its axial velocity).
 #[inline]
 fn contact_velocity(s: &Spheres, c: &Contact, radius: f64) -> [f64; 3] {
     let a = c.a as usize;
-    let (mut v, mut w) = ([s.vx[a], s.vy[a], s.vz[a]], [s.wx[a], s.wy[a], s.wz[a]]);
+    let (mut v, mut w) = (
+        [s.vx[a], s.vy[a] - c.partner_axial, s.vz[a]],
+        [s.wx[a], s.wy[a], s.wz[a]],
+    );
     if c.b < WALL {
         let b = c.b as usize;
         v = [v[0] - s.vx[b], v[1] - s.vy[b], v[2] - s.vz[b]];

@@ -69,8 +69,8 @@ pub struct Settings3 {
     /// go through the contacts from the bottom up along it (`y`, `[0, 1, 0]`, in a
     /// vertical pipe).
     pub up: [f64; 3],
-    /// Axial velocity of the side walls [m/s]: they slide past the spheres (impulses
-    /// only; the floor and the lid of a closed pipe stay at rest).
+    /// Axial velocity of the side walls [m/s]: they slide past the spheres (the floor
+    /// and the lid of a closed pipe stay at rest).
     pub wall_velocity: f64,
 }
 
@@ -570,6 +570,7 @@ impl Stepper3 {
             dt,
             rolling: self.settings.rolling_resistance,
             up: self.settings.up,
+            wall_velocity: self.settings.wall_velocity,
         };
         self.mark_sleepers(s);
         let report = (self.resting).solve(s, &self.pipe, &self.neighbours, law, &self.asleep);
