@@ -177,13 +177,14 @@ pub fn setup3(
 /// The coupled 3-D set-up of a checked 3-D case without its spheres: what a restored
 /// run needs (a poured start takes minutes to make, and a checkpoint holds the spheres).
 pub fn simulation_setup3(case: &Case) -> Result<crate::simulation3::Setup3, super::CaseError> {
+    let pipe = pipe3(case);
     let grid = crate::grid3d::Grid3::new(
         case.grid.nx,
         case.grid.nz.unwrap_or(case.grid.nx),
         case.grid.ny,
         case.pipe.width,
         case.pipe.height,
-        pipe3(case).shape,
+        pipe.shape,
     )
     .map_err(|e| super::CaseError::Parse(format!("[grid]: {e}")))?;
     let gas = gas_setup(case);
@@ -198,7 +199,7 @@ pub fn simulation_setup3(case: &Case) -> Result<crate::simulation3::Setup3, supe
             }
             CouplingMode::None => crate::simulation3::Coupling3::ParticlesAlone,
         },
-        axial: pipe3(case).axial,
+        axial: pipe.axial,
         grid,
         gas: gas.properties,
         drive: gas.drive,

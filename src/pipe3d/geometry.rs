@@ -33,6 +33,17 @@ pub const FLOOR: u32 = 4;
 /// The lid of a closed pipe, `y = H`.
 pub const LID: u32 = 5;
 
+/// The axial velocity of wall `wall` when the side walls slide at `side` [m/s]: the
+/// floor and the lid of a closed pipe stay at rest.
+#[inline]
+pub fn wall_axial_velocity(wall: u32, side: f64) -> f64 {
+    if wall == FLOOR || wall == LID {
+        0.0
+    } else {
+        side
+    }
+}
+
 /// The longest fall along gravity in a pipe `height` long and `width` across, with
 /// `up` the unit vector against gravity in the pipe's axes \[m\]:
 /// `|up_y| H + |up_x| W` (`H` in a vertical pipe, `W` across a horizontal one).

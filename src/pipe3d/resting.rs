@@ -32,7 +32,7 @@
 //! Spheres asleep (`collisions/sleep.rs`) are held still: contacts among them and with
 //! the walls are left out, and an awake partner meets one as a wall.
 
-use super::geometry::{Pipe3, Shape, FLOOR, LID};
+use super::geometry::{wall_axial_velocity, Pipe3, Shape, FLOOR, LID};
 use super::neighbours::NeighbourList;
 use super::particles::Spheres;
 use super::stepper::WALL;
@@ -398,11 +398,6 @@ impl ContactSolver3 {
             let resting = 2.0 * RESTING_STEPS * kick[k];
             walls_near(pipe, r, [s.x[k], s.y[k], s.z[k]], reach, |w, gap, n| {
                 let key = (s.id[k] as u64) << 32 | (WALL + w) as u64;
-                let sliding = if w == FLOOR || w == LID {
-                    0.0
-                } else {
-                    law.wall_velocity
-                };
                 add(
                     k,
                     WALL + w,
@@ -413,7 +408,7 @@ impl ContactSolver3 {
                     resting,
                     law.wall_friction,
                     0,
-                    sliding,
+                    wall_axial_velocity(w, law.wall_velocity),
                 );
             });
         }

@@ -21,7 +21,7 @@
 //! Everything runs in a fixed order (slots, sorted keys), so a run is reproducible to
 //! the bit.
 
-use super::geometry::{Pipe3, FLOOR, LID};
+use super::geometry::{wall_axial_velocity, Pipe3, FLOOR, LID};
 use super::neighbours::NeighbourList;
 use super::particles::Spheres;
 use super::resting::{ContactImpulse3, ContactSolver3, Solve, NEAR};
@@ -830,10 +830,9 @@ impl Stepper3 {
         stats: &mut Stats3,
     ) -> bool {
         let n = self.wall_normal(s, a, wall, tau);
+        // Relative to the wall (the side walls may slide along the axis).
         let mut v = s.velocity(a);
-        if wall != FLOOR && wall != LID {
-            v[1] -= self.settings.wall_velocity; // relative to a sliding side wall
-        }
+        v[1] -= wall_axial_velocity(wall, self.settings.wall_velocity);
         let normal_velocity = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
         if normal_velocity >= 0.0 {
             return false;
