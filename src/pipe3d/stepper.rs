@@ -29,9 +29,11 @@ use crate::collisions::sleep::{Sleep, SleepState, WallShare};
 use crate::collisions::{frictional_impulse, CollisionScheme, Partner, Solid};
 use crate::particles::{ContactLaw, ParticleProperties};
 use event_driven::{Partners, Queued3};
+use screen::{kick, larger, pack, speeds, Kick, Packed, Screen, ScreenPlan};
 use std::collections::BinaryHeap;
 
 mod event_driven;
+mod screen;
 
 /// Settings of the 3-D collision step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -229,6 +231,12 @@ pub struct Stepper3 {
     packed: Vec<Packed>,
     /// Whether `packed` holds the spheres as they are now (packed by the kick).
     packed_fresh: bool,
+    /// The kick and the screen together: the plan for the list, and `(count, h)` of
+    /// `near` when the kick screened it at horizon `h` for the coming sub-step.
+    plan: ScreenPlan,
+    screened: Option<(usize, f64)>,
+    /// The last step's first sub-step: `(reach, wall_reach)` of its list check.
+    last_reach: (f64, f64),
     used: Vec<bool>,
     /// Several passes: the pairs a pass skipped, and each sphere's latest collision
     /// time in the sub-step.
@@ -280,6 +288,8 @@ impl Stepper3 {
     /// Continues from `state` (of a stepper of the same pipe and spheres).
     pub fn restore(&mut self, state: Stepper3State) {
         self.neighbours = state.neighbours;
+        self.plan.forget();
+        self.screened = None;
         self.mean_velocity = state.mean_velocity;
         self.resting.previous = state.resting;
         self.sleep = Sleep::default();
@@ -308,6 +318,9 @@ impl Stepper3 {
             near: Vec::new(),
             packed: Vec::new(),
             packed_fresh: false,
+            plan: ScreenPlan::default(),
+            screened: None,
+            last_reach: (0.0, 0.0),
             used: Vec::new(),
             skipped: Vec::new(),
             last_tau: Vec::new(),
@@ -349,6 +362,7 @@ impl Stepper3 {
             + self.overlapping.capacity() * 8
             + self.near.capacity() * 4
             + self.packed.capacity() * std::mem::size_of::<Packed>()
+            + self.plan.bytes()
             + self.used.capacity()
             + self.skipped.capacity() * 8
             + self.last_tau.capacity() * 8
@@ -374,8 +388,11 @@ impl Stepper3 {
         if self.sleeps() {
             self.wake_on_forcing(s, forcing, &mut stats);
         }
-        let (mut fastest, mut relative) =
-            kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
+        let (mut fastest, mut relative) = if self.screens_with_the_kick(n) {
+            self.kick_and_screen(s, forcing, dt)
+        } else {
+            kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed)
+        };
         self.packed_fresh = true;
         if self.sleep.any() {
             let slot_of = &self.slot_of;
@@ -391,6 +408,7 @@ impl Stepper3 {
         let h = dt / substeps as f64;
         // How far two spheres close in within a sub-step: 2 h max|v - u|, any u.
         let reach = 2.0 * relative * h;
+        self.last_reach = (reach, fastest * h);
         stats.substeps = substeps;
         for sub in 0..substeps {
             self.refresh_list(s, reach, fastest * h, &mut stats);
@@ -539,6 +557,39 @@ impl Stepper3 {
         }
         stats.list_builds += 1;
         self.partners.fresh = false;
+        self.plan.forget();
+        self.screened = None;
+    }
+
+    /// Whether the kick screens the pairs for the first sub-step as it goes: in the
+    /// simplified scheme with impulses alone (nothing changes a velocity between the
+    /// kick and the screen), when the list is likely to hold through the step (it held
+    /// the last step's reach; if it is built again all the same, the screen is redone).
+    fn screens_with_the_kick(&self, n: usize) -> bool {
+        let (reach, wall_reach) = self.last_reach;
+        self.settings.scheme == CollisionScheme::Simplified
+            && !self.settings.contact_solve
+            && self.neighbours.holds(&self.pipe, n, reach, wall_reach)
+    }
+
+    /// The kick with the first sub-step's screen ([`ScreenPlan::kick_and_screen`]) at
+    /// the horizon `dt`, which no sub-step exceeds; returns the kick's largest speeds.
+    fn kick_and_screen(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64) -> (f64, f64) {
+        let n = s.len();
+        let kick = Kick::new(forcing, dt, n, &mut self.mean_velocity);
+        self.packed.resize(n, Packed::default());
+        let pairs = self.neighbours.pairs();
+        self.near.resize(pairs.len(), 0);
+        let d = self.properties.diameter;
+        let (speeds, count) = self.plan.kick_and_screen(
+            s,
+            kick,
+            (&self.pipe, pairs),
+            (d * d, dt),
+            (&mut self.packed, &mut self.near),
+        );
+        self.screened = Some((count, dt));
+        speeds
     }
 
     /// The contact solve after the kick ([`super::resting`]); returns the fastest and
@@ -699,23 +750,50 @@ impl Stepper3 {
         let d2 = d * d;
         let mut closest2 = f64::INFINITY;
         let pipe = self.pipe;
-        // Pass 1, without a branch: the pairs that overlap or may touch by h. Whether a
-        // pair approaches is a coin toss the branch predictor cannot learn; as a branch
-        // it cost a fifth of the step. |r + w t|^2 - d^2 >= c + 2 (r.w) t, so no
-        // contact by h unless c + 2 (r.w) h < 0 and r.w < 0. Each sphere's position and
-        // velocity are first packed into one cache line: a pair then reads two lines,
-        // not twelve scattered numbers.
+        // Pass 1, without a branch ([`Screen`]; unless the kick did it): the pairs that
+        // overlap or may touch by h. Whether a pair approaches is a coin toss the branch
+        // predictor cannot learn; as a branch it cost a fifth of the step. Each
+        // sphere's position and velocity are first packed into one cache line: a pair
+        // then reads two lines, not twelve scattered numbers.
         if !self.packed_fresh {
             pack(s, &mut self.packed);
         }
         self.packed_fresh = false; // the collisions and the flight move the spheres
         let packed = &self.packed;
         let pairs = self.neighbours.pairs();
-        self.near.resize(pairs.len(), 0);
-        let count = if pipe.is_periodic() {
-            screen::<true>(&pipe, packed, pairs, d2, h, &mut self.near)
-        } else {
-            screen::<false>(&pipe, packed, pairs, d2, h, &mut self.near)
+        let screen = Screen {
+            pipe: &pipe,
+            packed,
+            d2,
+            h,
+        };
+        let count = match self.screened.take() {
+            // The kick's screen at a horizon `at >= h` kept these and more: keep those
+            // the screen at `h` keeps (the same test, so the same pairs).
+            Some((count, at)) if at > h => {
+                let near = &mut self.near;
+                let mut kept = 0;
+                for j in 0..count {
+                    let i = near[j];
+                    let (a, b) = pairs[i as usize];
+                    near[kept] = i;
+                    kept += if pipe.is_periodic() {
+                        screen.keeps::<true>(a, b)
+                    } else {
+                        screen.keeps::<false>(a, b)
+                    } as usize;
+                }
+                kept
+            }
+            Some((count, _)) => count,
+            None => {
+                self.near.resize(pairs.len(), 0);
+                if pipe.is_periodic() {
+                    screen.pairs::<true>(pairs, 0, &mut self.near, 0)
+                } else {
+                    screen.pairs::<false>(pairs, 0, &mut self.near, 0)
+                }
+            }
         };
         // Pass 2: those few.
         for &i in &self.near[..count] {
@@ -1032,209 +1110,6 @@ impl Stepper3 {
     }
 }
 
-/// A sphere's position and velocity `[x, y, z, v_x, v_y, v_z]`, one cache line.
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(64))]
-struct Packed([f64; 6]);
-
-/// The spheres' positions and velocities into `packed`, slot by slot.
-fn pack(s: &Spheres, packed: &mut Vec<Packed>) {
-    let n = s.len();
-    packed.resize(n, Packed::default());
-    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
-    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
-    for (k, p) in packed.iter_mut().enumerate() {
-        p.0 = [x[k], y[k], z[k], vx[k], vy[k], vz[k]];
-    }
-}
-
-/// Pass 1 of the pair search: the indices of the pairs that overlap or may touch by
-/// `h` into `near`; returns how many. `PERIODIC` takes the nearest image along the
-/// axis (a loop of its own, so that the other has no test of the pipe in it).
-#[inline(never)]
-fn screen<const PERIODIC: bool>(
-    pipe: &Pipe3,
-    packed: &[Packed],
-    pairs: &[(u32, u32)],
-    d2: f64,
-    h: f64,
-    near: &mut [u32],
-) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    {
-        screen_two_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near)
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        screen_one_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near, 0, 0)
-    }
-}
-
-/// [`screen`] pair by pair from pair `first` on, `count` found before it.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn screen_one_at_a_time<const PERIODIC: bool>(
-    pipe: &Pipe3,
-    packed: &[Packed],
-    pairs: &[(u32, u32)],
-    d2: f64,
-    h: f64,
-    near: &mut [u32],
-    first: usize,
-    mut count: usize,
-) -> usize {
-    let near = &mut near[..pairs.len()];
-    for (i, &(a, b)) in pairs.iter().enumerate().skip(first) {
-        let (c, rw) =
-            gap_and_approach::<PERIODIC>(pipe, &packed[a as usize], &packed[b as usize], d2);
-        let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
-        near[count] = i as u32;
-        count += (may_touch | (c < 0.0)) as usize;
-    }
-    count
-}
-
-/// [`screen`] with SSE2 two pairs at a time, one in each lane: the same operations as
-/// [`gap_and_approach`] in the same order, so the same pairs to the bit
-/// (`the_two_lane_screen_finds_the_same_pairs`).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn screen_two_at_a_time<const PERIODIC: bool>(
-    pipe: &Pipe3,
-    packed: &[Packed],
-    pairs: &[(u32, u32)],
-    d2: f64,
-    h: f64,
-    near: &mut [u32],
-) -> usize {
-    use std::arch::x86_64::*;
-    let near = &mut near[..pairs.len()];
-    let mut count = 0;
-    let twos = pairs.len() / 2;
-    // SAFETY: SSE2 is in the x86-64 baseline; every load reads 16 bytes within the 48
-    // of a `[f64; 6]` found by a checked index (unaligned loads).
-    unsafe {
-        let (half, height) = (_mm_set1_pd(0.5 * pipe.height), _mm_set1_pd(pipe.height));
-        let minus_half = _mm_set1_pd(-0.5 * pipe.height);
-        let (d2v, hv, two, zero) = (
-            _mm_set1_pd(d2),
-            _mm_set1_pd(h),
-            _mm_set1_pd(2.0),
-            _mm_setzero_pd(),
-        );
-        let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
-        // Lanes (first pair, second pair) of the six components of spheres p and q.
-        let lanes = |p: &[f64; 6], q: &[f64; 6]| {
-            let (p0, q0) = (load(p, 0), load(q, 0));
-            let (p2, q2) = (load(p, 2), load(q, 2));
-            let (p4, q4) = (load(p, 4), load(q, 4));
-            [
-                _mm_unpacklo_pd(p0, q0),
-                _mm_unpackhi_pd(p0, q0),
-                _mm_unpacklo_pd(p2, q2),
-                _mm_unpackhi_pd(p2, q2),
-                _mm_unpacklo_pd(p4, q4),
-                _mm_unpackhi_pd(p4, q4),
-            ]
-        };
-        for t in 0..twos {
-            let ((a0, b0), (a1, b1)) = (pairs[2 * t], pairs[2 * t + 1]);
-            let a = lanes(&packed[a0 as usize].0, &packed[a1 as usize].0);
-            let b = lanes(&packed[b0 as usize].0, &packed[b1 as usize].0);
-            let dx = _mm_sub_pd(a[0], b[0]);
-            let mut dy = _mm_sub_pd(a[1], b[1]);
-            if PERIODIC {
-                dy = _mm_add_pd(dy, _mm_and_pd(_mm_cmplt_pd(dy, minus_half), height));
-                dy = _mm_sub_pd(dy, _mm_and_pd(_mm_cmpgt_pd(dy, half), height));
-            }
-            let dz = _mm_sub_pd(a[2], b[2]);
-            let (wx, wy, wz) = (
-                _mm_sub_pd(a[3], b[3]),
-                _mm_sub_pd(a[4], b[4]),
-                _mm_sub_pd(a[5], b[5]),
-            );
-            let square = |v: __m128d| _mm_mul_pd(v, v);
-            let r2 = _mm_add_pd(_mm_add_pd(square(dx), square(dy)), square(dz));
-            let c = _mm_sub_pd(r2, d2v);
-            let rw = _mm_add_pd(
-                _mm_add_pd(_mm_mul_pd(dx, wx), _mm_mul_pd(dy, wy)),
-                _mm_mul_pd(dz, wz),
-            );
-            let bound = _mm_add_pd(c, _mm_mul_pd(_mm_mul_pd(two, rw), hv));
-            let may_touch = _mm_and_pd(_mm_cmplt_pd(bound, zero), _mm_cmplt_pd(rw, zero));
-            let keep = _mm_movemask_pd(_mm_or_pd(may_touch, _mm_cmplt_pd(c, zero)));
-            near[count] = (2 * t) as u32;
-            count += (keep & 1) as usize;
-            near[count] = (2 * t + 1) as u32;
-            count += (keep >> 1) as usize;
-        }
-    }
-    screen_one_at_a_time::<PERIODIC>(pipe, packed, pairs, d2, h, near, 2 * twos, count)
-}
-
-/// `(|r|^2 - d^2, r.w)` of a pair, `r = r_a - r_b` (the nearest image along a periodic
-/// axis), `w = v_a - v_b`: the sums in the order `(x + y) + z`.
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn gap_and_approach<const PERIODIC: bool>(
-    pipe: &Pipe3,
-    a: &Packed,
-    b: &Packed,
-    d2: f64,
-) -> (f64, f64) {
-    let (pa, pb) = (&a.0, &b.0);
-    let (height, half) = (pipe.height, 0.5 * pipe.height);
-    let mut dy = pa[1] - pb[1];
-    if PERIODIC {
-        dy += if dy < -half { height } else { 0.0 };
-        dy -= if dy > half { height } else { 0.0 };
-    }
-    let r = [pa[0] - pb[0], dy, pa[2] - pb[2]];
-    let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
-    let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
-    (c, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
-}
-
-/// [`gap_and_approach`] with SSE2 (every x86-64 processor has it): the packed line as
-/// three pairs `(x, y), (z, v_x), (v_y, v_z)`; each operation is the scalar one's, in
-/// the same order, so the result is the same to the bit (`screen_is_the_scalar_one`).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn gap_and_approach<const PERIODIC: bool>(
-    pipe: &Pipe3,
-    a: &Packed,
-    b: &Packed,
-    d2: f64,
-) -> (f64, f64) {
-    use std::arch::x86_64::*;
-    let (pa, pb) = (&a.0, &b.0);
-    // SAFETY: SSE2 is in the x86-64 baseline; the loads read 16 bytes within the
-    // 48 of each `[f64; 6]` (unaligned loads, no alignment assumed).
-    unsafe {
-        let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
-        let mut d0 = _mm_sub_pd(load(pa, 0), load(pb, 0)); // (dx, dy)
-        let d1 = _mm_sub_pd(load(pa, 2), load(pb, 2)); // (dz, wx)
-        let d2v = _mm_sub_pd(load(pa, 4), load(pb, 4)); // (wy, wz)
-        if PERIODIC {
-            // dy += H where dy < -H/2; dy -= H where dy > H/2 (lane 1 only).
-            let half = 0.5 * pipe.height;
-            let height = _mm_set_pd(pipe.height, 0.0);
-            let below = _mm_cmplt_pd(d0, _mm_set_pd(-half, f64::NEG_INFINITY));
-            d0 = _mm_add_pd(d0, _mm_and_pd(below, height));
-            let above = _mm_cmpgt_pd(d0, _mm_set_pd(half, f64::INFINITY));
-            d0 = _mm_sub_pd(d0, _mm_and_pd(above, height));
-        }
-        let squares = _mm_mul_pd(d0, d0); // (dx^2, dy^2)
-        let w01 = _mm_shuffle_pd::<0b01>(d1, d2v); // (wx, wy)
-        let products = _mm_mul_pd(d0, w01); // (dx wx, dy wy)
-        let high = |v: __m128d| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
-        let (dz, wz) = (_mm_cvtsd_f64(d1), high(d2v));
-        let c = _mm_cvtsd_f64(squares) + high(squares) + dz * dz - d2;
-        let rw = _mm_cvtsd_f64(products) + high(products) + dz * wz;
-        (c, rw)
-    }
-}
-
 /// `(|r|^2, w, r.w)` of a pair from its packed states, `r = r_a - r_b` (nearest image
 /// along the axis), `w = v_a - v_b`.
 #[inline(always)]
@@ -1311,85 +1186,6 @@ fn spin(s: &mut Spheres, k: usize, dw: [f64; 3]) {
     s.wx[k] += dw[0];
     s.wy[k] += dw[1];
     s.wz[k] += dw[2];
-}
-
-/// `v += a dt`; returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
-/// `|v - u|` (1-norm) [m/s], with `u` the mean velocity of the last drift plus the mean
-/// kick: the spheres' common motion (a fall of the whole load) is not counted. In the
-/// same pass each sphere's position and new velocity are packed for the pair screen.
-fn kick(
-    s: &mut Spheres,
-    forcing: Forcing3<'_>,
-    dt: f64,
-    mean: &mut [f64; 3],
-    packed: &mut Vec<Packed>,
-) -> (f64, f64) {
-    let n = s.len();
-    packed.resize(n, Packed::default());
-    let (uniform, per_particle) = match forcing {
-        Forcing3::Uniform(a) => ([a[0] * dt, a[1] * dt, a[2] * dt], None),
-        Forcing3::PerParticle { ax, ay, az } => {
-            assert!(
-                ax.len() == n && ay.len() == n && az.len() == n,
-                "one acceleration per sphere"
-            );
-            let mean_of = |a: &[f64]| a.iter().sum::<f64>() / n.max(1) as f64 * dt;
-            (
-                [mean_of(ax), mean_of(ay), mean_of(az)],
-                Some((&ax[..n], &ay[..n], &az[..n])),
-            )
-        }
-    };
-    let u = [
-        mean[0] + uniform[0],
-        mean[1] + uniform[1],
-        mean[2] + uniform[2],
-    ];
-    *mean = u;
-    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
-    let (vx, vy, vz) = (&mut s.vx[..n], &mut s.vy[..n], &mut s.vz[..n]);
-    let packed = &mut packed[..n];
-    let (mut fastest, mut relative) = (0.0f64, 0.0f64);
-    for k in 0..n {
-        let dv = match per_particle {
-            None => uniform,
-            Some((ax, ay, az)) => [ax[k] * dt, ay[k] * dt, az[k] * dt],
-        };
-        let v = [vx[k] + dv[0], vy[k] + dv[1], vz[k] + dv[2]];
-        (vx[k], vy[k], vz[k]) = (v[0], v[1], v[2]);
-        fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
-        relative = larger(
-            relative,
-            (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
-        );
-        packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
-    }
-    (fastest, relative)
-}
-
-/// The largest `|v|_1` and `|v - u|_1` [m/s] (as [`kick`] returns them).
-fn speeds(s: &Spheres, u: [f64; 3]) -> (f64, f64) {
-    let (mut fastest, mut relative) = (0.0f64, 0.0f64);
-    for k in 0..s.len() {
-        let v = [s.vx[k], s.vy[k], s.vz[k]];
-        fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
-        relative = larger(
-            relative,
-            (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
-        );
-    }
-    (fastest, relative)
-}
-
-/// The larger of two numbers that are not NaN, in one instruction (`f64::max` spends
-/// several on NaN).
-#[inline(always)]
-fn larger(a: f64, b: f64) -> f64 {
-    if b > a {
-        b
-    } else {
-        a
-    }
 }
 
 /// Puts the candidates in the order of their keys (time, then ids): their times with
@@ -1478,113 +1274,5 @@ fn sort_pairs(
     crate::radix::sort_by_key(work, scratch, layer_bits + 2 * id_bits, |w| w.0);
     for (pair, w) in pairs.iter_mut().zip(work.iter()) {
         *pair = (w.1, w.2);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::particles::{Axial, Random};
-    use crate::pipe3d::Shape;
-
-    #[test]
-    fn the_two_lane_screen_finds_the_same_pairs() {
-        // Random spheres in a short periodic pipe (pairs across the seam, overlapping,
-        // approaching, receding), every pair of a random subset: the same indices as
-        // the pair-by-pair screen, for an odd and an even number of pairs.
-        let pipe = Pipe3 {
-            shape: Shape::Square,
-            width: 0.02,
-            height: 0.02,
-            axial: Axial::Periodic,
-        };
-        let mut random = Random::new(9);
-        let packed: Vec<Packed> = (0..300)
-            .map(|_| {
-                Packed(std::array::from_fn(|i| match i {
-                    0..=2 => random.uniform(0.0, 0.02),
-                    _ => random.uniform(-3.0, 3.0),
-                }))
-            })
-            .collect();
-        let pairs: Vec<(u32, u32)> = (0..5001)
-            .map(|_| {
-                (
-                    (random.next_u64() % 300) as u32,
-                    (random.next_u64() % 300) as u32,
-                )
-            })
-            .collect();
-        for (d2, h) in [(9e-6, 1e-5), (4e-5, 1e-3)] {
-            for len in [5001, 5000] {
-                let (mut one, mut two) = (vec![0; len], vec![0; len]);
-                let found_one = screen_one_at_a_time::<true>(
-                    &pipe,
-                    &packed,
-                    &pairs[..len],
-                    d2,
-                    h,
-                    &mut one,
-                    0,
-                    0,
-                );
-                let found_two = screen::<true>(&pipe, &packed, &pairs[..len], d2, h, &mut two);
-                assert!(found_one > 10 && found_one < len / 2, "{found_one}");
-                assert_eq!(one[..found_one], two[..found_two]);
-                let found_one = screen_one_at_a_time::<false>(
-                    &pipe,
-                    &packed,
-                    &pairs[..len],
-                    d2,
-                    h,
-                    &mut one,
-                    0,
-                    0,
-                );
-                let found_two = screen::<false>(&pipe, &packed, &pairs[..len], d2, h, &mut two);
-                assert_eq!(one[..found_one], two[..found_two]);
-            }
-        }
-    }
-
-    #[test]
-    fn screen_is_the_scalar_one() {
-        // Random pairs in a periodic pipe, some across the seam: the screen's gap and
-        // approach equal the plain scalar expressions to the bit.
-        let pipe = Pipe3 {
-            shape: Shape::Round,
-            width: 0.06,
-            height: 0.9,
-            axial: Axial::Periodic,
-        };
-        let mut random = Random::new(2);
-        let d2 = 9e-6;
-        for _ in 0..10_000 {
-            let mut line = || {
-                Packed(std::array::from_fn(|i| match i {
-                    1 => random.uniform(0.0, 0.9),
-                    0 | 2 => random.uniform(0.0, 0.06),
-                    _ => random.uniform(-2.0, 2.0),
-                }))
-            };
-            let (a, b) = (line(), line());
-            let (pa, pb) = (&a.0, &b.0);
-            let r = [
-                pa[0] - pb[0],
-                pipe.nearest_image(pa[1] - pb[1]),
-                pa[2] - pb[2],
-            ];
-            let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
-            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
-            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
-            let (c2, rw2) = gap_and_approach::<true>(&pipe, &a, &b, d2);
-            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
-            let plain = pa[1] - pb[1];
-            let r = [r[0], plain, r[2]];
-            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
-            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
-            let (c2, rw2) = gap_and_approach::<false>(&pipe, &a, &b, d2);
-            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
-        }
     }
 }

@@ -1,0 +1,641 @@
+//! The suspension kick and pass 1 of the pair search (the screen), one after the
+//! other over the whole load, or together chunk by chunk of the neighbour list
+//! ([`ScreenPlan`]) so that the spheres a chunk reads are screened while the kick has
+//! just left them in cache. Both ways give the same numbers to the bit.
+
+use super::super::geometry::Pipe3;
+use super::super::particles::Spheres;
+use super::Forcing3;
+use std::ops::Range;
+
+/// A sphere's position and velocity `[x, y, z, v_x, v_y, v_z]`, one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(super) struct Packed(pub(super) [f64; 6]);
+
+/// The spheres' positions and velocities into `packed`, slot by slot.
+pub(super) fn pack(s: &Spheres, packed: &mut Vec<Packed>) {
+    let n = s.len();
+    packed.resize(n, Packed::default());
+    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
+    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
+    for (k, p) in packed.iter_mut().enumerate() {
+        p.0 = [x[k], y[k], z[k], vx[k], vy[k], vz[k]];
+    }
+}
+
+/// What pass 1 of the pair search keeps: the pairs that overlap, or approach and may
+/// touch within `h` (`|r + w t|^2 - d^2 >= c + 2 (r.w) t`, so no contact by `h` unless
+/// `c + 2 (r.w) h < 0` and `r.w < 0`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Screen<'a> {
+    pub pipe: &'a Pipe3,
+    pub packed: &'a [Packed],
+    /// `d_p^2` \[m^2\].
+    pub d2: f64,
+    /// The horizon \[s\].
+    pub h: f64,
+}
+
+impl Screen<'_> {
+    /// Pass 1 over `pairs`, the list's pairs from index `first` on: their indices in
+    /// the list into `near` from `near[count]` on; returns the new count. `PERIODIC`
+    /// takes the nearest image along the axis (a loop of its own, so that the other
+    /// has no test of the pipe in it).
+    #[inline(never)]
+    pub(super) fn pairs<const PERIODIC: bool>(
+        self,
+        pairs: &[(u32, u32)],
+        first: usize,
+        near: &mut [u32],
+        count: usize,
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.two_at_a_time::<PERIODIC>(pairs, first, near, count)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.one_at_a_time::<PERIODIC>(pairs, first, 0, near, count)
+        }
+    }
+
+    /// Whether a pair passes ([`gap_and_approach`] then the test of [`Self::pairs`]).
+    #[inline(always)]
+    pub(super) fn keeps<const PERIODIC: bool>(self, a: u32, b: u32) -> bool {
+        let (packed, d2, h) = (self.packed, self.d2, self.h);
+        let (c, rw) =
+            gap_and_approach::<PERIODIC>(self.pipe, &packed[a as usize], &packed[b as usize], d2);
+        let may_touch = (c + 2.0 * rw * h < 0.0) & (rw < 0.0);
+        may_touch | (c < 0.0)
+    }
+
+    /// [`Self::pairs`] pair by pair from `pairs[skip]` on.
+    #[inline(always)]
+    fn one_at_a_time<const PERIODIC: bool>(
+        self,
+        pairs: &[(u32, u32)],
+        first: usize,
+        skip: usize,
+        near: &mut [u32],
+        mut count: usize,
+    ) -> usize {
+        let near = &mut near[..first + pairs.len()];
+        for (i, &(a, b)) in pairs.iter().enumerate().skip(skip) {
+            near[count] = (first + i) as u32;
+            count += self.keeps::<PERIODIC>(a, b) as usize;
+        }
+        count
+    }
+
+    /// [`Self::pairs`] with SSE2 two pairs at a time, one in each lane: the same operations as
+    /// [`gap_and_approach`] in the same order, so the same pairs to the bit
+    /// (`the_two_lane_screen_finds_the_same_pairs`).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn two_at_a_time<const PERIODIC: bool>(
+        self,
+        pairs: &[(u32, u32)],
+        first: usize,
+        near: &mut [u32],
+        mut count: usize,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let (pipe, packed, d2, h) = (self.pipe, self.packed, self.d2, self.h);
+        let near = &mut near[..first + pairs.len()];
+        let twos = pairs.len() / 2;
+        // SAFETY: SSE2 is in the x86-64 baseline; every load reads 16 bytes within the 48
+        // of a `[f64; 6]` found by a checked index (unaligned loads).
+        unsafe {
+            let (half, height) = (_mm_set1_pd(0.5 * pipe.height), _mm_set1_pd(pipe.height));
+            let minus_half = _mm_set1_pd(-0.5 * pipe.height);
+            let (d2v, hv, two, zero) = (
+                _mm_set1_pd(d2),
+                _mm_set1_pd(h),
+                _mm_set1_pd(2.0),
+                _mm_setzero_pd(),
+            );
+            let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
+            // Lanes (first pair, second pair) of the six components of spheres p and q.
+            let lanes = |p: &[f64; 6], q: &[f64; 6]| {
+                let (p0, q0) = (load(p, 0), load(q, 0));
+                let (p2, q2) = (load(p, 2), load(q, 2));
+                let (p4, q4) = (load(p, 4), load(q, 4));
+                [
+                    _mm_unpacklo_pd(p0, q0),
+                    _mm_unpackhi_pd(p0, q0),
+                    _mm_unpacklo_pd(p2, q2),
+                    _mm_unpackhi_pd(p2, q2),
+                    _mm_unpacklo_pd(p4, q4),
+                    _mm_unpackhi_pd(p4, q4),
+                ]
+            };
+            for t in 0..twos {
+                let ((a0, b0), (a1, b1)) = (pairs[2 * t], pairs[2 * t + 1]);
+                let a = lanes(&packed[a0 as usize].0, &packed[a1 as usize].0);
+                let b = lanes(&packed[b0 as usize].0, &packed[b1 as usize].0);
+                let dx = _mm_sub_pd(a[0], b[0]);
+                let mut dy = _mm_sub_pd(a[1], b[1]);
+                if PERIODIC {
+                    dy = _mm_add_pd(dy, _mm_and_pd(_mm_cmplt_pd(dy, minus_half), height));
+                    dy = _mm_sub_pd(dy, _mm_and_pd(_mm_cmpgt_pd(dy, half), height));
+                }
+                let dz = _mm_sub_pd(a[2], b[2]);
+                let (wx, wy, wz) = (
+                    _mm_sub_pd(a[3], b[3]),
+                    _mm_sub_pd(a[4], b[4]),
+                    _mm_sub_pd(a[5], b[5]),
+                );
+                let square = |v: __m128d| _mm_mul_pd(v, v);
+                let r2 = _mm_add_pd(_mm_add_pd(square(dx), square(dy)), square(dz));
+                let c = _mm_sub_pd(r2, d2v);
+                let rw = _mm_add_pd(
+                    _mm_add_pd(_mm_mul_pd(dx, wx), _mm_mul_pd(dy, wy)),
+                    _mm_mul_pd(dz, wz),
+                );
+                let bound = _mm_add_pd(c, _mm_mul_pd(_mm_mul_pd(two, rw), hv));
+                let may_touch = _mm_and_pd(_mm_cmplt_pd(bound, zero), _mm_cmplt_pd(rw, zero));
+                let keep = _mm_movemask_pd(_mm_or_pd(may_touch, _mm_cmplt_pd(c, zero)));
+                near[count] = (first + 2 * t) as u32;
+                count += (keep & 1) as usize;
+                near[count] = (first + 2 * t + 1) as u32;
+                count += (keep >> 1) as usize;
+            }
+        }
+        self.one_at_a_time::<PERIODIC>(pairs, first, 2 * twos, near, count)
+    }
+}
+
+/// `(|r|^2 - d^2, r.w)` of a pair, `r = r_a - r_b` (the nearest image along a periodic
+/// axis), `w = v_a - v_b`: the sums in the order `(x + y) + z`.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+pub(super) fn gap_and_approach<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    a: &Packed,
+    b: &Packed,
+    d2: f64,
+) -> (f64, f64) {
+    let (pa, pb) = (&a.0, &b.0);
+    let (height, half) = (pipe.height, 0.5 * pipe.height);
+    let mut dy = pa[1] - pb[1];
+    if PERIODIC {
+        dy += if dy < -half { height } else { 0.0 };
+        dy -= if dy > half { height } else { 0.0 };
+    }
+    let r = [pa[0] - pb[0], dy, pa[2] - pb[2]];
+    let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
+    let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+    (c, r[0] * w[0] + r[1] * w[1] + r[2] * w[2])
+}
+
+/// [`gap_and_approach`] with SSE2 (every x86-64 processor has it): the packed line as
+/// three pairs `(x, y), (z, v_x), (v_y, v_z)`; each operation is the scalar one's, in
+/// the same order, so the result is the same to the bit (`screen_is_the_scalar_one`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(super) fn gap_and_approach<const PERIODIC: bool>(
+    pipe: &Pipe3,
+    a: &Packed,
+    b: &Packed,
+    d2: f64,
+) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let (pa, pb) = (&a.0, &b.0);
+    // SAFETY: SSE2 is in the x86-64 baseline; the loads read 16 bytes within the
+    // 48 of each `[f64; 6]` (unaligned loads, no alignment assumed).
+    unsafe {
+        let load = |p: &[f64; 6], at: usize| _mm_loadu_pd(p[at..at + 2].as_ptr());
+        let mut d0 = _mm_sub_pd(load(pa, 0), load(pb, 0)); // (dx, dy)
+        let d1 = _mm_sub_pd(load(pa, 2), load(pb, 2)); // (dz, wx)
+        let d2v = _mm_sub_pd(load(pa, 4), load(pb, 4)); // (wy, wz)
+        if PERIODIC {
+            // dy += H where dy < -H/2; dy -= H where dy > H/2 (lane 1 only).
+            let half = 0.5 * pipe.height;
+            let height = _mm_set_pd(pipe.height, 0.0);
+            let below = _mm_cmplt_pd(d0, _mm_set_pd(-half, f64::NEG_INFINITY));
+            d0 = _mm_add_pd(d0, _mm_and_pd(below, height));
+            let above = _mm_cmpgt_pd(d0, _mm_set_pd(half, f64::INFINITY));
+            d0 = _mm_sub_pd(d0, _mm_and_pd(above, height));
+        }
+        let squares = _mm_mul_pd(d0, d0); // (dx^2, dy^2)
+        let w01 = _mm_shuffle_pd::<0b01>(d1, d2v); // (wx, wy)
+        let products = _mm_mul_pd(d0, w01); // (dx wx, dy wy)
+        let high = |v: __m128d| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+        let (dz, wz) = (_mm_cvtsd_f64(d1), high(d2v));
+        let c = _mm_cvtsd_f64(squares) + high(squares) + dz * dz - d2;
+        let rw = _mm_cvtsd_f64(products) + high(products) + dz * wz;
+        (c, rw)
+    }
+}
+
+/// `v += a dt` for every sphere; returns the largest `|v|_1` after it and the largest
+/// `|v - u|_1` \[m/s\] ([`Kick::slots`]). In the same pass each sphere's position and
+/// new velocity are packed for the pair screen.
+pub(super) fn kick(
+    s: &mut Spheres,
+    forcing: Forcing3<'_>,
+    dt: f64,
+    mean: &mut [f64; 3],
+    packed: &mut Vec<Packed>,
+) -> (f64, f64) {
+    let n = s.len();
+    packed.resize(n, Packed::default());
+    Kick::new(forcing, dt, n, mean).slots(s, 0..n, packed)
+}
+
+/// The suspension kick `v += a dt` of a step: the same `a dt` for every sphere or one
+/// per sphere.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Kick<'a> {
+    uniform: [f64; 3],
+    per_particle: Option<(&'a [f64], &'a [f64], &'a [f64])>,
+    dt: f64,
+    /// The spheres' common motion: the mean velocity of the last drift plus the mean
+    /// kick \[m/s\].
+    u: [f64; 3],
+}
+
+impl<'a> Kick<'a> {
+    /// The kick of `forcing` over `dt` for `n` spheres; `mean`, the mean velocity of
+    /// the last drift, becomes the common motion after it.
+    ///
+    /// Panics if a per-particle forcing does not have one entry per sphere.
+    pub(super) fn new(forcing: Forcing3<'a>, dt: f64, n: usize, mean: &mut [f64; 3]) -> Self {
+        let (uniform, per_particle) = match forcing {
+            Forcing3::Uniform(a) => ([a[0] * dt, a[1] * dt, a[2] * dt], None),
+            Forcing3::PerParticle { ax, ay, az } => {
+                assert!(
+                    ax.len() == n && ay.len() == n && az.len() == n,
+                    "one acceleration per sphere"
+                );
+                let mean_of = |a: &[f64]| a.iter().sum::<f64>() / n.max(1) as f64 * dt;
+                (
+                    [mean_of(ax), mean_of(ay), mean_of(az)],
+                    Some((&ax[..n], &ay[..n], &az[..n])),
+                )
+            }
+        };
+        let u = [
+            mean[0] + uniform[0],
+            mean[1] + uniform[1],
+            mean[2] + uniform[2],
+        ];
+        *mean = u;
+        Kick {
+            uniform,
+            per_particle,
+            dt,
+            u,
+        }
+    }
+
+    /// `v += a dt` for the slots in `range`, each sphere's position and new velocity
+    /// packed; returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
+    /// `|v - u|` (1-norm) \[m/s\]: the spheres' common motion `u` (a fall of the whole
+    /// load) is not counted. Each sphere's kick is its own and the largest values do not
+    /// depend on the order, so the slots may be kicked range by range in any order.
+    #[inline]
+    pub(super) fn slots(
+        self,
+        s: &mut Spheres,
+        range: Range<usize>,
+        packed: &mut [Packed],
+    ) -> (f64, f64) {
+        let (u, dt, uniform) = (self.u, self.dt, self.uniform);
+        let r = range;
+        let (x, y, z) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
+        let (vx, vy, vz) = (
+            &mut s.vx[r.clone()],
+            &mut s.vy[r.clone()],
+            &mut s.vz[r.clone()],
+        );
+        let per_particle = self
+            .per_particle
+            .map(|(ax, ay, az)| (&ax[r.clone()], &ay[r.clone()], &az[r.clone()]));
+        let packed = &mut packed[r.clone()];
+        let (mut fastest, mut relative) = (0.0f64, 0.0f64);
+        for k in 0..r.len() {
+            let dv = match per_particle {
+                None => uniform,
+                Some((ax, ay, az)) => [ax[k] * dt, ay[k] * dt, az[k] * dt],
+            };
+            let v = [vx[k] + dv[0], vy[k] + dv[1], vz[k] + dv[2]];
+            (vx[k], vy[k], vz[k]) = (v[0], v[1], v[2]);
+            fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
+            relative = larger(
+                relative,
+                (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
+            );
+            packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
+        }
+        (fastest, relative)
+    }
+}
+
+/// The largest `|v|_1` and `|v - u|_1` [m/s] (as [`kick`] returns them).
+pub(super) fn speeds(s: &Spheres, u: [f64; 3]) -> (f64, f64) {
+    let (mut fastest, mut relative) = (0.0f64, 0.0f64);
+    for k in 0..s.len() {
+        let v = [s.vx[k], s.vy[k], s.vz[k]];
+        fastest = larger(fastest, v[0].abs() + v[1].abs() + v[2].abs());
+        relative = larger(
+            relative,
+            (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
+        );
+    }
+    (fastest, relative)
+}
+
+/// The larger of two numbers that are not NaN, in one instruction (`f64::max` spends
+/// several on NaN).
+#[inline(always)]
+pub(super) fn larger(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// Pairs screened at a time when the kick runs with the screen: a chunk's spheres and
+/// the layer ahead of them stay within the core's second-level cache.
+const CHUNK: usize = 4096;
+
+/// How far the kick must have gone before each chunk of a neighbour list's pairs is
+/// screened, so that the two run together chunk by chunk. With the storage in the
+/// list's cell order (axial layer by layer) a chunk reads spheres at most about a layer
+/// ahead of its own; the pairs across a periodic pipe's seam (layer 0 with the last)
+/// read the end of the storage, which is kicked first. For any list it is right: a
+/// list in no order only kicks everything before its first chunk.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ScreenPlan {
+    /// Made for the list the stepper holds (forgotten at each build).
+    ready: bool,
+    /// Slots from `tail` on are kicked first.
+    tail: usize,
+    /// `frontier[c]`: every slot below `tail` that chunk `c` or one before it reads
+    /// is below it.
+    frontier: Vec<u32>,
+}
+
+impl ScreenPlan {
+    /// Forgets the plan (the list was built again or restored).
+    pub(super) fn forget(&mut self) {
+        self.ready = false;
+    }
+
+    /// Bytes held (capacity).
+    pub(super) fn bytes(&self) -> usize {
+        self.frontier.capacity() * 4
+    }
+
+    /// The plan for `pairs` of `n` spheres: the tail from the smallest far end of a
+    /// pair whose ends are more than `n / 2` slots apart.
+    fn make(&mut self, pairs: &[(u32, u32)], n: usize) {
+        self.tail = pairs
+            .iter()
+            .filter(|&&(a, b)| a.abs_diff(b) as usize > n / 2)
+            .map(|&(a, b)| a.max(b) as usize)
+            .min()
+            .unwrap_or(n);
+        self.frontier.clear();
+        let mut frontier = 0;
+        for chunk in pairs.chunks(CHUNK) {
+            for &(a, b) in chunk {
+                for k in [a as usize, b as usize] {
+                    if k < self.tail {
+                        frontier = frontier.max(k + 1);
+                    }
+                }
+            }
+            self.frontier.push(frontier as u32);
+        }
+        self.ready = true;
+    }
+
+    /// [`Kick::slots`] over every sphere with [`Screen::pairs`] over every pair of
+    /// `pairs` at `(d2, h)`, chunk by chunk: the same velocities, packed lines, largest
+    /// speeds and `near` (returned with its count) as the kick and then the screen.
+    pub(super) fn kick_and_screen(
+        &mut self,
+        s: &mut Spheres,
+        kick: Kick<'_>,
+        (pipe, pairs): (&Pipe3, &[(u32, u32)]),
+        (d2, h): (f64, f64),
+        (packed, near): (&mut [Packed], &mut [u32]),
+    ) -> ((f64, f64), usize) {
+        let n = s.len();
+        if !self.ready {
+            self.make(pairs, n);
+        }
+        let both = |(a, b): (f64, f64), (c, d): (f64, f64)| (larger(a, c), larger(b, d));
+        let mut speeds = kick.slots(s, self.tail..n, packed);
+        let (mut kicked, mut count) = (0, 0);
+        for (c, chunk) in pairs.chunks(CHUNK).enumerate() {
+            let frontier = self.frontier[c] as usize;
+            if frontier > kicked {
+                speeds = both(speeds, kick.slots(s, kicked..frontier, packed));
+                kicked = frontier;
+            }
+            let screen = Screen {
+                pipe,
+                packed,
+                d2,
+                h,
+            };
+            count = if pipe.is_periodic() {
+                screen.pairs::<true>(chunk, c * CHUNK, near, count)
+            } else {
+                screen.pairs::<false>(chunk, c * CHUNK, near, count)
+            };
+        }
+        speeds = both(speeds, kick.slots(s, kicked..self.tail, packed));
+        (speeds, count)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Axial, Random};
+    use crate::pipe3d::Shape;
+
+    #[test]
+    fn the_two_lane_screen_finds_the_same_pairs() {
+        // Random spheres in a short periodic pipe (pairs across the seam, overlapping,
+        // approaching, receding), every pair of a random subset: the same indices as
+        // the pair-by-pair screen, for an odd and an even number of pairs.
+        let pipe = Pipe3 {
+            shape: Shape::Square,
+            width: 0.02,
+            height: 0.02,
+            axial: Axial::Periodic,
+        };
+        let mut random = Random::new(9);
+        let packed: Vec<Packed> = (0..300)
+            .map(|_| {
+                Packed(std::array::from_fn(|i| match i {
+                    0..=2 => random.uniform(0.0, 0.02),
+                    _ => random.uniform(-3.0, 3.0),
+                }))
+            })
+            .collect();
+        let pairs: Vec<(u32, u32)> = (0..5001)
+            .map(|_| {
+                (
+                    (random.next_u64() % 300) as u32,
+                    (random.next_u64() % 300) as u32,
+                )
+            })
+            .collect();
+        for (d2, h) in [(9e-6, 1e-5), (4e-5, 1e-3)] {
+            let screen = Screen {
+                pipe: &pipe,
+                packed: &packed,
+                d2,
+                h,
+            };
+            for len in [5001, 5000] {
+                let (mut one, mut two) = (vec![0; len], vec![0; len]);
+                let found_one = screen.one_at_a_time::<true>(&pairs[..len], 0, 0, &mut one, 0);
+                let found_two = screen.pairs::<true>(&pairs[..len], 0, &mut two, 0);
+                assert!(found_one > 10 && found_one < len / 2, "{found_one}");
+                assert_eq!(one[..found_one], two[..found_two]);
+                let found_one = screen.one_at_a_time::<false>(&pairs[..len], 0, 0, &mut one, 0);
+                let found_two = screen.pairs::<false>(&pairs[..len], 0, &mut two, 0);
+                assert_eq!(one[..found_one], two[..found_two]);
+            }
+        }
+    }
+
+    #[test]
+    fn screen_is_the_scalar_one() {
+        // Random pairs in a periodic pipe, some across the seam: the screen's gap and
+        // approach equal the plain scalar expressions to the bit.
+        let pipe = Pipe3 {
+            shape: Shape::Round,
+            width: 0.06,
+            height: 0.9,
+            axial: Axial::Periodic,
+        };
+        let mut random = Random::new(2);
+        let d2 = 9e-6;
+        for _ in 0..10_000 {
+            let mut line = || {
+                Packed(std::array::from_fn(|i| match i {
+                    1 => random.uniform(0.0, 0.9),
+                    0 | 2 => random.uniform(0.0, 0.06),
+                    _ => random.uniform(-2.0, 2.0),
+                }))
+            };
+            let (a, b) = (line(), line());
+            let (pa, pb) = (&a.0, &b.0);
+            let r = [
+                pa[0] - pb[0],
+                pipe.nearest_image(pa[1] - pb[1]),
+                pa[2] - pb[2],
+            ];
+            let w = [pa[3] - pb[3], pa[4] - pb[4], pa[5] - pb[5]];
+            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
+            let (c2, rw2) = gap_and_approach::<true>(&pipe, &a, &b, d2);
+            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
+            let plain = pa[1] - pb[1];
+            let r = [r[0], plain, r[2]];
+            let c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - d2;
+            let rw = r[0] * w[0] + r[1] * w[1] + r[2] * w[2];
+            let (c2, rw2) = gap_and_approach::<false>(&pipe, &a, &b, d2);
+            assert_eq!((c.to_bits(), rw.to_bits()), (c2.to_bits(), rw2.to_bits()));
+        }
+    }
+
+    #[test]
+    fn the_kick_with_the_screen_is_the_kick_then_the_screen() {
+        // Spheres in a pipe long enough for many chunks, stored in the list's order
+        // (the seam's pairs then read the end of the storage) or not; per-particle
+        // accelerations; both horizons: the same velocities, packed lines, largest
+        // speeds and screened pairs, to the bit.
+        use crate::pipe3d::lattice;
+        use crate::pipe3d::neighbours::NeighbourList;
+        let (d, skin) = (0.003, 0.00045);
+        for axial in [Axial::Periodic, Axial::Closed] {
+            for in_order in [true, false] {
+                let pipe = Pipe3 {
+                    shape: Shape::Round,
+                    width: 0.03,
+                    height: 1.2,
+                    axial,
+                };
+                let mut random = Random::new(5);
+                let mut s = lattice(&pipe, 0.0033, 0.0135, 1.2, usize::MAX);
+                s.give_uniform_velocities(5.0, &mut random);
+                let mut list = NeighbourList::default();
+                if in_order {
+                    let order = list.spatial_order(&pipe, &s, d, skin).to_vec();
+                    s.permute(&order, &mut Vec::new());
+                    list.build_reordered(&pipe, &s, d, skin);
+                } else {
+                    let order: Vec<u32> = (0..s.len() as u32).rev().collect();
+                    s.permute(&order, &mut Vec::new());
+                    list.build(&pipe, &s, d, skin);
+                }
+                let n = s.len();
+                let pairs = list.pairs();
+                assert!(pairs.len() > 8 * CHUNK, "{}", pairs.len());
+                let a: Vec<Vec<f64>> = (0..3)
+                    .map(|_| (0..n).map(|_| random.uniform(-20.0, 20.0)).collect())
+                    .collect();
+                let forcing = Forcing3::PerParticle {
+                    ax: &a[0],
+                    ay: &a[1],
+                    az: &a[2],
+                };
+                for h in [5e-5, 2e-4] {
+                    let (mut one, mut two) = (s.clone(), s.clone());
+                    let (mut mean_one, mut mean_two) = ([0.1, -0.2, 0.3], [0.1, -0.2, 0.3]);
+                    let (mut packed_one, mut near_one) = (Vec::new(), vec![0; pairs.len()]);
+                    let speeds_one = kick(&mut one, forcing, h, &mut mean_one, &mut packed_one);
+                    let screen = Screen {
+                        pipe: &pipe,
+                        packed: &packed_one,
+                        d2: d * d,
+                        h,
+                    };
+                    let count_one = if pipe.is_periodic() {
+                        screen.pairs::<true>(pairs, 0, &mut near_one, 0)
+                    } else {
+                        screen.pairs::<false>(pairs, 0, &mut near_one, 0)
+                    };
+                    let kick_two = Kick::new(forcing, h, n, &mut mean_two);
+                    let mut packed_two = vec![Packed::default(); n];
+                    let mut near_two = vec![0; pairs.len()];
+                    let mut plan = ScreenPlan::default();
+                    let (speeds_two, count_two) = plan.kick_and_screen(
+                        &mut two,
+                        kick_two,
+                        (&pipe, pairs),
+                        (d * d, h),
+                        (&mut packed_two, &mut near_two),
+                    );
+                    assert!(count_one > 200, "{count_one}");
+                    // In the list's order the kick goes chunk by chunk; the seam's far
+                    // ends, the last layer, are kicked first.
+                    if in_order {
+                        assert!(plan.frontier[0] as usize <= n / 8, "{}", plan.frontier[0]);
+                        let seam = pipe.is_periodic();
+                        assert_eq!(plan.tail < n, seam, "{} of {n}", plan.tail);
+                        assert!(plan.tail >= n - n / 50, "{} of {n}", plan.tail);
+                    }
+                    assert_eq!(mean_one, mean_two);
+                    assert_eq!(speeds_one, speeds_two);
+                    assert_eq!(near_one[..count_one], near_two[..count_two]);
+                    for (p, q) in packed_one.iter().zip(&packed_two) {
+                        assert_eq!(p.0.map(f64::to_bits), q.0.map(f64::to_bits));
+                    }
+                    assert_eq!((one.vx, one.vy, one.vz), (two.vx, two.vy, two.vz));
+                }
+            }
+        }
+    }
+}
