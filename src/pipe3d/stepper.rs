@@ -29,7 +29,7 @@ use crate::collisions::sleep::{Sleep, SleepState, WallShare};
 use crate::collisions::{frictional_impulse, CollisionScheme, Partner, Solid};
 use crate::particles::{ContactLaw, ParticleProperties};
 use event_driven::{Partners, Queued3};
-use screen::{kick, larger, pack, speeds, Kick, Packed, Screen, ScreenPlan};
+use screen::{kick, larger, pack, speeds, Found, Kick, Packed, Screen, ScreenPlan};
 use std::collections::BinaryHeap;
 
 mod event_driven;
@@ -231,10 +231,11 @@ pub struct Stepper3 {
     packed: Vec<Packed>,
     /// Whether `packed` holds the spheres as they are now (packed by the kick).
     packed_fresh: bool,
-    /// The kick and the screen together: the plan for the list, and `(count, h)` of
-    /// `near` when the kick screened it at horizon `h` for the coming sub-step.
+    /// The kick and the first sub-step's search together: the plan for the list, and
+    /// when the kick searched, its horizon and the largest overlap / d_p it found (the
+    /// candidates and overlapping pairs are then in their vectors).
     plan: ScreenPlan,
-    screened: Option<(usize, f64)>,
+    searched: Option<(f64, f64)>,
     /// The last step's first sub-step: `(reach, wall_reach)` of its list check.
     last_reach: (f64, f64),
     used: Vec<bool>,
@@ -289,7 +290,7 @@ impl Stepper3 {
     pub fn restore(&mut self, state: Stepper3State) {
         self.neighbours = state.neighbours;
         self.plan.forget();
-        self.screened = None;
+        self.searched = None;
         self.mean_velocity = state.mean_velocity;
         self.resting.previous = state.resting;
         self.sleep = Sleep::default();
@@ -319,7 +320,7 @@ impl Stepper3 {
             packed: Vec::new(),
             packed_fresh: false,
             plan: ScreenPlan::default(),
-            screened: None,
+            searched: None,
             last_reach: (0.0, 0.0),
             used: Vec::new(),
             skipped: Vec::new(),
@@ -388,12 +389,13 @@ impl Stepper3 {
         if self.sleeps() {
             self.wake_on_forcing(s, forcing, &mut stats);
         }
-        let (mut fastest, mut relative) = if self.screens_with_the_kick(n) {
-            self.kick_and_screen(s, forcing, dt)
+        let (mut fastest, mut relative) = if self.searches_with_the_kick(n) {
+            self.kick_and_search(s, forcing, dt)
         } else {
-            kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed)
+            let speeds = kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
+            self.packed_fresh = true;
+            speeds
         };
-        self.packed_fresh = true;
         if self.sleep.any() {
             let slot_of = &self.slot_of;
             self.sleep.hold(|id| rest(s, slot_of[id] as usize));
@@ -558,37 +560,47 @@ impl Stepper3 {
         stats.list_builds += 1;
         self.partners.fresh = false;
         self.plan.forget();
-        self.screened = None;
+        self.searched = None;
     }
 
-    /// Whether the kick screens the pairs for the first sub-step as it goes: in the
+    /// Whether the kick searches the first sub-step's contacts as it goes: in the
     /// simplified scheme with impulses alone (nothing changes a velocity between the
-    /// kick and the screen), when the list is likely to hold through the step (it held
-    /// the last step's reach; if it is built again all the same, the screen is redone).
-    fn screens_with_the_kick(&self, n: usize) -> bool {
+    /// kick and the search), when the list is likely to hold through the step (it held
+    /// the last step's reach; if it is built again all the same, or the step takes
+    /// more than one sub-step, the search is redone).
+    fn searches_with_the_kick(&self, n: usize) -> bool {
         let (reach, wall_reach) = self.last_reach;
         self.settings.scheme == CollisionScheme::Simplified
             && !self.settings.contact_solve
             && self.neighbours.holds(&self.pipe, n, reach, wall_reach)
     }
 
-    /// The kick with the first sub-step's screen ([`ScreenPlan::kick_and_screen`]) at
-    /// the horizon `dt`, which no sub-step exceeds; returns the kick's largest speeds.
-    fn kick_and_screen(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64) -> (f64, f64) {
+    /// The kick with the search of a sub-step of `dt`
+    /// ([`ScreenPlan::kick_and_search`]); returns the kick's largest speeds.
+    fn kick_and_search(&mut self, s: &mut Spheres, forcing: Forcing3<'_>, dt: f64) -> (f64, f64) {
         let n = s.len();
         let kick = Kick::new(forcing, dt, n, &mut self.mean_velocity);
-        self.packed.resize(n, Packed::default());
         let pairs = self.neighbours.pairs();
         self.near.resize(pairs.len(), 0);
+        self.candidates.clear();
+        self.overlapping.clear();
+        let mut found = Found {
+            candidates: &mut self.candidates,
+            overlapping: &mut self.overlapping,
+            closest2: f64::INFINITY,
+        };
         let d = self.properties.diameter;
-        let (speeds, count) = self.plan.kick_and_screen(
+        let speeds = self.plan.kick_and_search(
             s,
             kick,
-            (&self.pipe, pairs),
-            (d * d, dt),
-            (&mut self.packed, &mut self.near),
+            (&self.pipe, pairs, self.neighbours.near_walls()),
+            (d * d, dt, self.properties.radius()),
+            &mut self.near,
+            &mut found,
         );
-        self.screened = Some((count, dt));
+        let overlap = overlap_of(found.closest2, d);
+        self.searched = Some((dt, overlap));
+        self.packed_fresh = false;
         speeds
     }
 
@@ -742,19 +754,24 @@ impl Stepper3 {
     }
 
     /// Candidates of the sub-step `h` into `self.candidates`, overlapping pairs into
-    /// `self.overlapping`; returns the largest overlap / d_p.
+    /// `self.overlapping`; returns the largest overlap / d_p. The kick may have found
+    /// them already for a sub-step of this `h`.
     fn find_candidates(&mut self, s: &Spheres, h: f64) -> f64 {
+        if let Some((at, overlap)) = self.searched.take() {
+            if at == h {
+                return overlap;
+            }
+        }
         self.candidates.clear();
         self.overlapping.clear();
         let d = self.properties.diameter;
         let d2 = d * d;
-        let mut closest2 = f64::INFINITY;
         let pipe = self.pipe;
-        // Pass 1, without a branch ([`Screen`]; unless the kick did it): the pairs that
-        // overlap or may touch by h. Whether a pair approaches is a coin toss the branch
-        // predictor cannot learn; as a branch it cost a fifth of the step. Each
-        // sphere's position and velocity are first packed into one cache line: a pair
-        // then reads two lines, not twelve scattered numbers.
+        // Pass 1, without a branch ([`Screen`]): the pairs that overlap or may touch by
+        // h. Whether a pair approaches is a coin toss the branch predictor cannot learn;
+        // as a branch it cost a fifth of the step. Each sphere's position and velocity
+        // are first packed into one cache line: a pair then reads two lines, not twelve
+        // scattered numbers.
         if !self.packed_fresh {
             pack(s, &mut self.packed);
         }
@@ -767,72 +784,31 @@ impl Stepper3 {
             d2,
             h,
         };
-        let count = match self.screened.take() {
-            // The kick's screen at a horizon `at >= h` kept these and more: keep those
-            // the screen at `h` keeps (the same test, so the same pairs).
-            Some((count, at)) if at > h => {
-                let near = &mut self.near;
-                let mut kept = 0;
-                for j in 0..count {
-                    let i = near[j];
-                    let (a, b) = pairs[i as usize];
-                    near[kept] = i;
-                    kept += if pipe.is_periodic() {
-                        screen.keeps::<true>(a, b)
-                    } else {
-                        screen.keeps::<false>(a, b)
-                    } as usize;
-                }
-                kept
-            }
-            Some((count, _)) => count,
-            None => {
-                self.near.resize(pairs.len(), 0);
-                if pipe.is_periodic() {
-                    screen.pairs::<true>(pairs, 0, &mut self.near, 0)
-                } else {
-                    screen.pairs::<false>(pairs, 0, &mut self.near, 0)
-                }
-            }
+        self.near.resize(pairs.len(), 0);
+        let count = if pipe.is_periodic() {
+            screen.pairs::<true>(pairs, 0, &mut self.near, 0)
+        } else {
+            screen.pairs::<false>(pairs, 0, &mut self.near, 0)
+        };
+        let mut found = Found {
+            candidates: &mut self.candidates,
+            overlapping: &mut self.overlapping,
+            closest2: f64::INFINITY,
         };
         // Pass 2: those few.
         for &i in &self.near[..count] {
             let (a, b) = pairs[i as usize];
-            let (r2, w, rw) = separation(&pipe, &packed[a as usize].0, &packed[b as usize].0);
-            let c = r2 - d2;
-            if c < 0.0 {
-                self.overlapping.push((a, b));
-                closest2 = closest2.min(r2);
-            }
-            if rw < 0.0 {
-                let a2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-                if let Some(t) = pair_contact(c, rw, a2, h) {
-                    let (id_a, id_b) = (s.id[a as usize], s.id[b as usize]);
-                    self.candidates
-                        .push(Candidate::new(t, (a, id_a), (b, id_b)));
-                }
-            }
+            let lines = (&packed[a as usize], &packed[b as usize]);
+            let ids = (s.id[a as usize], s.id[b as usize]);
+            found.pair(&pipe, lines, (a, b), ids, (d2, h));
         }
-        // Walls: only the spheres that were near one at the list's build can reach one.
+        // Walls: only the spheres that were near one at the list's build can reach one
+        // (their states read from the packed lines: one line a sphere, not six).
         let r = self.properties.radius();
         for &k in self.neighbours.near_walls() {
-            let k = k as usize;
-            let candidates = &mut self.candidates;
-            self.pipe
-                .side_contacts(r, (s.x[k], s.z[k]), (s.vx[k], s.vz[k]), h, |wall, t| {
-                    candidates.push(Candidate::wall(t, (k as u32, s.id[k]), wall));
-                });
-            if !self.pipe.is_periodic() {
-                for (wall, t) in axial_contacts(&self.pipe, r, s.y[k], s.vy[k], h) {
-                    candidates.push(Candidate::wall(t, (k as u32, s.id[k]), wall));
-                }
-            }
+            found.walls(&pipe, r, &packed[k as usize], (k, s.id[k as usize]), h);
         }
-        if closest2.is_finite() {
-            (d - closest2.sqrt()) / d
-        } else {
-            0.0
-        }
+        overlap_of(found.closest2, d)
     }
 
     /// `x_a - x_b` at `tau` of the sub-step (the nearest image along a periodic axis).
@@ -1107,6 +1083,16 @@ impl Stepper3 {
         self.neighbours.track(largest.sqrt(), mean, h);
         self.used.iter_mut().for_each(|u| *u = false);
         corrected
+    }
+}
+
+/// The largest overlap / d_p, `(d - |r|) / d`, from the smallest `|r|^2` of an
+/// overlapping pair (none: infinite).
+fn overlap_of(closest2: f64, d: f64) -> f64 {
+    if closest2.is_finite() {
+        (d - closest2.sqrt()) / d
+    } else {
+        0.0
     }
 }
 

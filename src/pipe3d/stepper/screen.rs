@@ -5,7 +5,7 @@
 
 use super::super::geometry::Pipe3;
 use super::super::particles::Spheres;
-use super::Forcing3;
+use super::{axial_contacts, pair_contact, separation, Candidate, Forcing3};
 use std::ops::Range;
 
 /// A sphere's position and velocity `[x, y, z, v_x, v_y, v_z]`, one cache line.
@@ -291,7 +291,7 @@ impl<'a> Kick<'a> {
     }
 
     /// `v += a dt` for the slots in `range`, each sphere's position and new velocity
-    /// packed; returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
+    /// packed into `packed` (one line a slot of the range); returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
     /// `|v - u|` (1-norm) \[m/s\]: the spheres' common motion `u` (a fall of the whole
     /// load) is not counted. Each sphere's kick is its own and the largest values do not
     /// depend on the order, so the slots may be kicked range by range in any order.
@@ -313,7 +313,7 @@ impl<'a> Kick<'a> {
         let per_particle = self
             .per_particle
             .map(|(ax, ay, az)| (&ax[r.clone()], &ay[r.clone()], &az[r.clone()]));
-        let packed = &mut packed[r.clone()];
+        let packed = &mut packed[..r.len()];
         let (mut fastest, mut relative) = (0.0f64, 0.0f64);
         for k in 0..r.len() {
             let dv = match per_particle {
@@ -358,25 +358,99 @@ pub(super) fn larger(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Pairs screened at a time when the kick runs with the screen: a chunk's spheres and
+/// Pass 2 of the pair search and the walls: what the sub-step's screened pairs and
+/// the spheres near a wall give, collected.
+#[derive(Debug)]
+pub(super) struct Found<'a> {
+    pub candidates: &'a mut Vec<Candidate>,
+    pub overlapping: &'a mut Vec<(u32, u32)>,
+    /// The smallest `|r|^2` of an overlapping pair \[m^2\].
+    pub closest2: f64,
+}
+
+impl Found<'_> {
+    /// A pair the screen kept, slots `(a, b)` with ids `ids`, from its packed lines:
+    /// overlapping pairs noted, and the contact time within `h` of an approaching one.
+    #[inline(always)]
+    pub(super) fn pair(
+        &mut self,
+        pipe: &Pipe3,
+        (line_a, line_b): (&Packed, &Packed),
+        (a, b): (u32, u32),
+        ids: (u32, u32),
+        (d2, h): (f64, f64),
+    ) {
+        let (r2, w, rw) = separation(pipe, &line_a.0, &line_b.0);
+        let c = r2 - d2;
+        if c < 0.0 {
+            self.overlapping.push((a, b));
+            self.closest2 = self.closest2.min(r2);
+        }
+        if rw < 0.0 {
+            let a2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+            if let Some(t) = pair_contact(c, rw, a2, h) {
+                self.candidates
+                    .push(Candidate::new(t, (a, ids.0), (b, ids.1)));
+            }
+        }
+    }
+
+    /// The wall contacts within `h` of the sphere in slot `k` (id `id`, radius `r`)
+    /// from its packed line.
+    #[inline]
+    pub(super) fn walls(
+        &mut self,
+        pipe: &Pipe3,
+        r: f64,
+        line: &Packed,
+        (k, id): (u32, u32),
+        h: f64,
+    ) {
+        let [x, y, z, vx, vy, vz] = line.0;
+        let candidates = &mut *self.candidates;
+        pipe.side_contacts(r, (x, z), (vx, vz), h, |wall, t| {
+            candidates.push(Candidate::wall(t, (k, id), wall));
+        });
+        if !pipe.is_periodic() {
+            for (wall, t) in axial_contacts(pipe, r, y, vy, h) {
+                candidates.push(Candidate::wall(t, (k, id), wall));
+            }
+        }
+    }
+}
+
+/// Pairs screened at a time when the kick runs with the search: a chunk's spheres and
 /// the layer ahead of them stay within the core's second-level cache.
 const CHUNK: usize = 4096;
 
-/// How far the kick must have gone before each chunk of a neighbour list's pairs is
-/// screened, so that the two run together chunk by chunk. With the storage in the
-/// list's cell order (axial layer by layer) a chunk reads spheres at most about a layer
-/// ahead of its own; the pairs across a periodic pipe's seam (layer 0 with the last)
-/// read the end of the storage, which is kicked first. For any list it is right: a
-/// list in no order only kicks everything before its first chunk.
+/// Spheres the kick's working lines hold, besides the seam's: the chunk being screened
+/// and the layers it reads, with room to spare (512 kB).
+const WINDOW: usize = 8192;
+
+/// How the kick and the first sub-step's pair search run together, chunk by chunk of a
+/// neighbour list's pairs: before chunk `c` the kick has gone up to `frontier[c]`, and
+/// the packed lines live in a window of `WINDOW` lines reused in turn, so that they
+/// never leave the cache (nor cost the memory traffic of a line a sphere). With the
+/// storage in the list's cell order (axial layer by layer) a chunk reads spheres at
+/// most about a layer ahead of its own; the pairs across a periodic pipe's seam (layer
+/// 0 with the last) read the end of the storage, whose lines are kicked first and kept
+/// apart. A list in no such order gets a window of every sphere (and is right all the
+/// same).
 #[derive(Debug, Clone, Default)]
 pub(super) struct ScreenPlan {
     /// Made for the list the stepper holds (forgotten at each build).
     ready: bool,
-    /// Slots from `tail` on are kicked first.
+    /// Slots from `tail` on are kicked first; their lines follow the window.
     tail: usize,
+    /// Lines in the window: `WINDOW`, or every slot below `tail`.
+    window: usize,
     /// `frontier[c]`: every slot below `tail` that chunk `c` or one before it reads
     /// is below it.
     frontier: Vec<u32>,
+    /// The list's pairs as indices of their lines (`line_of`).
+    lines: Vec<(u32, u32)>,
+    /// The packed lines: the window, then the tail.
+    packed: Vec<Packed>,
 }
 
 impl ScreenPlan {
@@ -388,10 +462,23 @@ impl ScreenPlan {
     /// Bytes held (capacity).
     pub(super) fn bytes(&self) -> usize {
         self.frontier.capacity() * 4
+            + self.lines.capacity() * 8
+            + self.packed.capacity() * std::mem::size_of::<Packed>()
+    }
+
+    /// The line of slot `k`.
+    #[inline]
+    fn line_of(&self, k: usize) -> usize {
+        if k >= self.tail {
+            self.window + (k - self.tail)
+        } else {
+            k % self.window
+        }
     }
 
     /// The plan for `pairs` of `n` spheres: the tail from the smallest far end of a
-    /// pair whose ends are more than `n / 2` slots apart.
+    /// pair whose ends are more than `n / 2` slots apart; the window of `WINDOW` lines
+    /// if no chunk reads a slot that many below its frontier.
     fn make(&mut self, pairs: &[(u32, u32)], n: usize) {
         self.tail = pairs
             .iter()
@@ -400,59 +487,180 @@ impl ScreenPlan {
             .min()
             .unwrap_or(n);
         self.frontier.clear();
-        let mut frontier = 0;
+        let (mut frontier, mut fits) = (0, true);
         for chunk in pairs.chunks(CHUNK) {
+            let mut lowest = usize::MAX;
             for &(a, b) in chunk {
                 for k in [a as usize, b as usize] {
                     if k < self.tail {
                         frontier = frontier.max(k + 1);
+                        lowest = lowest.min(k);
                     }
                 }
             }
+            fits &= lowest == usize::MAX || frontier - lowest <= WINDOW;
             self.frontier.push(frontier as u32);
         }
+        self.window = if fits { WINDOW } else { self.tail.max(1) };
+        self.lines.clear();
+        let lines: Vec<(u32, u32)> = pairs
+            .iter()
+            .map(|&(a, b)| {
+                (
+                    self.line_of(a as usize) as u32,
+                    self.line_of(b as usize) as u32,
+                )
+            })
+            .collect();
+        self.lines = lines;
+        self.packed.clear();
+        self.packed
+            .resize(self.window + (n - self.tail), Packed::default());
         self.ready = true;
     }
 
-    /// [`Kick::slots`] over every sphere with [`Screen::pairs`] over every pair of
-    /// `pairs` at `(d2, h)`, chunk by chunk: the same velocities, packed lines, largest
-    /// speeds and `near` (returned with its count) as the kick and then the screen.
-    pub(super) fn kick_and_screen(
+    /// [`Kick::slots`] over `range` (below the tail, or the tail), into the lines.
+    fn kick(&mut self, s: &mut Spheres, kick: Kick<'_>, range: Range<usize>) -> (f64, f64) {
+        let mut speeds = (0.0f64, 0.0f64);
+        let mut k = range.start;
+        while k < range.end {
+            let line = self.line_of(k);
+            // Up to the window's end (or the range's): consecutive lines.
+            let end = if k >= self.tail {
+                range.end
+            } else {
+                range.end.min(k + self.window - line)
+            };
+            let (fastest, relative) =
+                kick.slots(s, k..end, &mut self.packed[line..line + (end - k)]);
+            speeds = (larger(speeds.0, fastest), larger(speeds.1, relative));
+            k = end;
+        }
+        speeds
+    }
+
+    /// [`Kick::slots`] over every sphere with the first sub-step's pair search at the
+    /// horizon `h`, chunk by chunk: the screen of `pairs` ([`Screen::pairs`]), pass 2
+    /// of the pairs it keeps and the walls of the spheres in `near_walls`
+    /// ([`Found`]). The same velocities, largest speeds (returned) and findings, to
+    /// the bit, as the kick, then the screen, then pass 2 and the walls; only the
+    /// candidates come in another order, which their sort does not see (their keys
+    /// differ). `near` must hold one entry a pair.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn kick_and_search(
         &mut self,
         s: &mut Spheres,
         kick: Kick<'_>,
-        (pipe, pairs): (&Pipe3, &[(u32, u32)]),
-        (d2, h): (f64, f64),
-        (packed, near): (&mut [Packed], &mut [u32]),
-    ) -> ((f64, f64), usize) {
+        (pipe, pairs, near_walls): (&Pipe3, &[(u32, u32)], &[u32]),
+        (d2, h, r): (f64, f64, f64),
+        near: &mut [u32],
+        found: &mut Found<'_>,
+    ) -> (f64, f64) {
         let n = s.len();
         if !self.ready {
             self.make(pairs, n);
         }
-        let both = |(a, b): (f64, f64), (c, d): (f64, f64)| (larger(a, c), larger(b, d));
-        let mut speeds = kick.slots(s, self.tail..n, packed);
-        let (mut kicked, mut count) = (0, 0);
+        let speeds = self.kick(s, kick, self.tail..n);
+        let first_below_tail = near_walls.partition_point(|&k| (k as usize) < self.tail);
+        for &k in &near_walls[first_below_tail..] {
+            let line = &self.packed[self.line_of(k as usize)];
+            found.walls(pipe, r, line, (k, s.id[k as usize]), h);
+        }
+        let mut front = Front {
+            kicked: 0,
+            walls_done: 0,
+            speeds,
+        };
+        let mut count = 0;
         for (c, chunk) in pairs.chunks(CHUNK).enumerate() {
-            let frontier = self.frontier[c] as usize;
-            if frontier > kicked {
-                speeds = both(speeds, kick.slots(s, kicked..frontier, packed));
-                kicked = frontier;
-            }
+            self.advance(
+                s,
+                kick,
+                &mut front,
+                self.frontier[c] as usize,
+                (pipe, near_walls, r, h),
+                found,
+            );
+            let lines = &self.lines[c * CHUNK..c * CHUNK + chunk.len()];
             let screen = Screen {
                 pipe,
-                packed,
+                packed: &self.packed,
                 d2,
                 h,
             };
+            let before = count;
             count = if pipe.is_periodic() {
-                screen.pairs::<true>(chunk, c * CHUNK, near, count)
+                screen.pairs::<true>(lines, c * CHUNK, near, count)
             } else {
-                screen.pairs::<false>(chunk, c * CHUNK, near, count)
+                screen.pairs::<false>(lines, c * CHUNK, near, count)
             };
+            for &i in &near[before..count] {
+                let (la, lb) = self.lines[i as usize];
+                let (a, b) = pairs[i as usize];
+                found.pair(
+                    pipe,
+                    (&self.packed[la as usize], &self.packed[lb as usize]),
+                    (a, b),
+                    (s.id[a as usize], s.id[b as usize]),
+                    (d2, h),
+                );
+            }
         }
-        speeds = both(speeds, kick.slots(s, kicked..self.tail, packed));
-        (speeds, count)
+        self.advance(
+            s,
+            kick,
+            &mut front,
+            self.tail,
+            (pipe, near_walls, r, h),
+            found,
+        );
+        front.speeds
     }
+
+    /// Kicks from `front.kicked` to `to` (below the tail) half a window at a time, each
+    /// piece's spheres near a wall searched while their lines are in the window.
+    fn advance(
+        &mut self,
+        s: &mut Spheres,
+        kick: Kick<'_>,
+        front: &mut Front,
+        to: usize,
+        (pipe, near_walls, r, h): (&Pipe3, &[u32], f64, f64),
+        found: &mut Found<'_>,
+    ) {
+        while front.kicked < to {
+            let end = to.min(front.kicked + self.window.div_ceil(2));
+            let (fastest, relative) = self.kick(s, kick, front.kicked..end);
+            front.speeds = (
+                larger(front.speeds.0, fastest),
+                larger(front.speeds.1, relative),
+            );
+            front.kicked = end;
+            while let Some(&k) = near_walls.get(front.walls_done) {
+                let k = k as usize;
+                if k >= end {
+                    break;
+                }
+                found.walls(
+                    pipe,
+                    r,
+                    &self.packed[self.line_of(k)],
+                    (k as u32, s.id[k]),
+                    h,
+                );
+                front.walls_done += 1;
+            }
+        }
+    }
+}
+
+/// How far [`ScreenPlan::kick_and_search`] has kicked, searched the walls (an index of
+/// the spheres near a wall) and the largest speeds so far.
+#[derive(Debug, Clone, Copy)]
+struct Front {
+    kicked: usize,
+    walls_done: usize,
+    speeds: (f64, f64),
 }
 
 #[cfg(test)]
@@ -551,14 +759,16 @@ mod tests {
     }
 
     #[test]
-    fn the_kick_with_the_screen_is_the_kick_then_the_screen() {
-        // Spheres in a pipe long enough for many chunks, stored in the list's order
-        // (the seam's pairs then read the end of the storage) or not; per-particle
-        // accelerations; both horizons: the same velocities, packed lines, largest
-        // speeds and screened pairs, to the bit.
+    fn the_kick_with_the_search_is_the_kick_then_the_search() {
+        // Spheres in a pipe long enough for many chunks and more than a window of
+        // lines, stored in the list's order (the seam's pairs then read the end of the
+        // storage) or not; per-particle accelerations; two horizons: the same
+        // velocities, largest speeds, overlapping pairs (in order), closest approach
+        // and candidates (as a set), to the bit.
         use crate::pipe3d::lattice;
         use crate::pipe3d::neighbours::NeighbourList;
         let (d, skin) = (0.003, 0.00045);
+        let r = 0.5 * d;
         for axial in [Axial::Periodic, Axial::Closed] {
             for in_order in [true, false] {
                 let pipe = Pipe3 {
@@ -581,8 +791,9 @@ mod tests {
                     list.build(&pipe, &s, d, skin);
                 }
                 let n = s.len();
-                let pairs = list.pairs();
-                assert!(pairs.len() > 8 * CHUNK, "{}", pairs.len());
+                let (pairs, near_walls) = (list.pairs(), list.near_walls());
+                assert!(pairs.len() > 8 * CHUNK && n > 2 * WINDOW, "{}", pairs.len());
+                assert!(near_walls.len() > n / 10, "{}", near_walls.len());
                 let a: Vec<Vec<f64>> = (0..3)
                     .map(|_| (0..n).map(|_| random.uniform(-20.0, 20.0)).collect())
                     .collect();
@@ -594,34 +805,61 @@ mod tests {
                 for h in [5e-5, 2e-4] {
                     let (mut one, mut two) = (s.clone(), s.clone());
                     let (mut mean_one, mut mean_two) = ([0.1, -0.2, 0.3], [0.1, -0.2, 0.3]);
-                    let (mut packed_one, mut near_one) = (Vec::new(), vec![0; pairs.len()]);
-                    let speeds_one = kick(&mut one, forcing, h, &mut mean_one, &mut packed_one);
+                    let (mut packed, mut near) = (Vec::new(), vec![0; pairs.len()]);
+                    let speeds_one = kick(&mut one, forcing, h, &mut mean_one, &mut packed);
                     let screen = Screen {
                         pipe: &pipe,
-                        packed: &packed_one,
+                        packed: &packed,
                         d2: d * d,
                         h,
                     };
-                    let count_one = if pipe.is_periodic() {
-                        screen.pairs::<true>(pairs, 0, &mut near_one, 0)
+                    let count = if pipe.is_periodic() {
+                        screen.pairs::<true>(pairs, 0, &mut near, 0)
                     } else {
-                        screen.pairs::<false>(pairs, 0, &mut near_one, 0)
+                        screen.pairs::<false>(pairs, 0, &mut near, 0)
                     };
+                    let (mut candidates_one, mut overlapping_one) = (Vec::new(), Vec::new());
+                    let mut found_one = Found {
+                        candidates: &mut candidates_one,
+                        overlapping: &mut overlapping_one,
+                        closest2: f64::INFINITY,
+                    };
+                    for &i in &near[..count] {
+                        let (a, b) = pairs[i as usize];
+                        let lines = (&packed[a as usize], &packed[b as usize]);
+                        let ids = (one.id[a as usize], one.id[b as usize]);
+                        found_one.pair(&pipe, lines, (a, b), ids, (d * d, h));
+                    }
+                    for &k in near_walls {
+                        let id = one.id[k as usize];
+                        found_one.walls(&pipe, r, &packed[k as usize], (k, id), h);
+                    }
+                    let closest_one = found_one.closest2;
+
                     let kick_two = Kick::new(forcing, h, n, &mut mean_two);
-                    let mut packed_two = vec![Packed::default(); n];
-                    let mut near_two = vec![0; pairs.len()];
+                    let (mut candidates_two, mut overlapping_two) = (Vec::new(), Vec::new());
+                    let mut found_two = Found {
+                        candidates: &mut candidates_two,
+                        overlapping: &mut overlapping_two,
+                        closest2: f64::INFINITY,
+                    };
                     let mut plan = ScreenPlan::default();
-                    let (speeds_two, count_two) = plan.kick_and_screen(
+                    let speeds_two = plan.kick_and_search(
                         &mut two,
                         kick_two,
-                        (&pipe, pairs),
-                        (d * d, h),
-                        (&mut packed_two, &mut near_two),
+                        (&pipe, pairs, near_walls),
+                        (d * d, h, r),
+                        &mut vec![0; pairs.len()],
+                        &mut found_two,
                     );
-                    assert!(count_one > 200, "{count_one}");
-                    // In the list's order the kick goes chunk by chunk; the seam's far
-                    // ends, the last layer, are kicked first.
+                    let closest_two = found_two.closest2;
+                    assert!(count > 200, "{count}");
+                    assert!(candidates_one.len() > 200, "{}", candidates_one.len());
+                    assert!(candidates_one.iter().any(|c| c.b() >= super::super::WALL));
+                    // In the list's order the kick goes chunk by chunk through a
+                    // window; the seam's far ends, the last layer, are kicked first.
                     if in_order {
+                        assert_eq!(plan.window, WINDOW);
                         assert!(plan.frontier[0] as usize <= n / 8, "{}", plan.frontier[0]);
                         let seam = pipe.is_periodic();
                         assert_eq!(plan.tail < n, seam, "{} of {n}", plan.tail);
@@ -629,10 +867,17 @@ mod tests {
                     }
                     assert_eq!(mean_one, mean_two);
                     assert_eq!(speeds_one, speeds_two);
-                    assert_eq!(near_one[..count_one], near_two[..count_two]);
-                    for (p, q) in packed_one.iter().zip(&packed_two) {
-                        assert_eq!(p.0.map(f64::to_bits), q.0.map(f64::to_bits));
-                    }
+                    assert_eq!(overlapping_one, overlapping_two);
+                    assert_eq!(closest_one.to_bits(), closest_two.to_bits());
+                    let keys = |c: &[Candidate]| {
+                        let mut keys: Vec<(u128, u64, u32, u32)> = c
+                            .iter()
+                            .map(|c| (c.key, c.time.to_bits(), c.a, c.b))
+                            .collect();
+                        keys.sort_unstable();
+                        keys
+                    };
+                    assert_eq!(keys(&candidates_one), keys(&candidates_two));
                     assert_eq!((one.vx, one.vy, one.vz), (two.vx, two.vy, two.vz));
                 }
             }
