@@ -12,6 +12,9 @@
 //!   event-driven scheme `event_driven_1000`; islands sleep), then stepped at rest;
 //!   `free_fall/*_1000` is the same 1000 particles' free fall (the peer load at N = 1000)
 //!   in the same scheme, the yardstick of a step at rest.
+//! - `free_fall/round_45240`, `round_452400`: the LIGGGHTS 3-D pipe load and ten times
+//!   it; `free_fall/round_scale` (CPU-time mode only) times the two in alternation for
+//!   the cost a sphere at ten times the load.
 //!
 //! Throughput is in particle-steps (elements) per second. Run with
 //! `cargo bench --bench particles`.
@@ -291,6 +294,70 @@ fn round_free_fall(height: f64, top: f64) -> (Spheres, Stepper3) {
     (spheres, stepper)
 }
 
+/// `PLUGFLOW_BENCH_STEPS=<steps>`, `PLUGFLOW_BENCH='<group>/<name>$'`: the cost a
+/// sphere-step of the `large` load against the `small` one (ten times fewer), each
+/// warmed up by 1000 steps, then timed in alternation in rounds of about a tenth of a
+/// second (40 steps of the small, its first untimed as the large one has just left the
+/// cache, then 4 of the large) so that the host's drift, which on a shared VM is
+/// twofold within minutes, falls on both alike. `steps` of the small load in all, in
+/// groups of ten rounds.
+fn scale<L: Load>(group: &str, name: &str, small: impl FnOnce() -> L, large: impl FnOnce() -> L) {
+    let Some(steps) = std::env::var("PLUGFLOW_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse::<u32>().ok())
+    else {
+        return; // a CPU-time measurement only
+    };
+    if !selected(group, name) {
+        return;
+    }
+    let (mut small, mut large) = (small(), large());
+    let (mut t_small, mut t_large) = (0.0, 0.0);
+    for _ in 0..1000 {
+        small.advance(t_small);
+        large.advance(t_large);
+        t_small += DT;
+        t_large += DT;
+    }
+    let timed = |load: &mut L, time: &mut f64, steps: u32| {
+        let start = thread_cpu_seconds();
+        for _ in 0..steps {
+            load.advance(*time);
+            *time += DT;
+        }
+        thread_cpu_seconds() - start
+    };
+    let (ns, nl) = (small.count() as f64, large.count() as f64);
+    // Groups of ten rounds: a group holds several list builds of each load (one every
+    // 30-40 steps), a round of the large load's four steps mostly none.
+    let mut groups = Vec::new();
+    for _ in 0..(steps / 400).max(1) {
+        let (mut a, mut b) = (0.0, 0.0);
+        for _ in 0..10 {
+            timed(&mut small, &mut t_small, 1);
+            a += timed(&mut small, &mut t_small, 39) / (39.0 * ns);
+            b += timed(&mut large, &mut t_large, 4) / (4.0 * nl);
+        }
+        groups.push((a / 10.0, b / 10.0));
+    }
+    let count = groups.len() as f64;
+    let cpu_small = groups.iter().map(|g| g.0).sum::<f64>() / count;
+    let cpu_large = groups.iter().map(|g| g.1).sum::<f64>() / count;
+    let mut ratios: Vec<f64> = groups.iter().map(|g| g.1 / g.0).collect();
+    ratios.sort_by(f64::total_cmp);
+    eprintln!(
+        "{group}/{name}: {:.1} ns a sphere-step at {ns} and {:.1} at {nl}: {:.3} the cost a sphere ({:.3}-{:.3} over {} groups of ten rounds); checksums {:016x} {:016x}",
+        1e9 * cpu_small,
+        1e9 * cpu_large,
+        cpu_large / cpu_small,
+        ratios[0],
+        ratios[ratios.len() - 1],
+        ratios.len(),
+        small.checksum(),
+        large.checksum()
+    );
+}
+
 fn thread_cpu_seconds() -> f64 {
     let mut t = libc::timespec {
         tv_sec: 0,
@@ -321,6 +388,12 @@ fn benches(c: &mut Criterion) {
     run(c, "free_fall", "round_452400", || {
         round_free_fall(90.0, 6.5)
     });
+    scale(
+        "free_fall",
+        "round_scale",
+        || round_free_fall(9.0, 0.65),
+        || round_free_fall(90.0, 6.5),
+    );
     run(c, "dense_bed", "simplified_4500", || {
         dense_bed(4500, Simplified)
     });

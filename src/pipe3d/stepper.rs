@@ -18,6 +18,10 @@
 //! With `scheme = EventDriven` each sub-step resolves every collision in time order
 //! instead (`stepper/event_driven.rs`).
 //!
+//! The kick runs with the first sub-step's search of pairs and walls, chunk by chunk
+//! of the neighbour list, while the spheres it reads are in cache
+//! (`stepper/screen.rs`); the numbers are those of one pass after the other.
+//!
 //! Everything runs in a fixed order (slots, sorted keys), so a run is reproducible to
 //! the bit.
 
