@@ -469,11 +469,7 @@ impl ScreenPlan {
     /// The line of slot `k`.
     #[inline]
     fn line_of(&self, k: usize) -> usize {
-        if k >= self.tail {
-            self.window + (k - self.tail)
-        } else {
-            k % self.window
-        }
+        line_of(self.tail, self.window, k)
     }
 
     /// The plan for `pairs` of `n` spheres: the tail from the smallest far end of a
@@ -502,17 +498,11 @@ impl ScreenPlan {
             self.frontier.push(frontier as u32);
         }
         self.window = if fits { WINDOW } else { self.tail.max(1) };
+        let (tail, window) = (self.tail, self.window);
+        let line = |k: u32| line_of(tail, window, k as usize) as u32;
         self.lines.clear();
-        let lines: Vec<(u32, u32)> = pairs
-            .iter()
-            .map(|&(a, b)| {
-                (
-                    self.line_of(a as usize) as u32,
-                    self.line_of(b as usize) as u32,
-                )
-            })
-            .collect();
-        self.lines = lines;
+        self.lines
+            .extend(pairs.iter().map(|&(a, b)| (line(a), line(b))));
         self.packed.clear();
         self.packed
             .resize(self.window + (n - self.tail), Packed::default());
@@ -651,6 +641,17 @@ impl ScreenPlan {
                 front.walls_done += 1;
             }
         }
+    }
+}
+
+/// The line of slot `k` in a [`ScreenPlan`]'s lines: the window's `k mod window`
+/// below the tail, after the window from the tail on.
+#[inline]
+fn line_of(tail: usize, window: usize, k: usize) -> usize {
+    if k >= tail {
+        window + (k - tail)
+    } else {
+        k % window
     }
 }
 
