@@ -237,10 +237,9 @@ fn a_sliding_wall_sets_a_sphere_lying_on_it_rolling_at_two_sevenths_of_its_speed
     // One sphere dropped onto the lower wall of a horizontal square duct whose side
     // walls slide along the axis at V = 0.1 m/s (the spheres alone; impulses in both
     // schemes, and the contact solve). Each impulse acts at the contact point, so the
-    // sphere's angular
-    // momentum about it, m R v - I w = 0 from rest, is kept; when it stops slipping,
-    // v + R w = V, so v = K V / (1 + K) = 2 V / 7 (K = 2/5), and the wall pushes no
-    // more along the axis.
+    // sphere's angular momentum about it, m R v - I w = 0 from rest, is kept; when it
+    // stops slipping, v + R w = V, so v = K V / (1 + K) = 2 V / 7 (K = 2/5, the solid
+    // sphere's I = K m R^2), and the wall pushes no more along the axis.
     for scheme in ["simplified", "event-driven", "contact-solve"] {
         let scheme_set = match scheme {
             "contact-solve" => "collisions.resting_contacts=contact-solve".to_string(),

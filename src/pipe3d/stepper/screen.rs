@@ -536,7 +536,6 @@ impl ScreenPlan {
     /// the bit, as the kick, then the screen, then pass 2 and the walls; only the
     /// candidates come in another order, which their sort does not see (their keys
     /// differ). `near` must hold one entry a pair.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn kick_and_search(
         &mut self,
         s: &mut Spheres,
