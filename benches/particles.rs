@@ -14,7 +14,9 @@
 //!   in the same scheme, the yardstick of a step at rest.
 //! - `free_fall/round_45240`, `round_452400`: the LIGGGHTS 3-D pipe load and ten times
 //!   it; `free_fall/round_scale` (CPU-time mode only) times the two in alternation for
-//!   the cost a sphere at ten times the load.
+//!   the cost a sphere at ten times the load; `free_fall/round_threads` (timed mode
+//!   only) steps the 45 240 on one thread and on `PLUGFLOW_BENCH_THREADS` (default 2)
+//!   in alternation for the speed-up.
 //!
 //! Throughput is in particle-steps (elements) per second. Run with
 //! `cargo bench --bench particles`.
@@ -23,6 +25,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use plugflow::collisions::{
     CollisionScheme, CollisionSettings, Forcing, ParticleStepper, RestingContacts,
 };
+use plugflow::parallel::Threads;
 use plugflow::particles::{
     initial_particles, lattice_particles, Axial, Container, InitialLayout, ParticleProperties,
     Particles, Random,
@@ -358,6 +361,67 @@ fn scale<L: Load>(group: &str, name: &str, small: impl FnOnce() -> L, large: imp
     );
 }
 
+/// `PLUGFLOW_BENCH_STEPS=<steps>`, `PLUGFLOW_BENCH='free_fall/round_threads$'`: the
+/// LIGGGHTS load stepped on one thread and, from the same start, on a pool of
+/// `PLUGFLOW_BENCH_THREADS` (default 2), each warmed up by 1000 steps, then timed in
+/// wall-clock time in alternation, 40 steps of each a round, `steps` of each in all in
+/// groups of ten rounds: the speed-up, and both checksums (equal: the same numbers on
+/// any thread count).
+fn threads_speedup(group: &str, name: &str) {
+    let Some(steps) = std::env::var("PLUGFLOW_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse::<u32>().ok())
+    else {
+        return; // a timed comparison only
+    };
+    if !selected(group, name) {
+        return;
+    }
+    let count = std::env::var("PLUGFLOW_BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse::<usize>().ok())
+        .unwrap_or(2);
+    let (mut one, mut many) = (round_free_fall(9.0, 0.65), round_free_fall(9.0, 0.65));
+    many.1.set_threads(Threads::new(count).expect("threads"));
+    let timed = |load: &mut (Spheres, Stepper3), time: &mut f64, steps: u32| {
+        let start = std::time::Instant::now();
+        for _ in 0..steps {
+            load.advance(*time);
+            *time += DT;
+        }
+        start.elapsed().as_secs_f64()
+    };
+    let (mut t_one, mut t_many) = (0.0, 0.0);
+    timed(&mut one, &mut t_one, 1000);
+    timed(&mut many, &mut t_many, 1000);
+    let mut groups = Vec::new();
+    for _ in 0..(steps / 400).max(1) {
+        let (mut a, mut b) = (0.0, 0.0);
+        for _ in 0..10 {
+            a += timed(&mut one, &mut t_one, 40);
+            b += timed(&mut many, &mut t_many, 40);
+        }
+        groups.push((a, b));
+    }
+    let (wall_one, wall_many) = groups
+        .iter()
+        .fold((0.0, 0.0), |(a, b), g| (a + g.0, b + g.1));
+    let mut ratios: Vec<f64> = groups.iter().map(|g| g.0 / g.1).collect();
+    ratios.sort_by(f64::total_cmp);
+    let per_step = 1e6 / (groups.len() * 400) as f64;
+    eprintln!(
+        "{group}/{name}: {:.1} us/step on one thread, {:.1} on {count}: {:.3}x ({:.3}-{:.3} over {} groups of ten rounds); checksums {:016x} {:016x}",
+        wall_one * per_step,
+        wall_many * per_step,
+        wall_one / wall_many,
+        ratios[0],
+        ratios[ratios.len() - 1],
+        ratios.len(),
+        one.checksum(),
+        many.checksum()
+    );
+}
+
 fn thread_cpu_seconds() -> f64 {
     let mut t = libc::timespec {
         tv_sec: 0,
@@ -394,6 +458,7 @@ fn benches(c: &mut Criterion) {
         || round_free_fall(9.0, 0.65),
         || round_free_fall(90.0, 6.5),
     );
+    threads_speedup("free_fall", "round_threads");
     run(c, "dense_bed", "simplified_4500", || {
         dense_bed(4500, Simplified)
     });

@@ -15,6 +15,7 @@ pub mod grid;
 pub mod grid3d;
 pub mod output;
 pub mod paper;
+pub mod parallel;
 pub mod particles;
 pub mod periodic;
 pub mod pipe3d;

@@ -13,6 +13,10 @@
 
 use super::geometry::Pipe3;
 use super::particles::Spheres;
+use crate::parallel::Threads;
+
+/// Spheres a task of the list's build takes, about (whole cells).
+const GROUP: usize = 8192;
 
 /// The pairs within reach, and the positions they were found at.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -111,13 +115,21 @@ impl NeighbourList {
     /// Rebuilds the list of pairs closer than `diameter + skin` \[m\].
     pub fn build(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         self.sort(pipe, s, diameter, skin);
-        self.find_pairs(pipe, s, diameter, skin);
+        self.find_pairs(&Threads::One, pipe, s, diameter, skin);
     }
 
     /// [`Self::build`] for spheres just put in the order [`Self::spatial_order`] gave
     /// (with the same `diameter` and `skin`): the cells are those of that sort, each
     /// slot now its own member.
-    pub fn build_reordered(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
+    /// The pairs are found cell group by cell group on `threads` (the same list).
+    pub fn build_reordered(
+        &mut self,
+        threads: &Threads,
+        pipe: &Pipe3,
+        s: &Spheres,
+        diameter: f64,
+        skin: f64,
+    ) {
         assert_eq!(
             self.members.len(),
             s.len(),
@@ -126,13 +138,21 @@ impl NeighbourList {
         for (m, member) in self.members.iter_mut().enumerate() {
             *member = m as u32;
         }
-        self.find_pairs(pipe, s, diameter, skin);
+        self.find_pairs(threads, pipe, s, diameter, skin);
     }
 
-    /// The pairs from the cells of the last sort.
-    fn find_pairs(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
+    /// The pairs from the cells of the last sort, group by group of cells holding
+    /// about [`GROUP`] members (fixed by the cells, not by the thread count), side by
+    /// side on `threads`, joined in cell order.
+    fn find_pairs(
+        &mut self,
+        threads: &Threads,
+        pipe: &Pipe3,
+        s: &Spheres,
+        diameter: f64,
+        skin: f64,
+    ) {
         let range = diameter + skin;
-        self.pair_count = 0;
         let reach2 = range * range;
         // The positions in cell order: each cell's members are then contiguous.
         let members = &self.members;
@@ -141,7 +161,56 @@ impl NeighbourList {
             let k = k as usize;
             [s.x[k], s.y[k], s.z[k]]
         }));
-        let sorted = &self.sorted;
+        let cells = self.cell_count();
+        let groups = s.len().div_ceil(GROUP);
+        let first_cell = |g: usize| {
+            let member = (g * GROUP) as u32;
+            self.start[..cells].partition_point(|&start| start < member)
+        };
+        let tasks: Vec<std::ops::Range<usize>> = (0..groups)
+            .map(|g| {
+                first_cell(g)..if g + 1 == groups {
+                    cells
+                } else {
+                    first_cell(g + 1)
+                }
+            })
+            .collect();
+        let list = &*self;
+        let mut found = Vec::new();
+        threads.map_in_order(
+            tasks,
+            |cells| list.pairs_of_cells(pipe, cells, reach2),
+            &mut found,
+        );
+        self.pair_count = found.iter().map(Vec::len).sum();
+        if self.pairs.len() < self.pair_count {
+            self.pairs.resize(self.pair_count, (0, 0));
+        }
+        let mut at = 0;
+        for part in &found {
+            self.pairs[at..at + part.len()].copy_from_slice(part);
+            at += part.len();
+        }
+        for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
+            axis.clear();
+            axis.extend_from_slice(v);
+        }
+        self.find_near_walls(pipe, s, 0.5 * diameter);
+        self.valid = true;
+        self.largest_displacement = 0.0;
+        self.common_shift = [0.0; 3];
+    }
+
+    /// The pairs of the cells in `cells` with their forward neighbours closer than
+    /// `sqrt(reach2)`, in cell order.
+    fn pairs_of_cells(
+        &self,
+        pipe: &Pipe3,
+        cells: std::ops::Range<usize>,
+        reach2: f64,
+    ) -> Vec<(u32, u32)> {
+        let (members, sorted) = (&self.members, &self.sorted);
         let close = |ma: usize, mb: usize| {
             let (a, b) = (&sorted[ma], &sorted[mb]);
             let dx = a[0] - b[0];
@@ -149,8 +218,10 @@ impl NeighbourList {
             let dz = a[2] - b[2];
             dx * dx + dy * dy + dz * dz < reach2
         };
+        let mut pairs = Vec::new();
+        let mut found = 0;
         let mut ranges: [std::ops::Range<usize>; 27] = std::array::from_fn(|_| 0..0);
-        for c in 0..self.cell_count() {
+        for c in cells {
             let own = self.span(c);
             if own.is_empty() {
                 continue; // most of a long pipe's cells
@@ -161,28 +232,20 @@ impl NeighbourList {
             // predictor cannot learn), into room made for every pair tested.
             let tested: usize =
                 ranges[..count].iter().map(|r| r.len()).sum::<usize>() + tail_end - own.start;
-            let mut found = self.pair_count;
             let needed = found + own.len() * tested;
-            if self.pairs.len() < needed {
-                self.pairs.resize(needed.max(2 * self.pairs.len()), (0, 0));
+            if pairs.len() < needed {
+                pairs.resize(needed.max(2 * pairs.len()), (0, 0));
             }
             for ma in own.clone() {
                 let a = members[ma];
                 for mb in (ma + 1..tail_end).chain(ranges[..count].iter().flat_map(|r| r.clone())) {
-                    self.pairs[found] = (a, members[mb]);
+                    pairs[found] = (a, members[mb]);
                     found += close(ma, mb) as usize;
                 }
             }
-            self.pair_count = found;
         }
-        for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
-            axis.clear();
-            axis.extend_from_slice(v);
-        }
-        self.find_near_walls(pipe, s, 0.5 * diameter);
-        self.valid = true;
-        self.largest_displacement = 0.0;
-        self.common_shift = [0.0; 3];
+        pairs.truncate(found);
+        pairs
     }
 
     /// The spheres whose centre is within `skin` of its contact surface with a wall

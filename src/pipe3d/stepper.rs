@@ -31,9 +31,13 @@ use super::particles::Spheres;
 use super::resting::{ContactImpulse3, ContactSolver3, Solve, NEAR};
 use crate::collisions::sleep::{Sleep, SleepState, WallShare};
 use crate::collisions::{frictional_impulse, CollisionScheme, Partner, Solid};
+use crate::parallel::Threads;
 use crate::particles::{ContactLaw, ParticleProperties};
 use event_driven::{Partners, Queued3};
-use screen::{kick, larger, pack, speeds, Found, Kick, Packed, Screen, ScreenPlan};
+use screen::{
+    kick, larger, pack, search_in_chunks, speeds, ChunkWork, Found, Kick, Packed, Screen,
+    ScreenPlan, BLOCK,
+};
 use std::collections::BinaryHeap;
 
 mod event_driven;
@@ -263,6 +267,11 @@ pub struct Stepper3 {
     sleep: Sleep<ContactImpulse3>,
     asleep: Vec<bool>,
     slot_of: Vec<u32>,
+    /// Whether the kick, the search and the flight run side by side on the pool's
+    /// threads; the workspaces of their tasks.
+    threads: Threads,
+    chunk_work: ChunkWork,
+    flight_sums: Vec<FlightSums>,
 }
 
 /// What a [`Stepper3`] carries from one step to the next (for checkpoints); the rest
@@ -339,7 +348,16 @@ impl Stepper3 {
             sleep: Sleep::default(),
             asleep: Vec::new(),
             slot_of: Vec::new(),
+            threads: Threads::One,
+            chunk_work: ChunkWork::default(),
+            flight_sums: Vec::new(),
         }
+    }
+
+    /// Lets the step's kick, search and flight run side by side on the threads of the
+    /// pool it is called in (the same numbers to the bit as on one).
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
     }
 
     /// The last reordering of the slots (when [`Stats3::reordered`]): new slot `m`
@@ -368,6 +386,7 @@ impl Stepper3 {
             + self.near.capacity() * 4
             + self.packed.capacity() * std::mem::size_of::<Packed>()
             + self.plan.bytes()
+            + self.chunk_work.bytes()
             + self.used.capacity()
             + self.skipped.capacity() * 8
             + self.last_tau.capacity() * 8
@@ -396,7 +415,8 @@ impl Stepper3 {
         let (mut fastest, mut relative) = if self.searches_with_the_kick(n) {
             self.kick_and_search(s, forcing, dt)
         } else {
-            let speeds = kick(s, forcing, dt, &mut self.mean_velocity, &mut self.packed);
+            let (threads, mean) = (&self.threads, &mut self.mean_velocity);
+            let speeds = kick(threads, s, forcing, dt, mean, &mut self.packed);
             self.packed_fresh = true;
             speeds
         };
@@ -557,7 +577,7 @@ impl Stepper3 {
             if self.sleeps() {
                 self.map_ids(s);
             }
-            self.neighbours.build_reordered(&self.pipe, s, d, skin);
+            (self.neighbours).build_reordered(&self.threads, &self.pipe, s, d, skin);
         } else {
             self.neighbours.build(&self.pipe, s, d, skin);
         }
@@ -575,6 +595,7 @@ impl Stepper3 {
     fn searches_with_the_kick(&self, n: usize) -> bool {
         let (reach, wall_reach) = self.last_reach;
         self.settings.scheme == CollisionScheme::Simplified
+            && self.threads == Threads::One
             && !self.settings.contact_solve
             && self.neighbours.holds(&self.pipe, n, reach, wall_reach)
     }
@@ -769,49 +790,37 @@ impl Stepper3 {
         self.candidates.clear();
         self.overlapping.clear();
         let d = self.properties.diameter;
-        let d2 = d * d;
-        let pipe = self.pipe;
         // Pass 1, without a branch ([`Screen`]): the pairs that overlap or may touch by
         // h. Whether a pair approaches is a coin toss the branch predictor cannot learn;
         // as a branch it cost a fifth of the step. Each sphere's position and velocity
         // are first packed into one cache line: a pair then reads two lines, not twelve
-        // scattered numbers.
+        // scattered numbers. Pass 2: those few. Walls: only the spheres that were near
+        // one at the list's build can reach one.
         if !self.packed_fresh {
-            pack(s, &mut self.packed);
+            pack(&self.threads, s, &mut self.packed);
         }
         self.packed_fresh = false; // the collisions and the flight move the spheres
-        let packed = &self.packed;
-        let pairs = self.neighbours.pairs();
         let screen = Screen {
-            pipe: &pipe,
-            packed,
-            d2,
+            pipe: &self.pipe,
+            packed: &self.packed,
+            d2: d * d,
             h,
         };
+        let pairs = self.neighbours.pairs();
         self.near.resize(pairs.len(), 0);
-        let count = if pipe.is_periodic() {
-            screen.pairs::<true>(pairs, 0, &mut self.near, 0)
-        } else {
-            screen.pairs::<false>(pairs, 0, &mut self.near, 0)
-        };
         let mut found = Found {
             candidates: &mut self.candidates,
             overlapping: &mut self.overlapping,
             closest2: f64::INFINITY,
         };
-        // Pass 2: those few.
-        for &i in &self.near[..count] {
-            let (a, b) = pairs[i as usize];
-            let lines = (&packed[a as usize], &packed[b as usize]);
-            let ids = (s.id[a as usize], s.id[b as usize]);
-            found.pair(&pipe, lines, (a, b), ids, (d2, h));
-        }
-        // Walls: only the spheres that were near one at the list's build can reach one
-        // (their states read from the packed lines: one line a sphere, not six).
-        let r = self.properties.radius();
-        for &k in self.neighbours.near_walls() {
-            found.walls(&pipe, r, &packed[k as usize], (k, s.id[k as usize]), h);
-        }
+        search_in_chunks(
+            &self.threads,
+            screen,
+            (pairs, self.neighbours.near_walls(), &s.id),
+            (&mut self.near, self.properties.radius()),
+            &mut self.chunk_work,
+            &mut found,
+        );
         overlap_of(found.closest2, d)
     }
 
@@ -1048,16 +1057,85 @@ impl Stepper3 {
     /// sub-step's wall contact at time 0). Returns how many.
     fn drift(&mut self, s: &mut Spheres, h: f64) -> u64 {
         let n = s.len();
-        let r = self.properties.radius();
-        let pipe = self.pipe;
-        let (low, high) = (r, pipe.height - r);
+        let flight = Flight {
+            pipe: self.pipe,
+            r: self.properties.radius(),
+            h,
+        };
         let ([x0, y0, z0], u) = self.neighbours.reference();
-        let (x0, y0, z0) = (&x0[..n], &y0[..n], &z0[..n]);
-        let (x, y, z) = (&mut s.x[..n], &mut s.y[..n], &mut s.z[..n]);
-        let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
-        let mut corrected = 0;
-        let mut largest = 0.0f64;
-        let mut sum = [0.0; 3];
+        let tasks: Vec<FlightBlock<'_>> = (s.x[..n].chunks_mut(BLOCK))
+            .zip(s.y[..n].chunks_mut(BLOCK))
+            .zip(s.z[..n].chunks_mut(BLOCK))
+            .zip(s.vx[..n].chunks(BLOCK))
+            .zip(s.vy[..n].chunks(BLOCK))
+            .zip(s.vz[..n].chunks(BLOCK))
+            .zip(x0[..n].chunks(BLOCK))
+            .zip(y0[..n].chunks(BLOCK))
+            .zip(z0[..n].chunks(BLOCK))
+            .map(
+                |((((((((x, y), z), vx), vy), vz), x0), y0), z0)| FlightBlock {
+                    position: [x, y, z],
+                    velocity: [vx, vy, vz],
+                    built_at: [x0, y0, z0],
+                },
+            )
+            .collect();
+        let sums = &mut self.flight_sums;
+        self.threads
+            .map_in_order(tasks, |block| flight.block(block, u), sums);
+        // The blocks' sums added in block order: the same for any thread count.
+        let (mut corrected, mut largest, mut sum) = (0, 0.0f64, [0.0; 3]);
+        for b in sums.iter() {
+            corrected += b.corrected;
+            largest = larger(largest, b.largest);
+            for (total, part) in sum.iter_mut().zip(b.sum) {
+                *total += part;
+            }
+        }
+        let mean = sum.map(|v| v / n.max(1) as f64);
+        self.mean_velocity = mean;
+        self.neighbours.track(largest.sqrt(), mean, h);
+        self.used.iter_mut().for_each(|u| *u = false);
+        corrected
+    }
+}
+
+/// The straight flight of a sub-step `h` for spheres of radius `r` in `pipe`.
+#[derive(Debug, Clone, Copy)]
+struct Flight {
+    pipe: Pipe3,
+    r: f64,
+    h: f64,
+}
+
+/// A block of [`BLOCK`] slots for the flight: positions to move, their velocities and
+/// their positions at the neighbour list's build.
+struct FlightBlock<'s> {
+    position: [&'s mut [f64]; 3],
+    velocity: [&'s [f64]; 3],
+    built_at: [&'s [f64]; 3],
+}
+
+/// What a block's flight sums: the centres put back inside, the largest squared
+/// displacement since the list's build beyond the common shift, and the velocities.
+#[derive(Debug, Clone, Copy, Default)]
+struct FlightSums {
+    corrected: u64,
+    largest: f64,
+    sum: [f64; 3],
+}
+
+impl Flight {
+    /// [`Stepper3::drift`] of one block, `u` the list's common shift.
+    fn block(self, b: FlightBlock<'_>, u: [f64; 3]) -> FlightSums {
+        let (pipe, r, h) = (self.pipe, self.r, self.h);
+        let (low, high) = (r, pipe.height - r);
+        let [x, y, z] = b.position;
+        let n = x.len();
+        let (y, z) = (&mut y[..n], &mut z[..n]);
+        let [vx, vy, vz] = b.velocity.map(|v| &v[..n]);
+        let [x0, y0, z0] = b.built_at.map(|v| &v[..n]);
+        let mut out = FlightSums::default();
         for k in 0..n {
             x[k] += vx[k] * h;
             z[k] += vz[k] * h;
@@ -1067,26 +1145,22 @@ impl Stepper3 {
             } else if (low..=high).contains(&moved) {
                 moved
             } else {
-                corrected += 1;
+                out.corrected += 1;
                 moved.clamp(low, high)
             };
             if !pipe.holds(r, x[k], z[k], 0.0) {
                 (x[k], z[k]) = pipe.keep_inside(r, x[k], z[k]);
-                corrected += 1;
+                out.corrected += 1;
             }
             let dx = x[k] - x0[k] - u[0];
             let dy = pipe.nearest_image(y[k] - y0[k] - u[1]);
             let dz = z[k] - z0[k] - u[2];
-            largest = larger(largest, dx * dx + dy * dy + dz * dz);
-            sum[0] += vx[k];
-            sum[1] += vy[k];
-            sum[2] += vz[k];
+            out.largest = larger(out.largest, dx * dx + dy * dy + dz * dz);
+            out.sum[0] += vx[k];
+            out.sum[1] += vy[k];
+            out.sum[2] += vz[k];
         }
-        let mean = sum.map(|v| v / n.max(1) as f64);
-        self.mean_velocity = mean;
-        self.neighbours.track(largest.sqrt(), mean, h);
-        self.used.iter_mut().for_each(|u| *u = false);
-        corrected
+        out
     }
 }
 

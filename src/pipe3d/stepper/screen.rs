@@ -6,6 +6,7 @@
 use super::super::geometry::Pipe3;
 use super::super::particles::Spheres;
 use super::{axial_contacts, pair_contact, separation, Candidate, Forcing3};
+use crate::parallel::Threads;
 use std::ops::Range;
 
 /// A sphere's position and velocity `[x, y, z, v_x, v_y, v_z]`, one cache line.
@@ -13,15 +14,22 @@ use std::ops::Range;
 #[repr(C, align(64))]
 pub(super) struct Packed(pub(super) [f64; 6]);
 
-/// The spheres' positions and velocities into `packed`, slot by slot.
-pub(super) fn pack(s: &Spheres, packed: &mut Vec<Packed>) {
+/// The spheres' positions and velocities into `packed`, slot by slot (block by block
+/// of [`BLOCK`] on `threads`).
+pub(super) fn pack(threads: &Threads, s: &Spheres, packed: &mut Vec<Packed>) {
     let n = s.len();
     packed.resize(n, Packed::default());
-    let (x, y, z) = (&s.x[..n], &s.y[..n], &s.z[..n]);
-    let (vx, vy, vz) = (&s.vx[..n], &s.vy[..n], &s.vz[..n]);
-    for (k, p) in packed.iter_mut().enumerate() {
-        p.0 = [x[k], y[k], z[k], vx[k], vy[k], vz[k]];
-    }
+    let tasks: Vec<(usize, &mut [Packed])> = (packed.chunks_mut(BLOCK).enumerate())
+        .map(|(b, lines)| (b * BLOCK, lines))
+        .collect();
+    threads.for_each(tasks, |(first, lines)| {
+        let r = first..first + lines.len();
+        let (x, y, z) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
+        let (vx, vy, vz) = (&s.vx[r.clone()], &s.vy[r.clone()], &s.vz[r]);
+        for (k, p) in lines.iter_mut().enumerate() {
+            p.0 = [x[k], y[k], z[k], vx[k], vy[k], vz[k]];
+        }
+    });
 }
 
 /// What pass 1 of the pair search keeps: the pairs that overlap, or approach and may
@@ -80,7 +88,7 @@ impl Screen<'_> {
         near: &mut [u32],
         mut count: usize,
     ) -> usize {
-        let near = &mut near[..first + pairs.len()];
+        let near = &mut near[..count + (pairs.len() - skip)];
         for (i, &(a, b)) in pairs.iter().enumerate().skip(skip) {
             near[count] = (first + i) as u32;
             count += self.keeps::<PERIODIC>(a, b) as usize;
@@ -102,7 +110,7 @@ impl Screen<'_> {
     ) -> usize {
         use std::arch::x86_64::*;
         let (pipe, packed, d2, h) = (self.pipe, self.packed, self.d2, self.h);
-        let near = &mut near[..first + pairs.len()];
+        let near = &mut near[..count + pairs.len()];
         let twos = pairs.len() / 2;
         // SAFETY: SSE2 is in the x86-64 baseline; every load reads 16 bytes within the 48
         // of a `[f64; 6]` found by a checked index (unaligned loads).
@@ -233,15 +241,14 @@ pub(super) fn gap_and_approach<const PERIODIC: bool>(
 /// `|v - u|_1` \[m/s\] ([`Kick::slots`]). In the same pass each sphere's position and
 /// new velocity are packed for the pair screen.
 pub(super) fn kick(
+    threads: &Threads,
     s: &mut Spheres,
     forcing: Forcing3<'_>,
     dt: f64,
     mean: &mut [f64; 3],
     packed: &mut Vec<Packed>,
 ) -> (f64, f64) {
-    let n = s.len();
-    packed.resize(n, Packed::default());
-    Kick::new(forcing, dt, n, mean).slots(s, 0..n, packed)
+    Kick::new(forcing, dt, s.len(), mean).blocks(threads, s, packed)
 }
 
 /// The suspension kick `v += a dt` of a step: the same `a dt` for every sphere or one
@@ -291,10 +298,11 @@ impl<'a> Kick<'a> {
     }
 
     /// `v += a dt` for the slots in `range`, each sphere's position and new velocity
-    /// packed into `packed` (one line a slot of the range); returns the largest `|v_x| + |v_y| + |v_z|` after it and the largest
-    /// `|v - u|` (1-norm) \[m/s\]: the spheres' common motion `u` (a fall of the whole
-    /// load) is not counted. Each sphere's kick is its own and the largest values do not
-    /// depend on the order, so the slots may be kicked range by range in any order.
+    /// packed into `packed` (one line a slot of the range); returns the largest
+    /// `|v_x| + |v_y| + |v_z|` after it and the largest `|v - u|` (1-norm) \[m/s\]: the
+    /// spheres' common motion `u` (a fall of the whole load) is not counted. Each
+    /// sphere's kick is its own and the largest values do not depend on the order, so
+    /// the slots may be kicked range by range in any order, or side by side.
     #[inline]
     pub(super) fn slots(
         self,
@@ -302,20 +310,33 @@ impl<'a> Kick<'a> {
         range: Range<usize>,
         packed: &mut [Packed],
     ) -> (f64, f64) {
-        let (u, dt, uniform) = (self.u, self.dt, self.uniform);
         let r = range;
-        let (x, y, z) = (&s.x[r.clone()], &s.y[r.clone()], &s.z[r.clone()]);
-        let (vx, vy, vz) = (
-            &mut s.vx[r.clone()],
-            &mut s.vy[r.clone()],
-            &mut s.vz[r.clone()],
-        );
+        self.block(KickBlock {
+            first: r.start,
+            x: &s.x[r.clone()],
+            y: &s.y[r.clone()],
+            z: &s.z[r.clone()],
+            vx: &mut s.vx[r.clone()],
+            vy: &mut s.vy[r.clone()],
+            vz: &mut s.vz[r.clone()],
+            packed: &mut packed[..r.len()],
+        })
+    }
+
+    /// [`Self::slots`] of one block of slots.
+    #[inline]
+    fn block(self, b: KickBlock<'_>) -> (f64, f64) {
+        let (u, dt, uniform) = (self.u, self.dt, self.uniform);
+        let n = b.x.len();
+        let r = b.first..b.first + n;
         let per_particle = self
             .per_particle
             .map(|(ax, ay, az)| (&ax[r.clone()], &ay[r.clone()], &az[r.clone()]));
-        let packed = &mut packed[..r.len()];
+        let (x, y, z) = (b.x, b.y, b.z);
+        let (vx, vy, vz) = (&mut b.vx[..n], &mut b.vy[..n], &mut b.vz[..n]);
+        let packed = &mut b.packed[..n];
         let (mut fastest, mut relative) = (0.0f64, 0.0f64);
-        for k in 0..r.len() {
+        for k in 0..n {
             let dv = match per_particle {
                 None => uniform,
                 Some((ax, ay, az)) => [ax[k] * dt, ay[k] * dt, az[k] * dt],
@@ -331,6 +352,59 @@ impl<'a> Kick<'a> {
         }
         (fastest, relative)
     }
+
+    /// [`Self::slots`] of every sphere, block by block of [`BLOCK`] slots (side by side
+    /// on `threads`), into `packed` (one line a slot).
+    pub(super) fn blocks(
+        self,
+        threads: &Threads,
+        s: &mut Spheres,
+        packed: &mut Vec<Packed>,
+    ) -> (f64, f64) {
+        let n = s.len();
+        packed.resize(n, Packed::default());
+        let tasks: Vec<KickBlock<'_>> = (s.x[..n].chunks(BLOCK))
+            .zip(s.y[..n].chunks(BLOCK))
+            .zip(s.z[..n].chunks(BLOCK))
+            .zip(s.vx[..n].chunks_mut(BLOCK))
+            .zip(s.vy[..n].chunks_mut(BLOCK))
+            .zip(s.vz[..n].chunks_mut(BLOCK))
+            .zip(packed.chunks_mut(BLOCK))
+            .enumerate()
+            .map(|(b, ((((((x, y), z), vx), vy), vz), packed))| KickBlock {
+                first: b * BLOCK,
+                x,
+                y,
+                z,
+                vx,
+                vy,
+                vz,
+                packed,
+            })
+            .collect();
+        let mut speeds = Vec::new();
+        threads.map_in_order(tasks, |b| self.block(b), &mut speeds);
+        (speeds.iter()).fold((0.0f64, 0.0f64), |(f, r), &(fb, rb)| {
+            (larger(f, fb), larger(r, rb))
+        })
+    }
+}
+
+/// Slots a task of the kick, the flight or the wall search takes at a time: fixed, so
+/// that what the tasks find and sum comes in an order no thread count changes.
+pub(super) const BLOCK: usize = 4096;
+
+/// A block of slots for the kick: the positions to pack, the velocities to kick.
+struct KickBlock<'s> {
+    /// Its first slot.
+    first: usize,
+    x: &'s [f64],
+    y: &'s [f64],
+    z: &'s [f64],
+    vx: &'s mut [f64],
+    vy: &'s mut [f64],
+    vz: &'s mut [f64],
+    packed: &'s mut [Packed],
 }
 
 /// The largest `|v|_1` and `|v - u|_1` [m/s] (as [`kick`] returns them).
@@ -417,6 +491,131 @@ impl Found<'_> {
             }
         }
     }
+}
+
+/// What one task of [`search_in_chunks`] found.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ChunkFound {
+    candidates: Vec<Candidate>,
+    overlapping: Vec<(u32, u32)>,
+    closest2: f64,
+}
+
+impl ChunkFound {
+    /// A [`Found`] that writes into this, emptied.
+    fn found(&mut self) -> Found<'_> {
+        self.candidates.clear();
+        self.overlapping.clear();
+        Found {
+            candidates: &mut self.candidates,
+            overlapping: &mut self.overlapping,
+            closest2: f64::INFINITY,
+        }
+    }
+}
+
+/// The workspaces of [`search_in_chunks`]: one a chunk of pairs, one a block of the
+/// spheres near a wall.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ChunkWork {
+    pairs: Vec<ChunkFound>,
+    walls: Vec<ChunkFound>,
+}
+
+impl ChunkWork {
+    /// Bytes held (capacity).
+    pub(super) fn bytes(&self) -> usize {
+        (self.pairs.iter().chain(&self.walls))
+            .map(|f| {
+                f.candidates.capacity() * std::mem::size_of::<Candidate>()
+                    + f.overlapping.capacity() * 8
+            })
+            .sum()
+    }
+}
+
+/// The search of a sub-step from the packed lines of every sphere ([`pack`]), chunk by
+/// chunk of [`CHUNK`] pairs and block by block of [`BLOCK`] spheres near a wall, side
+/// by side on `threads`: the screen ([`Screen::pairs`]) and pass 2 of the pairs it
+/// keeps, and the walls ([`Found`]). What the tasks find is gathered in task order,
+/// the pairs' before the walls': the same findings in the same order as one pass over
+/// the list. `near` must hold one entry a pair; `ids` are the slots' ids.
+pub(super) fn search_in_chunks(
+    threads: &Threads,
+    screen: Screen<'_>,
+    (pairs, near_walls, ids): (&[(u32, u32)], &[u32], &[u32]),
+    (near, r): (&mut [u32], f64),
+    work: &mut ChunkWork,
+    found: &mut Found<'_>,
+) {
+    let (pipe, packed, d2, h) = (screen.pipe, screen.packed, screen.d2, screen.h);
+    work.pairs
+        .resize_with(pairs.len().div_ceil(CHUNK), ChunkFound::default);
+    (work.walls).resize_with(near_walls.len().div_ceil(BLOCK), ChunkFound::default);
+    let mut tasks: Vec<SearchTask<'_>> = (pairs.chunks(CHUNK).zip(near.chunks_mut(CHUNK)))
+        .zip(work.pairs.iter_mut())
+        .enumerate()
+        .map(|(c, ((chunk, near), out))| SearchTask::Pairs {
+            first: c * CHUNK,
+            chunk,
+            near,
+            out,
+        })
+        .collect();
+    (tasks).extend(
+        (near_walls.chunks(BLOCK).zip(work.walls.iter_mut()))
+            .map(|(block, out)| SearchTask::Walls { block, out }),
+    );
+    threads.for_each(tasks, |task| match task {
+        SearchTask::Pairs {
+            first,
+            chunk,
+            near,
+            out,
+        } => {
+            let count = if pipe.is_periodic() {
+                screen.pairs::<true>(chunk, first, near, 0)
+            } else {
+                screen.pairs::<false>(chunk, first, near, 0)
+            };
+            let mut found = out.found();
+            for &i in &near[..count] {
+                let (a, b) = pairs[i as usize];
+                let lines = (&packed[a as usize], &packed[b as usize]);
+                let ids = (ids[a as usize], ids[b as usize]);
+                found.pair(pipe, lines, (a, b), ids, (d2, h));
+            }
+            let closest2 = found.closest2;
+            out.closest2 = closest2;
+        }
+        SearchTask::Walls { block, out } => {
+            let mut found = out.found();
+            for &k in block {
+                found.walls(pipe, r, &packed[k as usize], (k, ids[k as usize]), h);
+            }
+            out.closest2 = f64::INFINITY;
+        }
+    });
+    for part in work.pairs.iter().chain(&work.walls) {
+        found.candidates.extend_from_slice(&part.candidates);
+        found.overlapping.extend_from_slice(&part.overlapping);
+        found.closest2 = found.closest2.min(part.closest2);
+    }
+}
+
+/// A task of [`search_in_chunks`]: a chunk of the list's pairs from index `first`, or
+/// a block of the spheres near a wall.
+enum SearchTask<'a> {
+    Pairs {
+        first: usize,
+        chunk: &'a [(u32, u32)],
+        near: &'a mut [u32],
+        out: &'a mut ChunkFound,
+    },
+    Walls {
+        block: &'a [u32],
+        out: &'a mut ChunkFound,
+    },
 }
 
 /// Pairs screened at a time when the kick runs with the search: a chunk's spheres and
@@ -784,7 +983,7 @@ mod tests {
                 if in_order {
                     let order = list.spatial_order(&pipe, &s, d, skin).to_vec();
                     s.permute(&order, &mut Vec::new());
-                    list.build_reordered(&pipe, &s, d, skin);
+                    list.build_reordered(&Threads::One, &pipe, &s, d, skin);
                 } else {
                     let order: Vec<u32> = (0..s.len() as u32).rev().collect();
                     s.permute(&order, &mut Vec::new());
@@ -806,7 +1005,14 @@ mod tests {
                     let (mut one, mut two) = (s.clone(), s.clone());
                     let (mut mean_one, mut mean_two) = ([0.1, -0.2, 0.3], [0.1, -0.2, 0.3]);
                     let (mut packed, mut near) = (Vec::new(), vec![0; pairs.len()]);
-                    let speeds_one = kick(&mut one, forcing, h, &mut mean_one, &mut packed);
+                    let speeds_one = kick(
+                        &Threads::One,
+                        &mut one,
+                        forcing,
+                        h,
+                        &mut mean_one,
+                        &mut packed,
+                    );
                     let screen = Screen {
                         pipe: &pipe,
                         packed: &packed,
@@ -853,6 +1059,53 @@ mod tests {
                         &mut found_two,
                     );
                     let closest_two = found_two.closest2;
+
+                    // The kick and the search in blocks and chunks, on three threads.
+                    let (mut three, mut mean_three) = (s.clone(), [0.1, -0.2, 0.3]);
+                    let (mut candidates_three, mut overlapping_three) = (Vec::new(), Vec::new());
+                    let mut found_three = Found {
+                        candidates: &mut candidates_three,
+                        overlapping: &mut overlapping_three,
+                        closest2: f64::INFINITY,
+                    };
+                    let speeds_three = {
+                        let (mut packed, mut near) = (Vec::new(), vec![0; pairs.len()]);
+                        let mean = &mut mean_three;
+                        let threads = &Threads::new(3).unwrap();
+                        let speeds = kick(threads, &mut three, forcing, h, mean, &mut packed);
+                        let screen = Screen {
+                            pipe: &pipe,
+                            packed: &packed,
+                            d2: d * d,
+                            h,
+                        };
+                        let mut work = ChunkWork::default();
+                        search_in_chunks(
+                            threads,
+                            screen,
+                            (pairs, near_walls, &three.id),
+                            (&mut near, r),
+                            &mut work,
+                            &mut found_three,
+                        );
+                        speeds
+                    };
+                    let closest_three = found_three.closest2;
+                    assert_eq!(mean_one, mean_three);
+                    assert_eq!(speeds_one, speeds_three);
+                    assert_eq!(overlapping_one, overlapping_three);
+                    assert_eq!(closest_one.to_bits(), closest_three.to_bits());
+                    let exact = |c: &[Candidate]| -> Vec<(u128, u64, u32, u32)> {
+                        c.iter()
+                            .map(|c| (c.key, c.time.to_bits(), c.a, c.b))
+                            .collect()
+                    };
+                    assert_eq!(exact(&candidates_one), exact(&candidates_three));
+                    assert_eq!(
+                        (&one.vx, &one.vy, &one.vz),
+                        (&three.vx, &three.vy, &three.vz)
+                    );
+
                     assert!(count > 200, "{count}");
                     assert!(candidates_one.len() > 200, "{}", candidates_one.len());
                     assert!(candidates_one.iter().any(|c| c.b() >= super::super::WALL));
