@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use plugflow::case::Case;
 use plugflow::run::{self, RunError, RunOptions};
 use plugflow::sweep::{Axis, Shard, SweepError, SweepOptions};
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -40,6 +41,10 @@ enum Command {
         /// Replace a finished run already in the run folder.
         #[arg(long)]
         overwrite: bool,
+        /// Threads for a 3-D case's particle step (default: every core); the results
+        /// are the same to the bit on any count. The slice runs on one.
+        #[arg(long, value_name = "N")]
+        threads: Option<NonZeroUsize>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -48,6 +53,10 @@ enum Command {
     Resume {
         /// Run folder (holds case.toml, timeseries.csv and checkpoints/).
         dir: PathBuf,
+        /// Threads for a 3-D run's particle step (default: every core; any count gives
+        /// the same numbers as the run would have had).
+        #[arg(long, value_name = "N")]
+        threads: Option<NonZeroUsize>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -150,6 +159,7 @@ fn main() -> ExitCode {
             out,
             print_case,
             overwrite,
+            threads,
             quiet,
         } => {
             let case = match Case::load(case.as_deref(), &overrides) {
@@ -164,6 +174,7 @@ fn main() -> ExitCode {
                 dir: out.unwrap_or_else(|| PathBuf::from(&case.output.dir)),
                 overwrite,
                 progress: !quiet,
+                threads: threads_or_every_core(threads),
             };
             if case.pipe.shape.solid().is_some() {
                 return match run::run3d(&case, &options) {
@@ -207,9 +218,14 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
-        Command::Resume { dir, quiet } => {
+        Command::Resume {
+            dir,
+            threads,
+            quiet,
+        } => {
             let brief = if run::folder_is_three_d(&dir) {
-                run::resume3d(&dir, !quiet).map(|summary| summary.brief())
+                let threads = threads_or_every_core(threads);
+                run::resume3d(&dir, !quiet, threads).map(|summary| summary.brief())
             } else {
                 run::resume(&dir, !quiet).map(|summary| summary.brief())
             };
@@ -259,6 +275,13 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// `--threads`, or every core the process may use.
+fn threads_or_every_core(threads: Option<NonZeroUsize>) -> usize {
+    threads
+        .or_else(|| std::thread::available_parallelism().ok())
+        .map_or(1, NonZeroUsize::get)
 }
 
 /// What part of its grid a `plugflow sweep` carries out.

@@ -57,6 +57,12 @@ pub enum RunError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// The run's threads could not be started.
+    #[error("could not start {count} threads for the run: {source}")]
+    Threads {
+        count: usize,
+        source: std::io::Error,
+    },
     /// Stopped on request (Ctrl-C) after saving a checkpoint of the step reached.
     #[error("stopped at t = {time:.5} s with a checkpoint there; continue with `plugflow resume {}`", dir.display())]
     Stopped { dir: PathBuf, time: f64 },
@@ -86,7 +92,7 @@ impl RunError {
             | RunError::SeriesMismatch { .. }
             | RunError::Analysis { .. } => 2,
             RunError::Simulation(e) if e.is_bad_input() => 2,
-            RunError::Simulation(_) | RunError::Io { .. } => 1,
+            RunError::Simulation(_) | RunError::Io { .. } | RunError::Threads { .. } => 1,
             RunError::Simulation3(crate::simulation3::Simulation3Error::Coupling(_)) => 2,
             RunError::Simulation3(_) => 1,
             // 128 + SIGINT, as a shell reports a program stopped by Ctrl-C.
@@ -104,6 +110,9 @@ pub struct RunOptions {
     pub overwrite: bool,
     /// Show a progress bar on the terminal.
     pub progress: bool,
+    /// Threads for the run's step (`--threads`; the 3-D particle step, docs/running.md,
+    /// "Threads"); the slice's step runs on one.
+    pub threads: usize,
 }
 
 /// `summary.json`: the figures of a finished run. Plug figures are over the analysis

@@ -230,6 +230,12 @@ impl Simulation3 {
         })
     }
 
+    /// Lets the particle step's stages run side by side on `threads` (the same
+    /// numbers to the bit on any count; the gas and the coupling run on one).
+    pub fn set_threads(&mut self, threads: crate::parallel::Threads) {
+        self.stepper.set_threads(threads);
+    }
+
     /// The state to continue from ([`Self::restore`]).
     pub fn state(&self) -> Simulation3State {
         Simulation3State {

@@ -769,6 +769,7 @@ fn carry_out(
                 dir: folder.clone(),
                 overwrite: true,
                 progress: false,
+                threads: 1,
             };
             (
                 Status::Ran,

@@ -38,6 +38,7 @@ fn stopped_run(name: &str, restitution: &str) -> PathBuf {
         dir: dir.clone(),
         overwrite: false,
         progress: false,
+        threads: 1,
     };
     run::run_until(&case(restitution), &options, 1000).unwrap();
     for old in checkpoint::list(&dir).unwrap().into_iter().skip(1) {

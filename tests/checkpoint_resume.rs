@@ -40,6 +40,7 @@ fn options(dir: &Path) -> RunOptions {
         dir: dir.to_path_buf(),
         overwrite: false,
         progress: false,
+        threads: 1,
     }
 }
 

@@ -40,6 +40,7 @@ fn options(dir: &Path) -> RunOptions {
         dir: dir.to_path_buf(),
         overwrite: false,
         progress: false,
+        threads: 1,
     }
 }
 
@@ -101,7 +102,7 @@ fn a_3d_run_resumed_from_its_checkpoint_writes_the_same_files() {
         .unwrap()
         .count();
     assert_eq!(checkpoints, 2, "the newest two: steps 130 and 170");
-    let summary = run::resume3d(&stopped, false).unwrap();
+    let summary = run::resume3d(&stopped, false, 1).unwrap();
     assert_eq!(summary.figures.steps, 400);
     let compared = assert_same_files(&straight, &stopped);
     assert!(compared > 10, "{compared} files compared");
@@ -181,7 +182,7 @@ fn a_poured_3d_run_resumed_from_its_checkpoint_writes_the_same_files() {
     run::run3d(&case, &options(&straight)).unwrap();
     let stopped = scratch("poured-stopped");
     run::run3d_until(&case, &options(&stopped), 35).unwrap();
-    let summary = run::resume3d(&stopped, false).unwrap();
+    let summary = run::resume3d(&stopped, false, 1).unwrap();
     assert_eq!(summary.figures.steps, 60);
     assert_same_files(&straight, &stopped);
 }
@@ -201,7 +202,7 @@ fn a_3d_run_of_the_spheres_alone_resumed_from_its_checkpoint_writes_the_same_fil
     run::run3d(&case, &options(&straight)).unwrap();
     let stopped = scratch("alone-stopped");
     run::run3d_until(&case, &options(&stopped), 155).unwrap();
-    let summary = run::resume3d(&stopped, false).unwrap();
+    let summary = run::resume3d(&stopped, false, 1).unwrap();
     assert_eq!(summary.figures.steps, 300);
     let compared = assert_same_files(&straight, &stopped);
     assert!(compared > 5, "{compared} files compared");

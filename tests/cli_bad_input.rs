@@ -108,6 +108,8 @@ fn every_kind_of_bad_input_exits_2_naming_the_key() {
         (&["--set", "pipe.inclination=120"], "inclination"),
         (&["--set", "pipe.inclination=-5"], "inclination"),
         (&["--set", "nonsense"], "--set"),
+        (&["--threads", "0"], "'0' for '--threads"),
+        (&["--threads", "two"], "'two' for '--threads"),
     ];
     for (i, (args, key)) in cases.iter().enumerate() {
         assert_refused(&format!("k{i}"), args, key);

@@ -162,6 +162,7 @@ fn a_stopped_run_of_a_sweep_is_resumed_to_the_result_it_would_have_had() {
         dir,
         overwrite: false,
         progress: false,
+        threads: 1,
     };
     // Stopped at 0.015 s, after its first checkpoint (0.01 s).
     run::run_until(&stopped.case, &options(out.join(&stopped.label)), 1500).unwrap();
@@ -239,6 +240,7 @@ fn a_bad_sweep_exits_2_naming_what_is_wrong_and_writes_nothing() {
         dir: out.join(&runs[1].label),
         overwrite: false,
         progress: false,
+        threads: 1,
     };
     run::run(&runs[0].case, &options).unwrap();
     let held = std::fs::read(options.dir.join("summary.json")).unwrap();
@@ -352,6 +354,7 @@ fn a_run_replaced_and_stopped_is_resumed_not_taken_for_the_old_finished_one() {
         dir: folder.clone(),
         overwrite: true,
         progress: false,
+        threads: 1,
     };
     run::run_until(&runs[0].case, &run_options, 4500).unwrap();
     assert!(
@@ -364,6 +367,7 @@ fn a_run_replaced_and_stopped_is_resumed_not_taken_for_the_old_finished_one() {
             dir: scratch("replaced-whole"),
             overwrite: false,
             progress: false,
+            threads: 1,
         },
     )
     .unwrap();

@@ -107,6 +107,7 @@ fn run_summary(overrides: &[&str], name: &str) -> plugflow::run::Summary {
         dir: dir.clone(),
         overwrite: true,
         progress: false,
+        threads: 1,
     };
     let summary = plugflow::run::run(&case, &options).unwrap();
     let _ = std::fs::remove_dir_all(&dir);

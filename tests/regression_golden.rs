@@ -32,6 +32,7 @@ fn run_again(name: &str, overrides: &[&str]) -> PathBuf {
         dir: dir.clone(),
         overwrite: true,
         progress: false,
+        threads: 1,
     };
     plugflow::run::run(&case, &options).unwrap();
     dir

@@ -22,7 +22,8 @@ pub fn resume_with_bar(
     label: &str,
 ) -> Result<Summary, RunError> {
     if super::folder_is_three_d(dir) {
-        let summary = super::three_d::resume3d_with(dir, |total| Progress::on(bar, total, label))?;
+        let summary =
+            super::three_d::resume3d_with(dir, 1, |total| Progress::on(bar, total, label))?;
         return Ok(summary.figures);
     }
     resume_to_end(dir, |total| Progress::on(bar, total, label))

@@ -42,6 +42,9 @@ pub struct Summary3 {
     pub gas_weight_gradient: Option<f64>,
     /// Wall time per simulated second.
     pub wall_seconds_per_simulated_second: f64,
+    /// Threads the particle step ran on (`--threads`; the last start or resume's).
+    #[serde(default = "one_thread")]
+    pub threads: usize,
     /// With `drive = "superficial-velocity"`: the void-weighted mean gas velocity
     /// `<eps v>/<eps> = U_g / (1 - N V_p / V)` [m/s], the one Lethe's flow control holds
     /// (the mean voidage of a periodic pipe is fixed by its spheres).
@@ -52,6 +55,10 @@ pub struct Summary3 {
     /// than 45 degrees or without a slug.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub slug: Option<SlugStatistics>,
+}
+
+fn one_thread() -> usize {
+    1
 }
 
 /// Largest step displacement of a sphere, in diameters, past which a 3-D run warns.
@@ -151,6 +158,8 @@ struct Run3<'a> {
     checkpointed: Option<u64>,
     /// Whether the fast-sphere warning was given.
     warned_fast: bool,
+    /// Threads the particle step runs on.
+    threads: usize,
 }
 
 const SERIES_HEADER: &str = "time,pressure_gradient,mean_pressure_gradient,gas_superficial_velocity,mean_particle_vy,wall_axial_force,gas_wall_shear,plug_count,mean_plug_length,pair_collisions,wall_collisions,max_overlap,floor_force\n";
@@ -190,20 +199,27 @@ pub fn run3d_until(case: &Case, options: &RunOptions, stop: u64) -> Result<(), R
 }
 
 /// Continues the 3-D run in `dir` from its newest valid checkpoint to the end of its
-/// case. Everything is checked before anything in the folder changes.
-pub fn resume3d(dir: &Path, progress: bool) -> Result<Summary3, RunError> {
-    resume3d_with(dir, |total| Progress::new(progress, total))
+/// case, its particle step on `threads`. Everything is checked before anything in
+/// the folder changes.
+pub fn resume3d(dir: &Path, progress: bool, threads: usize) -> Result<Summary3, RunError> {
+    resume3d_with(dir, threads, |total| Progress::new(progress, total))
+}
+
+/// The threads of a run's particle step.
+fn threads_for(count: usize) -> Result<crate::parallel::Threads, RunError> {
+    crate::parallel::Threads::new(count).map_err(|source| RunError::Threads { count, source })
 }
 
 /// [`resume3d`] with its progress shown by `progress(total steps)`.
 pub(super) fn resume3d_with(
     dir: &Path,
+    threads: usize,
     progress: impl FnOnce(u64) -> Progress,
 ) -> Result<Summary3, RunError> {
     let case_path = dir.join("case.toml");
     let case = Case::load(Some(&case_path), &[])?;
     let state = newest_valid(dir, &case, &case_path, |s: &Run3State| s.simulation.steps)?;
-    let mut run = Run3::restore(&case, dir, state)?;
+    let mut run = Run3::restore(&case, dir, state, threads)?;
     super::resume::remove_stale_temporaries(dir);
     let bar = progress(run.schedule.total);
     bar.start_at(run.sim.steps());
@@ -251,7 +267,8 @@ impl<'a> Run3<'a> {
     /// a checkpoint of the start.
     fn start(case: &'a Case, options: &RunOptions) -> Result<Run3<'a>, RunError> {
         let (setup, spheres) = crate::case::build::setup3(case).map_err(RunError::Case)?;
-        let sim = Simulation3::new(&setup, spheres)?;
+        let mut sim = Simulation3::new(&setup, spheres)?;
+        sim.set_threads(threads_for(options.threads)?);
         prepare_folder(options)?;
         let dir = &options.dir;
         let folder = checkpoint::folder(dir);
@@ -284,6 +301,7 @@ impl<'a> Run3<'a> {
             started: Instant::now(),
             checkpointed: None,
             warned_fast: false,
+            threads: options.threads.max(1),
         };
         if run.schedule.vtk_every.is_some() {
             let vtk = run.dir.join("vtk");
@@ -297,9 +315,15 @@ impl<'a> Run3<'a> {
     }
 
     /// A run rebuilt from a checkpoint's state, touching no file.
-    fn restore(case: &'a Case, dir: &Path, state: Run3State) -> Result<Run3<'a>, RunError> {
+    fn restore(
+        case: &'a Case,
+        dir: &Path,
+        state: Run3State,
+        threads: usize,
+    ) -> Result<Run3<'a>, RunError> {
         let setup = crate::case::build::simulation_setup3(case).map_err(RunError::Case)?;
-        let sim = Simulation3::restore(&setup, state.simulation)?;
+        let mut sim = Simulation3::restore(&setup, state.simulation)?;
+        sim.set_threads(threads_for(threads)?);
         let analysis = restored_analysis(case, state.analysis)?;
         Ok(Run3 {
             case,
@@ -308,6 +332,7 @@ impl<'a> Run3<'a> {
             mass: setup.particles.mass(),
             checkpointed: Some(sim.steps()),
             warned_fast: false,
+            threads: threads.max(1),
             sim,
             analysis,
             out: state.outputs,
@@ -502,6 +527,7 @@ impl<'a> Run3<'a> {
                 .then(|| -self.out.shear_sum / sim.steps().max(1) as f64 / volume),
             gas_weight_gradient: (sim.gas_is_solved()).then_some(case.gas.density * axial_gravity),
             wall_seconds_per_simulated_second: wall_seconds / duration.max(f64::MIN_POSITIVE),
+            threads: self.threads,
             gas_interstitial_velocity: interstitial_velocity(case, volume),
             slug: slugs::statistics(&self.out.slugs, case.pipe.height, window),
         };
