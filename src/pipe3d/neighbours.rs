@@ -18,6 +18,9 @@ use crate::parallel::Threads;
 /// Spheres a task of the list's build takes, about (whole cells).
 const GROUP: usize = 8192;
 
+/// Slots a task of the list's sort and copies takes.
+const BLOCK: usize = 4096;
+
 /// The pairs within reach, and the positions they were found at.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
@@ -114,7 +117,7 @@ impl NeighbourList {
 
     /// Rebuilds the list of pairs closer than `diameter + skin` \[m\].
     pub fn build(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
-        self.sort(pipe, s, diameter, skin);
+        self.sort(&Threads::One, pipe, s, diameter, skin);
         self.find_pairs(&Threads::One, pipe, s, diameter, skin);
     }
 
@@ -155,13 +158,25 @@ impl NeighbourList {
         let range = diameter + skin;
         let reach2 = range * range;
         // The positions in cell order: each cell's members are then contiguous.
-        let members = &self.members;
-        self.sorted.clear();
-        self.sorted.extend(members.iter().map(|&k| {
-            let k = k as usize;
-            [s.x[k], s.y[k], s.z[k]]
-        }));
+        self.sorted.resize(s.len(), [0.0; 3]);
+        let tasks: Vec<_> = (self.sorted.chunks_mut(BLOCK))
+            .zip(self.members.chunks(BLOCK))
+            .collect();
+        threads.for_each(tasks, |(sorted, members)| {
+            for (p, &k) in sorted.iter_mut().zip(members) {
+                let k = k as usize;
+                *p = [s.x[k], s.y[k], s.z[k]];
+            }
+        });
         let cells = self.cell_count();
+        if *threads == Threads::One {
+            // One group, found straight into the list's own buffer.
+            let mut pairs = std::mem::take(&mut self.pairs);
+            self.pair_count = self.pairs_of_cells(pipe, 0..cells, reach2, &mut pairs);
+            self.pairs = pairs;
+            self.finish_build(threads, pipe, s, diameter);
+            return;
+        }
         let groups = s.len().div_ceil(GROUP);
         let first_cell = |g: usize| {
             let member = (g * GROUP) as u32;
@@ -178,38 +193,51 @@ impl NeighbourList {
             .collect();
         let list = &*self;
         let mut found = Vec::new();
-        threads.map_in_order(
-            tasks,
-            |cells| list.pairs_of_cells(pipe, cells, reach2),
-            &mut found,
-        );
+        let group = |cells| {
+            let mut pairs = Vec::new();
+            let count = list.pairs_of_cells(pipe, cells, reach2, &mut pairs);
+            pairs.truncate(count);
+            pairs
+        };
+        threads.map_in_order(tasks, group, &mut found);
         self.pair_count = found.iter().map(Vec::len).sum();
         if self.pairs.len() < self.pair_count {
             self.pairs.resize(self.pair_count, (0, 0));
         }
-        let mut at = 0;
+        let mut rest = &mut self.pairs[..self.pair_count];
+        let mut copies = Vec::with_capacity(found.len());
         for part in &found {
-            self.pairs[at..at + part.len()].copy_from_slice(part);
-            at += part.len();
+            let (to, after) = std::mem::take(&mut rest).split_at_mut(part.len());
+            copies.push((to, &part[..]));
+            rest = after;
         }
-        for (axis, v) in self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]) {
+        threads.for_each(copies, |(to, part)| to.copy_from_slice(part));
+        self.finish_build(threads, pipe, s, diameter);
+    }
+
+    /// After the pairs: the build's positions, the spheres near a wall, the tracking.
+    fn finish_build(&mut self, threads: &Threads, pipe: &Pipe3, s: &Spheres, diameter: f64) {
+        let copies: Vec<_> = self.built_at.iter_mut().zip([&s.x, &s.y, &s.z]).collect();
+        threads.for_each(copies, |(axis, v)| {
             axis.clear();
             axis.extend_from_slice(v);
-        }
-        self.find_near_walls(pipe, s, 0.5 * diameter);
+        });
+        self.find_near_walls(threads, pipe, s, 0.5 * diameter);
         self.valid = true;
         self.largest_displacement = 0.0;
         self.common_shift = [0.0; 3];
     }
 
     /// The pairs of the cells in `cells` with their forward neighbours closer than
-    /// `sqrt(reach2)`, in cell order.
+    /// `sqrt(reach2)`, in cell order, into `pairs[..count]`; returns the count (the
+    /// buffer only grows: room is made for every pair tested, written without a branch).
     fn pairs_of_cells(
         &self,
         pipe: &Pipe3,
         cells: std::ops::Range<usize>,
         reach2: f64,
-    ) -> Vec<(u32, u32)> {
+        pairs: &mut Vec<(u32, u32)>,
+    ) -> usize {
         let (members, sorted) = (&self.members, &self.sorted);
         let close = |ma: usize, mb: usize| {
             let (a, b) = (&sorted[ma], &sorted[mb]);
@@ -218,7 +246,6 @@ impl NeighbourList {
             let dz = a[2] - b[2];
             dx * dx + dy * dy + dz * dz < reach2
         };
-        let mut pairs = Vec::new();
         let mut found = 0;
         let mut ranges: [std::ops::Range<usize>; 27] = std::array::from_fn(|_| 0..0);
         for c in cells {
@@ -244,36 +271,56 @@ impl NeighbourList {
                 }
             }
         }
-        pairs.truncate(found);
-        pairs
+        found
     }
 
     /// The spheres whose centre is within `skin` of its contact surface with a wall
     /// (the side walls; the floor and the lid of a closed pipe).
-    fn find_near_walls(&mut self, pipe: &Pipe3, s: &Spheres, r: f64) {
-        self.near_walls.clear();
-        for k in 0..s.len() {
+    fn find_near_walls(&mut self, threads: &Threads, pipe: &Pipe3, s: &Spheres, r: f64) {
+        let skin = self.skin;
+        let near = |k: &usize| {
+            let k = *k;
             let mut gap = pipe.side_gap(r, s.x[k], s.z[k]);
             if !pipe.is_periodic() {
                 gap = gap.min(s.y[k] - r).min(pipe.height - r - s.y[k]);
             }
-            if gap < self.skin {
-                self.near_walls.push(k as u32);
-            }
+            gap < skin
+        };
+        self.near_walls.clear();
+        if *threads == Threads::One {
+            (self.near_walls).extend((0..s.len()).filter(near).map(|k| k as u32));
+            return;
+        }
+        let blocks: Vec<usize> = (0..s.len().div_ceil(BLOCK)).collect();
+        let block = |b: usize| -> Vec<u32> {
+            let slots = b * BLOCK..((b + 1) * BLOCK).min(s.len());
+            slots.filter(near).map(|k| k as u32).collect()
+        };
+        let mut found = Vec::new();
+        threads.map_in_order(blocks, block, &mut found);
+        for part in &found {
+            self.near_walls.extend_from_slice(part);
         }
     }
 
     /// The slots in the order of the cells a build with `diameter` and `skin` \[m\]
     /// would use (axial layer by layer, ascending slots within a cell): storing the
     /// spheres in this order keeps neighbours close in memory.
-    pub fn spatial_order(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) -> &[u32] {
-        self.sort(pipe, s, diameter, skin);
+    pub fn spatial_order(
+        &mut self,
+        threads: &Threads,
+        pipe: &Pipe3,
+        s: &Spheres,
+        diameter: f64,
+        skin: f64,
+    ) -> &[u32] {
+        self.sort(threads, pipe, s, diameter, skin);
         self.valid = false;
         &self.members
     }
 
     /// Cells of at least `diameter + skin`, and the slots sorted into them.
-    fn sort(&mut self, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
+    fn sort(&mut self, threads: &Threads, pipe: &Pipe3, s: &Spheres, diameter: f64, skin: f64) {
         let range = diameter + skin;
         let across = ((pipe.width / range).floor() as usize).max(1);
         let along = ((pipe.height / range).floor() as usize).max(1);
@@ -284,7 +331,7 @@ impl NeighbourList {
             pipe.width / across as f64,
         ];
         self.skin = skin;
-        self.sort_into_cells(s);
+        self.sort_into_cells(threads, s);
     }
 
     /// Bytes held (capacity).
@@ -323,12 +370,20 @@ impl NeighbourList {
     }
 
     /// Counting sort of the slots by cell (slots ascending within a cell).
-    fn sort_into_cells(&mut self, s: &Spheres) {
+    fn sort_into_cells(&mut self, threads: &Threads, s: &Spheres) {
         let n = s.len();
-        self.cell_of.resize(n, 0);
-        for k in 0..n {
-            self.cell_of[k] = self.locate(s.x[k], s.y[k], s.z[k]) as u32;
-        }
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.resize(n, 0);
+        let list = &*self;
+        let tasks: Vec<(usize, &mut [u32])> = (cell_of.chunks_mut(BLOCK).enumerate())
+            .map(|(b, cells)| (b * BLOCK, cells))
+            .collect();
+        threads.for_each(tasks, |(first, cells)| {
+            for (c, k) in cells.iter_mut().zip(first..) {
+                *c = list.locate(s.x[k], s.y[k], s.z[k]) as u32;
+            }
+        });
+        self.cell_of = cell_of;
         let cells = self.cell_count();
         crate::periodic::sort_by_cell(&self.cell_of, cells, &mut self.start, &mut self.members);
     }

@@ -1,5 +1,6 @@
 //! Struct-of-arrays storage of spheres in 3-D, and the starts that fill a pipe.
 
+use crate::parallel::Threads;
 use serde::{Deserialize, Serialize};
 
 use super::geometry::Pipe3;
@@ -85,13 +86,15 @@ impl Spheres {
     /// Reorders the slots: new slot `m` takes old slot `order[m]` (a permutation of
     /// `0..len`), through the workspace `scratch`.
     pub fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
+        self.permute_on(&Threads::One, order, std::slice::from_mut(scratch));
+    }
+
+    /// [`Self::permute`] array by array side by side on `threads`, with one scratch
+    /// vector each of `scratch` (the arrays take turns on fewer; at least one).
+    pub fn permute_on(&mut self, threads: &Threads, order: &[u32], scratch: &mut [Vec<f64>]) {
         assert_eq!(order.len(), self.len(), "one entry per sphere");
-        let mut apply = |v: &mut Vec<f64>| {
-            scratch.clear();
-            scratch.extend(order.iter().map(|&k| v[k as usize]));
-            std::mem::swap(v, scratch);
-        };
-        for v in [
+        assert!(!scratch.is_empty(), "a scratch vector");
+        let arrays = [
             &mut self.x,
             &mut self.y,
             &mut self.z,
@@ -102,8 +105,23 @@ impl Spheres {
             &mut self.wy,
             &mut self.wz,
             &mut self.last_collision,
-        ] {
-            apply(v);
+        ];
+        let width = scratch.len();
+        let mut arrays = arrays.into_iter();
+        loop {
+            let tasks: Vec<_> = arrays
+                .by_ref()
+                .take(width)
+                .zip(scratch.iter_mut())
+                .collect();
+            if tasks.is_empty() {
+                break;
+            }
+            threads.for_each(tasks, |(v, scratch)| {
+                scratch.clear();
+                scratch.extend(order.iter().map(|&k| v[k as usize]));
+                std::mem::swap(v, scratch);
+            });
         }
         let id: Vec<u32> = order.iter().map(|&k| self.id[k as usize]).collect();
         self.id = id;

@@ -255,7 +255,9 @@ pub struct Stepper3 {
     mean_velocity: [f64; 3],
     /// The last reordering: new slot `m` took old slot `permutation[m]`.
     permutation: Vec<u32>,
-    scratch: Vec<f64>,
+    /// The reordering's scratch: one array, or one an array the permute runs on side
+    /// by side when on threads.
+    scratch: Vec<Vec<f64>>,
     /// The contact solve's workspaces and warm start.
     resting: ContactSolver3,
     /// The event-driven scheme's queue, collision counts and partner rows.
@@ -340,7 +342,7 @@ impl Stepper3 {
             last_tau: Vec::new(),
             mean_velocity: [0.0; 3],
             permutation: Vec::new(),
-            scratch: Vec::new(),
+            scratch: vec![Vec::new()],
             resting: ContactSolver3::default(),
             queue: BinaryHeap::new(),
             counts: Vec::new(),
@@ -357,6 +359,9 @@ impl Stepper3 {
     /// Lets the step's kick, search and flight run side by side on the threads of the
     /// pool it is called in (the same numbers to the bit as on one).
     pub fn set_threads(&mut self, threads: Threads) {
+        // Scratch for the reordering: one array for each thread, up to all ten.
+        self.scratch
+            .resize_with(threads.count().clamp(1, 10), Vec::new);
         self.threads = threads;
     }
 
@@ -391,7 +396,7 @@ impl Stepper3 {
             + self.skipped.capacity() * 8
             + self.last_tau.capacity() * 8
             + self.permutation.capacity() * 4
-            + self.scratch.capacity() * 8
+            + self.scratch.iter().map(|v| v.capacity() * 8).sum::<usize>()
             + self.queue.capacity() * std::mem::size_of::<Queued3>()
             + self.counts.capacity() * 4
             + self.partners.bytes()
@@ -561,8 +566,8 @@ impl Stepper3 {
         let d = self.properties.diameter;
         let skin = (self.settings.skin * d).max(2.0 * reach);
         if self.settings.spatial_order {
-            let order = self.neighbours.spatial_order(&self.pipe, s, d, skin);
-            s.permute(order, &mut self.scratch);
+            let order = (self.neighbours).spatial_order(&self.threads, &self.pipe, s, d, skin);
+            s.permute_on(&self.threads, order, &mut self.scratch);
             if stats.reordered {
                 // Slot m now holds what slot order[m] held, which held permutation[.].
                 let before = std::mem::take(&mut self.permutation);

@@ -981,7 +981,9 @@ mod tests {
                 s.give_uniform_velocities(5.0, &mut random);
                 let mut list = NeighbourList::default();
                 if in_order {
-                    let order = list.spatial_order(&pipe, &s, d, skin).to_vec();
+                    let order = list
+                        .spatial_order(&Threads::One, &pipe, &s, d, skin)
+                        .to_vec();
                     s.permute(&order, &mut Vec::new());
                     list.build_reordered(&Threads::One, &pipe, &s, d, skin);
                 } else {
