@@ -4,8 +4,8 @@
 //! groups of cells), never by the thread count, and their findings and sums are
 //! gathered in task order.
 //!
-//! The loads are chosen to have many tasks of each kind: 20 000 spheres (five blocks of
-//! the kick and the flight, three cell groups of the list's build, about twenty chunks
+//! The loads are chosen to have many tasks of each kind: 45 000 spheres (eleven blocks
+//! of the kick and the flight, six cell groups of the list's build, some sixty chunks
 //! of pairs) collapsing from a dense packing, where collisions and overlaps abound and
 //! the slightest difference would grow step by step; and the coupled gas with 6000.
 
@@ -25,14 +25,14 @@ fn case(sets: &[&str]) -> Case {
     Case::from_toml_with_overrides("", &sets).unwrap()
 }
 
-/// 20 000 spheres packed at the bottom of a 0.3 m round pipe, no gas, 120 steps.
+/// 45 000 spheres packed at the bottom of a 0.6 m round pipe, no gas, 120 steps.
 fn spheres_alone() -> Case {
     case(&[
         "pipe.shape=round",
-        "pipe.height=0.3",
-        "grid.ny=15",
+        "pipe.height=0.6",
+        "grid.ny=30",
         "gas.coupling=none",
-        "particles.count=20000",
+        "particles.count=45000",
         "time.duration=0.0012",
         "output.every=0.0002",
         "output.vtk_every=0.0006",
