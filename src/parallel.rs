@@ -138,7 +138,7 @@ impl<T> Slots<T> {
 }
 
 /// Worker threads that run a stage's tasks with the calling thread: each takes the
-/// tasks of its share ([`share`]), then helps with the others' until none is left;
+/// tasks of its share (a contiguous range), then helps with the others' until none is left;
 /// the call returns when every worker is done.
 pub struct Team {
     shared: Arc<Shared>,
