@@ -170,6 +170,9 @@ struct Shared {
     busy: AtomicUsize,
     /// Whether a task panicked.
     panicked: AtomicBool,
+    /// Whether a stage is running (a stage started meanwhile, from one of its tasks or
+    /// from another thread holding the team, runs on its caller alone).
+    running: AtomicBool,
     stop: AtomicBool,
     /// Which workers are parked (or about to).
     parked: Vec<AtomicBool>,
@@ -193,6 +196,7 @@ impl Team {
             next: (0..=helpers).map(|_| Padded::default()).collect(),
             busy: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
+            running: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             parked: (0..helpers).map(|_| AtomicBool::new(false)).collect(),
         });
@@ -215,11 +219,11 @@ impl Team {
     /// Runs `run(k)` for `k` in `0..tasks` on the team; returns when all are done.
     /// Panics if a task panicked.
     pub fn run(&self, tasks: usize, run: &(dyn Fn(usize) + Sync)) {
-        if self.workers.is_empty() || tasks <= 1 {
+        let shared = &*self.shared;
+        if self.workers.is_empty() || tasks <= 1 || shared.running.swap(true, Ordering::Acquire) {
             (0..tasks).for_each(run);
             return;
         }
-        let shared = &*self.shared;
         // SAFETY: no worker is in a stage (the last call waited for `busy == 0`), so
         // none reads `stage` until the epoch below publishes it; the lifetime is erased
         // because this call does not return before every worker has left the stage.
@@ -244,6 +248,7 @@ impl Team {
         while shared.busy.load(Ordering::Acquire) != 0 {
             waited.spin();
         }
+        shared.running.store(false, Ordering::Release);
         if shared.panicked.swap(false, Ordering::Relaxed) {
             panic!("a task of a parallel stage panicked");
         }
@@ -401,6 +406,23 @@ mod tests {
             });
         }
         assert!(counts.iter().all(|c| c.load(Ordering::Relaxed) == 3));
+    }
+
+    #[test]
+    fn a_stage_started_inside_a_stage_runs_on_its_caller() {
+        let threads = Threads::new(2).unwrap();
+        let outer: Vec<usize> = (0..8).collect();
+        let mut sums = Vec::new();
+        threads.map_in_order(
+            outer,
+            |k| {
+                let mut inner = Vec::new();
+                threads.map_in_order((0..k).collect(), |j| j * j, &mut inner);
+                inner.iter().sum::<usize>()
+            },
+            &mut sums,
+        );
+        assert_eq!(sums, [0, 0, 1, 5, 14, 30, 55, 91]);
     }
 
     #[test]
