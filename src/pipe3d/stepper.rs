@@ -600,6 +600,7 @@ impl Stepper3 {
     fn searches_with_the_kick(&self, n: usize) -> bool {
         let (reach, wall_reach) = self.last_reach;
         self.settings.scheme == CollisionScheme::Simplified
+            && self.threads == Threads::One
             && !self.settings.contact_solve
             && self.neighbours.holds(&self.pipe, n, reach, wall_reach)
     }
@@ -619,23 +620,14 @@ impl Stepper3 {
             closest2: f64::INFINITY,
         };
         let d = self.properties.diameter;
-        let lists = (&self.pipe, pairs, self.neighbours.near_walls());
-        let sizes = (d * d, dt, self.properties.radius());
-        let speeds = match &self.threads {
-            Threads::One => {
-                (self.plan).kick_and_search(s, kick, lists, sizes, &mut self.near, &mut found)
-            }
-            threads => (self.plan).kick_and_search_on(
-                threads,
-                s,
-                kick,
-                lists,
-                sizes,
-                &mut self.near,
-                &mut self.chunk_work,
-                &mut found,
-            ),
-        };
+        let speeds = self.plan.kick_and_search(
+            s,
+            kick,
+            (&self.pipe, pairs, self.neighbours.near_walls()),
+            (d * d, dt, self.properties.radius()),
+            &mut self.near,
+            &mut found,
+        );
         let overlap = overlap_of(found.closest2, d);
         self.searched = Some((dt, overlap));
         self.packed_fresh = false;

@@ -311,7 +311,7 @@ impl<'a> Kick<'a> {
         packed: &mut [Packed],
     ) -> (f64, f64) {
         let r = range;
-        self.block::<true>(KickBlock {
+        self.block(KickBlock {
             first: r.start,
             x: &s.x[r.clone()],
             y: &s.y[r.clone()],
@@ -323,24 +323,9 @@ impl<'a> Kick<'a> {
         })
     }
 
-    /// The packed lines of the slots in `range` with the velocities the kick will
-    /// give them (the same operations as [`Self::slots`]), the spheres left as they
-    /// are: threads may then compute lines of the same sphere side by side.
-    fn lines(self, s: &Spheres, range: Range<usize>, packed: &mut [Packed]) {
-        let (dt, uniform) = (self.dt, self.uniform);
-        for (line, k) in packed.iter_mut().zip(range) {
-            let dv = match self.per_particle {
-                None => uniform,
-                Some((ax, ay, az)) => [ax[k] * dt, ay[k] * dt, az[k] * dt],
-            };
-            let v = [s.vx[k] + dv[0], s.vy[k] + dv[1], s.vz[k] + dv[2]];
-            line.0 = [s.x[k], s.y[k], s.z[k], v[0], v[1], v[2]];
-        }
-    }
-
-    /// [`Self::slots`] of one block of slots; `PACK`: the lines packed too.
+    /// [`Self::slots`] of one block of slots.
     #[inline]
-    fn block<const PACK: bool>(self, b: KickBlock<'_>) -> (f64, f64) {
+    fn block(self, b: KickBlock<'_>) -> (f64, f64) {
         let (u, dt, uniform) = (self.u, self.dt, self.uniform);
         let n = b.x.len();
         let r = b.first..b.first + n;
@@ -349,7 +334,7 @@ impl<'a> Kick<'a> {
             .map(|(ax, ay, az)| (&ax[r.clone()], &ay[r.clone()], &az[r.clone()]));
         let (x, y, z) = (b.x, b.y, b.z);
         let (vx, vy, vz) = (&mut b.vx[..n], &mut b.vy[..n], &mut b.vz[..n]);
-        let packed = &mut b.packed[..if PACK { n } else { 0 }];
+        let packed = &mut b.packed[..n];
         let (mut fastest, mut relative) = (0.0f64, 0.0f64);
         for k in 0..n {
             let dv = match per_particle {
@@ -363,9 +348,7 @@ impl<'a> Kick<'a> {
                 relative,
                 (v[0] - u[0]).abs() + (v[1] - u[1]).abs() + (v[2] - u[2]).abs(),
             );
-            if PACK {
-                packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
-            }
+            packed[k].0 = [x[k], y[k], z[k], v[0], v[1], v[2]];
         }
         (fastest, relative)
     }
@@ -378,35 +361,15 @@ impl<'a> Kick<'a> {
         s: &mut Spheres,
         packed: &mut Vec<Packed>,
     ) -> (f64, f64) {
-        packed.resize(s.len(), Packed::default());
-        self.blocks_of::<true>(threads, s, packed)
-    }
-
-    /// [`Self::blocks`] without the lines.
-    fn velocity_blocks(self, threads: &Threads, s: &mut Spheres) -> (f64, f64) {
-        self.blocks_of::<false>(threads, s, &mut [])
-    }
-
-    fn blocks_of<const PACK: bool>(
-        self,
-        threads: &Threads,
-        s: &mut Spheres,
-        packed: &mut [Packed],
-    ) -> (f64, f64) {
         let n = s.len();
-        // Without the lines, each block gets an empty slice of them.
-        let lines: Box<dyn Iterator<Item = &mut [Packed]>> = if PACK {
-            Box::new(packed.chunks_mut(BLOCK))
-        } else {
-            Box::new(std::iter::repeat_with(|| -> &mut [Packed] { &mut [] }))
-        };
+        packed.resize(n, Packed::default());
         let tasks: Vec<KickBlock<'_>> = (s.x[..n].chunks(BLOCK))
             .zip(s.y[..n].chunks(BLOCK))
             .zip(s.z[..n].chunks(BLOCK))
             .zip(s.vx[..n].chunks_mut(BLOCK))
             .zip(s.vy[..n].chunks_mut(BLOCK))
             .zip(s.vz[..n].chunks_mut(BLOCK))
-            .zip(lines)
+            .zip(packed.chunks_mut(BLOCK))
             .enumerate()
             .map(|(b, ((((((x, y), z), vx), vy), vz), packed))| KickBlock {
                 first: b * BLOCK,
@@ -420,7 +383,7 @@ impl<'a> Kick<'a> {
             })
             .collect();
         let mut speeds = Vec::new();
-        threads.map_in_order(tasks, |b| self.block::<PACK>(b), &mut speeds);
+        threads.map_in_order(tasks, |b| self.block(b), &mut speeds);
         (speeds.iter()).fold((0.0f64, 0.0f64), |(f, r), &(fb, rb)| {
             (larger(f, fb), larger(r, rb))
         })
@@ -560,16 +523,6 @@ pub(super) struct ChunkWork {
 }
 
 impl ChunkWork {
-    /// What the tasks found, into `found` in task order: the pairs' chunks, then the
-    /// walls' blocks.
-    fn gather(&self, found: &mut Found<'_>) {
-        for part in self.pairs.iter().chain(&self.walls) {
-            found.candidates.extend_from_slice(&part.candidates);
-            found.overlapping.extend_from_slice(&part.overlapping);
-            found.closest2 = found.closest2.min(part.closest2);
-        }
-    }
-
     /// Bytes held (capacity).
     pub(super) fn bytes(&self) -> usize {
         (self.pairs.iter().chain(&self.walls))
@@ -643,7 +596,11 @@ pub(super) fn search_in_chunks(
             out.closest2 = f64::INFINITY;
         }
     });
-    work.gather(found);
+    for part in work.pairs.iter().chain(&work.walls) {
+        found.candidates.extend_from_slice(&part.candidates);
+        found.overlapping.extend_from_slice(&part.overlapping);
+        found.closest2 = found.closest2.min(part.closest2);
+    }
 }
 
 /// A task of [`search_in_chunks`]: a chunk of the list's pairs from index `first`, or
@@ -689,10 +646,6 @@ pub(super) struct ScreenPlan {
     /// `frontier[c]`: every slot below `tail` that chunk `c` or one before it reads
     /// is below it.
     frontier: Vec<u32>,
-    /// `lowest[c]`: the lowest slot below `tail` chunk `c` reads (`u32::MAX`: none);
-    /// `reads_tail[c]`: whether it reads a slot of the tail.
-    lowest: Vec<u32>,
-    reads_tail: Vec<bool>,
     /// The list's pairs as indices of their lines (`line_of`).
     lines: Vec<(u32, u32)>,
     /// The packed lines: the window, then the tail.
@@ -707,8 +660,7 @@ impl ScreenPlan {
 
     /// Bytes held (capacity).
     pub(super) fn bytes(&self) -> usize {
-        (self.frontier.capacity() + self.lowest.capacity()) * 4
-            + self.reads_tail.capacity()
+        self.frontier.capacity() * 4
             + self.lines.capacity() * 8
             + self.packed.capacity() * std::mem::size_of::<Packed>()
     }
@@ -730,25 +682,19 @@ impl ScreenPlan {
             .min()
             .unwrap_or(n);
         self.frontier.clear();
-        self.lowest.clear();
-        self.reads_tail.clear();
         let (mut frontier, mut fits) = (0, true);
         for chunk in pairs.chunks(CHUNK) {
-            let (mut lowest, mut tail) = (usize::MAX, false);
+            let mut lowest = usize::MAX;
             for &(a, b) in chunk {
                 for k in [a as usize, b as usize] {
                     if k < self.tail {
                         frontier = frontier.max(k + 1);
                         lowest = lowest.min(k);
-                    } else {
-                        tail = true;
                     }
                 }
             }
             fits &= lowest == usize::MAX || frontier - lowest <= WINDOW;
             self.frontier.push(frontier as u32);
-            self.lowest.push(lowest.min(u32::MAX as usize) as u32);
-            self.reads_tail.push(tail);
         }
         self.window = if fits { WINDOW } else { self.tail.max(1) };
         let (tail, window) = (self.tail, self.window);
@@ -859,122 +805,6 @@ impl ScreenPlan {
         front.speeds
     }
 
-    /// [`Self::kick_and_search`] side by side on `threads`, the same findings in the
-    /// same order as one pass: the list's chunks in segments of [`SEGMENT`], each
-    /// segment screened through a window of lines of its own (a thread's, kept in its
-    /// cache), the lines computed from the velocities the kick will give
-    /// ([`Kick::lines`], so that two segments may compute the lines of one sphere);
-    /// the spheres near a wall in blocks; then the kick itself, block by block.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn kick_and_search_on(
-        &mut self,
-        threads: &Threads,
-        s: &mut Spheres,
-        kick: Kick<'_>,
-        (pipe, pairs, near_walls): (&Pipe3, &[(u32, u32)], &[u32]),
-        (d2, h, r): (f64, f64, f64),
-        near: &mut [u32],
-        work: &mut ChunkWork,
-        found: &mut Found<'_>,
-    ) -> (f64, f64) {
-        let n = s.len();
-        if !self.ready {
-            self.make(pairs, n);
-        }
-        let chunks = pairs.len().div_ceil(CHUNK);
-        work.pairs.resize_with(chunks, ChunkFound::default);
-        (work.walls).resize_with(near_walls.len().div_ceil(BLOCK), ChunkFound::default);
-        let mut tasks = Vec::new();
-        let (mut near_rest, mut out_rest) = (&mut near[..pairs.len()], &mut work.pairs[..]);
-        for first in (0..chunks).step_by(SEGMENT) {
-            let last = (first + SEGMENT).min(chunks);
-            let pair_count = (last * CHUNK).min(pairs.len()) - first * CHUNK;
-            let (near, rest) = std::mem::take(&mut near_rest).split_at_mut(pair_count);
-            let (out, rest_out) = std::mem::take(&mut out_rest).split_at_mut(last - first);
-            (near_rest, out_rest) = (rest, rest_out);
-            tasks.push(PlanTask::Segment { first, near, out });
-        }
-        (tasks).extend(
-            (near_walls.chunks(BLOCK).zip(work.walls.iter_mut()))
-                .map(|(block, out)| PlanTask::Walls { block, out }),
-        );
-        let (plan, spheres) = (&*self, &*s);
-        threads.for_each(tasks, |task| match task {
-            PlanTask::Segment { first, near, out } => {
-                let what = (pipe, pairs, d2, h);
-                plan.segment(spheres, kick, what, first, near, out)
-            }
-            PlanTask::Walls { block, out } => {
-                let mut found = out.found();
-                let mut line = [Packed::default()];
-                for &k in block {
-                    kick.lines(spheres, k as usize..k as usize + 1, &mut line);
-                    found.walls(pipe, r, &line[0], (k, spheres.id[k as usize]), h);
-                }
-                out.closest2 = f64::INFINITY;
-            }
-        });
-        let speeds = kick.velocity_blocks(threads, s);
-        work.gather(found);
-        speeds
-    }
-
-    /// The chunks of the segment from chunk `first` on: their pairs screened through
-    /// this thread's window of lines, pass 2 into `out` (one a chunk); `near` holds
-    /// the segment's pairs' room.
-    fn segment(
-        &self,
-        s: &Spheres,
-        kick: Kick<'_>,
-        (pipe, pairs, d2, h): (&Pipe3, &[(u32, u32)], f64, f64),
-        first: usize,
-        near: &mut [u32],
-        out: &mut [ChunkFound],
-    ) {
-        let chunks = first..first + out.len();
-        WINDOW_LINES.with_borrow_mut(|lines| {
-            lines.resize(self.window + (s.len() - self.tail), Packed::default());
-            if chunks.clone().any(|c| self.reads_tail[c]) {
-                kick.lines(s, self.tail..s.len(), &mut lines[self.window..]);
-            }
-            let lowest = chunks.clone().map(|c| self.lowest[c] as usize).min();
-            let mut kicked = lowest.unwrap_or(usize::MAX);
-            for (c, out) in chunks.zip(out) {
-                let to = self.frontier[c] as usize;
-                while kicked < to {
-                    let line = kicked % self.window;
-                    let end = to.min(kicked + self.window - line);
-                    kick.lines(s, kicked..end, &mut lines[line..line + (end - kicked)]);
-                    kicked = end;
-                }
-                let range = c * CHUNK..((c + 1) * CHUNK).min(pairs.len());
-                let at = (c - first) * CHUNK;
-                let near = &mut near[at..at + range.len()];
-                let screen = Screen {
-                    pipe,
-                    packed: lines,
-                    d2,
-                    h,
-                };
-                let chunk_lines = &self.lines[range.clone()];
-                let count = if pipe.is_periodic() {
-                    screen.pairs::<true>(chunk_lines, range.start, near, 0)
-                } else {
-                    screen.pairs::<false>(chunk_lines, range.start, near, 0)
-                };
-                let mut found = out.found();
-                for &i in &near[..count] {
-                    let ((la, lb), (a, b)) = (self.lines[i as usize], pairs[i as usize]);
-                    let line_pair = (&lines[la as usize], &lines[lb as usize]);
-                    let ids = (s.id[a as usize], s.id[b as usize]);
-                    found.pair(pipe, line_pair, (a, b), ids, (d2, h));
-                }
-                let closest2 = found.closest2;
-                out.closest2 = closest2;
-            }
-        });
-    }
-
     /// Kicks from `front.kicked` to `to` (below the tail) half a window at a time, each
     /// piece's spheres near a wall searched while their lines are in the window.
     fn advance(
@@ -1021,32 +851,6 @@ fn line_of(tail: usize, window: usize, k: usize) -> usize {
     } else {
         k % window
     }
-}
-
-/// Chunks of the list a task of [`ScreenPlan::kick_and_search_on`] screens through its
-/// window: long enough that the layer its window holds twice (its first chunk's reach
-/// below) is a small part of its work.
-const SEGMENT: usize = 4;
-
-thread_local! {
-    /// A thread's window of packed lines for [`ScreenPlan::kick_and_search_on`].
-    static WINDOW_LINES: std::cell::RefCell<Vec<Packed>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// A task of [`ScreenPlan::kick_and_search_on`].
-enum PlanTask<'a> {
-    /// The segment of chunks from `first` on: its pairs' room in `near`, a finding a
-    /// chunk in `out`.
-    Segment {
-        first: usize,
-        near: &'a mut [u32],
-        out: &'a mut [ChunkFound],
-    },
-    /// A block of the spheres near a wall.
-    Walls {
-        block: &'a [u32],
-        out: &'a mut ChunkFound,
-    },
 }
 
 /// How far [`ScreenPlan::kick_and_search`] has kicked, searched the walls (an index of
@@ -1289,32 +1093,6 @@ mod tests {
                         speeds
                     };
                     let closest_three = found_three.closest2;
-
-                    // The kick with the search through a window a segment, on three
-                    // threads.
-                    let (mut four, mut mean_four) = (s.clone(), [0.1, -0.2, 0.3]);
-                    let kick_four = Kick::new(forcing, h, n, &mut mean_four);
-                    let (mut candidates_four, mut overlapping_four) = (Vec::new(), Vec::new());
-                    let mut found_four = Found {
-                        candidates: &mut candidates_four,
-                        overlapping: &mut overlapping_four,
-                        closest2: f64::INFINITY,
-                    };
-                    let speeds_four = ScreenPlan::default().kick_and_search_on(
-                        &Threads::new(3).unwrap(),
-                        &mut four,
-                        kick_four,
-                        (&pipe, pairs, near_walls),
-                        (d * d, h, r),
-                        &mut vec![0; pairs.len()],
-                        &mut ChunkWork::default(),
-                        &mut found_four,
-                    );
-                    let closest_four = found_four.closest2;
-                    assert_eq!(mean_one, mean_four);
-                    assert_eq!(speeds_one, speeds_four);
-                    assert_eq!(overlapping_one, overlapping_four);
-                    assert_eq!(closest_one.to_bits(), closest_four.to_bits());
                     assert_eq!(mean_one, mean_three);
                     assert_eq!(speeds_one, speeds_three);
                     assert_eq!(overlapping_one, overlapping_three);
@@ -1325,8 +1103,6 @@ mod tests {
                             .collect()
                     };
                     assert_eq!(exact(&candidates_one), exact(&candidates_three));
-                    assert_eq!(exact(&candidates_one), exact(&candidates_four));
-                    assert_eq!((&one.vx, &one.vy, &one.vz), (&four.vx, &four.vy, &four.vz));
                     assert_eq!(
                         (&one.vx, &one.vy, &one.vz),
                         (&three.vx, &three.vy, &three.vz)
