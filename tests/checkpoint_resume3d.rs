@@ -9,6 +9,9 @@ use plugflow::run::{self, RunOptions};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod folder_support;
+use folder_support::TIMING;
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("plugflow-ckpt3-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -44,49 +47,9 @@ fn options(dir: &Path) -> RunOptions {
     }
 }
 
-/// Every file of the folder but the checkpoints and pictures, by name (the summary
-/// without its timing figures).
-fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files = Vec::new();
-    for folder in [dir.to_path_buf(), dir.join("vtk")] {
-        for entry in std::fs::read_dir(&folder).unwrap().flatten() {
-            let path = entry.path();
-            let name = path.strip_prefix(dir).unwrap().display().to_string();
-            if path.is_dir() || name.ends_with(".png") {
-                continue;
-            }
-            let mut bytes = std::fs::read(&path).unwrap();
-            if name == "summary.json" {
-                let mut s: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                let map = s.as_object_mut().unwrap();
-                for timing in [
-                    "wall_time",
-                    "particle_steps_per_second",
-                    "wall_seconds_per_simulated_second",
-                ] {
-                    assert!(map.remove(timing).is_some(), "{timing}");
-                }
-                bytes = serde_json::to_vec(&s).unwrap();
-            }
-            files.push((name, bytes));
-        }
-    }
-    files.sort();
-    files
-}
-
-/// Asserts that two run folders hold the same [`outputs`], byte for byte; returns how
-/// many files were compared.
+/// [`folder_support::assert_same_files`] without the summary's timing figures.
 fn assert_same_files(straight: &Path, resumed: &Path) -> usize {
-    let (a, b) = (outputs(straight), outputs(resumed));
-    assert_eq!(
-        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
-        b.iter().map(|f| &f.0).collect::<Vec<_>>()
-    );
-    for ((name, x), (_, y)) in a.iter().zip(&b) {
-        assert!(x == y, "{name} differs after the resume");
-    }
-    a.len()
+    folder_support::assert_same_files(straight, resumed, &TIMING, "after the resume")
 }
 
 #[test]

@@ -13,6 +13,9 @@ use plugflow::case::Case;
 use plugflow::run::{self, RunOptions};
 use std::path::{Path, PathBuf};
 
+mod folder_support;
+use folder_support::TIMING;
+
 fn scratch(name: &str) -> PathBuf {
     let dir =
         std::env::temp_dir().join(format!("plugflow-threads3d-{}-{name}", std::process::id()));
@@ -65,49 +68,12 @@ fn options(dir: &Path, threads: usize) -> RunOptions {
     }
 }
 
-/// Every file of the folder but the checkpoints and pictures, by name; the summary
-/// without its timing figures and its thread count.
-fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files = Vec::new();
-    for folder in [dir.to_path_buf(), dir.join("vtk")] {
-        for entry in std::fs::read_dir(&folder).unwrap().flatten() {
-            let path = entry.path();
-            let name = path.strip_prefix(dir).unwrap().display().to_string();
-            if path.is_dir() || name.ends_with(".png") {
-                continue;
-            }
-            let mut bytes = std::fs::read(&path).unwrap();
-            if name == "summary.json" {
-                let mut s: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                let map = s.as_object_mut().unwrap();
-                for field in [
-                    "wall_time",
-                    "particle_steps_per_second",
-                    "wall_seconds_per_simulated_second",
-                    "threads",
-                ] {
-                    assert!(map.remove(field).is_some(), "{field}");
-                }
-                bytes = serde_json::to_vec(&s).unwrap();
-            }
-            files.push((name, bytes));
-        }
-    }
-    files.sort();
-    files
-}
-
+/// The run folders hold the same files, byte for byte, but for the summary's timing
+/// figures and thread count.
 fn assert_same_files(one: &Path, other: &Path, what: &str) {
-    let (a, b) = (outputs(one), outputs(other));
-    assert_eq!(
-        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
-        b.iter().map(|f| &f.0).collect::<Vec<_>>(),
-        "{what}"
-    );
-    assert!(a.len() >= 8, "{what}: {} files", a.len());
-    for ((name, x), (_, y)) in a.iter().zip(&b) {
-        assert!(x == y, "{what}: {name} differs");
-    }
+    let without = [&TIMING[..], &["threads"]].concat();
+    let compared = folder_support::assert_same_files(one, other, &without, what);
+    assert!(compared >= 8, "{what}: {compared} files");
 }
 
 fn threads_in_summary(dir: &Path) -> u64 {

@@ -123,8 +123,8 @@ impl NeighbourList {
 
     /// [`Self::build`] for spheres just put in the order [`Self::spatial_order`] gave
     /// (with the same `diameter` and `skin`): the cells are those of that sort, each
-    /// slot now its own member.
-    /// The pairs are found cell group by cell group on `threads` (the same list).
+    /// slot now its own member. The pairs are found cell group by cell group on
+    /// `threads` (the same list on any count).
     pub fn build_reordered(
         &mut self,
         threads: &Threads,
