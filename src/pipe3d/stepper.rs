@@ -23,7 +23,9 @@
 //! (`stepper/screen.rs`); the numbers are those of one pass after the other.
 //!
 //! Everything runs in a fixed order (slots, sorted keys), so a run is reproducible to
-//! the bit.
+//! the bit. On threads ([`Stepper3::set_threads`]) the kick, the list's build, the
+//! search and the flight run as tasks fixed by the data (blocks of slots, groups of
+//! cells, chunks of pairs), gathered in task order: the same numbers on any count.
 
 use super::geometry::{wall_axial_velocity, Pipe3, FLOOR, LID};
 use super::neighbours::NeighbourList;
@@ -269,8 +271,8 @@ pub struct Stepper3 {
     sleep: Sleep<ContactImpulse3>,
     asleep: Vec<bool>,
     slot_of: Vec<u32>,
-    /// Whether the kick, the search and the flight run side by side on the pool's
-    /// threads; the workspaces of their tasks.
+    /// Where the kick, the list's build, the search and the flight run (one thread, or
+    /// side by side on a team's); the workspaces of their tasks.
     threads: Threads,
     chunk_work: ChunkWork,
     flight_sums: Vec<FlightSums>,
@@ -356,8 +358,8 @@ impl Stepper3 {
         }
     }
 
-    /// Lets the step's kick, search and flight run side by side on the threads of the
-    /// pool it is called in (the same numbers to the bit as on one).
+    /// Lets the step's kick, list build, search and flight run side by side on
+    /// `threads` (the same numbers to the bit as on one).
     pub fn set_threads(&mut self, threads: Threads) {
         // Scratch for the reordering: one array for each thread, up to all ten.
         self.scratch
@@ -592,11 +594,11 @@ impl Stepper3 {
         self.searched = None;
     }
 
-    /// Whether the kick searches the first sub-step's contacts as it goes: in the
-    /// simplified scheme with impulses alone (nothing changes a velocity between the
-    /// kick and the search), when the list is likely to hold through the step (it held
-    /// the last step's reach; if it is built again all the same, or the step takes
-    /// more than one sub-step, the search is redone).
+    /// Whether the kick searches the first sub-step's contacts as it goes: on one
+    /// thread, in the simplified scheme with impulses alone (nothing changes a
+    /// velocity between the kick and the search), when the list is likely to hold
+    /// through the step (it held the last step's reach; if it is built again all the
+    /// same, or the step takes more than one sub-step, the search is redone).
     fn searches_with_the_kick(&self, n: usize) -> bool {
         let (reach, wall_reach) = self.last_reach;
         self.settings.scheme == CollisionScheme::Simplified
