@@ -33,12 +33,6 @@ pub enum Threads {
     Team(Arc<Team>),
 }
 
-impl PartialEq for Threads {
-    fn eq(&self, other: &Self) -> bool {
-        self.count() == other.count()
-    }
-}
-
 impl Threads {
     /// `One` for a count of 1, a new team for more.
     pub fn new(count: usize) -> std::io::Result<Self> {
@@ -47,6 +41,11 @@ impl Threads {
         } else {
             Threads::One
         })
+    }
+
+    /// Whether the tasks run in order on the calling thread.
+    pub fn is_one(&self) -> bool {
+        matches!(self, Threads::One)
     }
 
     /// Threads the tasks may run on.

@@ -169,7 +169,7 @@ impl NeighbourList {
             }
         });
         let cells = self.cell_count();
-        if *threads == Threads::One {
+        if threads.is_one() {
             // One group, found straight into the list's own buffer.
             let mut pairs = std::mem::take(&mut self.pairs);
             self.pair_count = self.pairs_of_cells(pipe, 0..cells, reach2, &mut pairs);
@@ -287,7 +287,7 @@ impl NeighbourList {
             gap < skin
         };
         self.near_walls.clear();
-        if *threads == Threads::One {
+        if threads.is_one() {
             (self.near_walls).extend((0..s.len()).filter(near).map(|k| k as u32));
             return;
         }

@@ -602,7 +602,7 @@ impl Stepper3 {
     fn searches_with_the_kick(&self, n: usize) -> bool {
         let (reach, wall_reach) = self.last_reach;
         self.settings.scheme == CollisionScheme::Simplified
-            && self.threads == Threads::One
+            && self.threads.is_one()
             && !self.settings.contact_solve
             && self.neighbours.holds(&self.pipe, n, reach, wall_reach)
     }
